@@ -1,0 +1,288 @@
+"""The disk-rod-rotors system of chapter 2: a disk rolling without slipping, a rod held along
+the disk's radius, and two slender-bar rotors.
+
+Coordinates q = (theta, phi, psi1, alpha1, alpha2) (section 2.4): lean, heading, disk spin and
+the two rotor angles; qd = dq/dt.  Inputs tau = (Gamma_psi1, Gamma_alpha1, Gamma_alpha2).
+The equations of motion are (2.60), M(q) qdd + h(q, qd) = (0, 0, Gamma_psi1, Gamma_alpha1,
+Gamma_alpha2), and the contact point moves by (2.73).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants._validation import (
+    as_batch,
+    check_nonnegative_field,
+    check_positive_fields,
+    same_batch,
+)
+
+_MODELS = {"exact": k.EXACT, "thesis": k.THESIS}
+
+
+def model_code(model: str) -> int:
+    """Map a model name to the kernels' code, with a clear error for unknown names."""
+    try:
+        return _MODELS[model]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"unknown model {model!r}; allowed: {', '.join(repr(m) for m in _MODELS)}"
+        ) from None
+
+
+@dataclass(frozen=True)
+class DiskParams:
+    """Parameters of the disk-rod-rotors system; defaults are those of section 3.3.
+
+    Masses in kg, lengths in m, inertias in kg m^2, g in m/s^2.  Inertias left as ``None`` are
+    derived with the "thin wheel" and "slender rod" approximations of section 2.3.
+
+    Attributes
+    ----------
+    m_D, a : float
+        Mass and radius of the disk.
+    m_R1, m_R2, L11, L12 : float
+        Rod: mass and length of its part below (m_R1, L11) and above (m_R2, L12) the disk centre.
+        The rod's centre of mass is at the disk centre (section 2.1 nomenclature).
+    m_o1, m_o2 : float
+        Rotor masses; rotor 1 sits at L12, rotor 2 at L13 above the disk centre along -i_theta.
+    L13 : float
+        Distance from the disk centre to rotor 2.
+    L_o1, L_o2 : float
+        Rotor lengths (slender bars).
+    g : float
+        Gravitational acceleration (>= 0).
+    I_D1, I_D3 : float, optional
+        Disk inertia about a diameter and about its axis; default m_D a^2 / 4 and m_D a^2 / 2.
+    I_R1, I_R3 : float, optional
+        Rod inertia about i_phi and about k; default (m_R1 L11^2 + m_R2 L12^2) / 3 each.
+    I_rotor1, I_rotor2 : float, optional
+        Transverse inertia of each rotor, I_o1^(1) = I_o2^(1) and I_o1^(2) = I_o3^(2) of
+        section 2.3; default m_oi L_oi^2 / 12 (the inertia about the bar's own length is 0).
+
+    Notes
+    -----
+    The rod is held at psi2 = pi/2 (section 2.2) by an ideal constraint, so it turns with the
+    frame (k, i_theta, i_phi).  The total mass is m = m_D + m_R + m_o1 + m_o2 with
+    m_R = m_R1 + m_R2.
+    """
+
+    m_D: float = 10.0
+    m_R1: float = 0.75
+    m_R2: float = 0.25
+    m_o1: float = 0.5
+    m_o2: float = 0.5
+    a: float = 0.4
+    L11: float = 0.25
+    L12: float = 0.75
+    L13: float = 0.5
+    L_o1: float = 0.3
+    L_o2: float = 0.3
+    g: float = 9.81
+    I_D1: float | None = None
+    I_D3: float | None = None
+    I_R1: float | None = None
+    I_R3: float | None = None
+    I_rotor1: float | None = None
+    I_rotor2: float | None = None
+
+    def __post_init__(self) -> None:
+        check_positive_fields(
+            self,
+            ("m_D", "m_R1", "m_R2", "m_o1", "m_o2", "a", "L11", "L12", "L13", "L_o1", "L_o2",
+             "I_D1", "I_D3", "I_R1", "I_R3", "I_rotor1", "I_rotor2"),
+        )
+        check_nonnegative_field(self, "g")
+        derived = {
+            "I_D1": 0.25 * self.m_D * self.a**2,
+            "I_D3": 0.5 * self.m_D * self.a**2,
+            "I_R1": (self.m_R1 * self.L11**2 + self.m_R2 * self.L12**2) / 3.0,
+            "I_R3": (self.m_R1 * self.L11**2 + self.m_R2 * self.L12**2) / 3.0,
+            "I_rotor1": self.m_o1 * self.L_o1**2 / 12.0,
+            "I_rotor2": self.m_o2 * self.L_o2**2 / 12.0,
+        }
+        for name, value in derived.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, float(value))
+
+    @property
+    def m_R(self) -> float:
+        """Rod mass m_R = m_R1 + m_R2."""
+        return self.m_R1 + self.m_R2
+
+    @property
+    def m(self) -> float:
+        """Total mass m = m_D + m_R + m_o1 + m_o2 of (2.56)."""
+        return self.m_D + self.m_R + self.m_o1 + self.m_o2
+
+    def as_array(self) -> np.ndarray:
+        """Parameter vector in the order of ``nonholo_envs.derivation.disk.PARAM_NAMES``."""
+        return np.array(
+            [self.a, self.g, self.m_D, self.m_R, self.m_o1, self.m_o2, self.L12, self.L13,
+             self.I_D1, self.I_D3, self.I_R1, self.I_R3, self.I_rotor1, self.I_rotor2],
+            dtype=np.float64,
+        )
+
+
+@njit(cache=True)
+def _mass_bias_batch(model, Q, QD, p, Ms, hs):  # noqa: N803
+    for i in range(Q.shape[0]):
+        k.disk_mass_bias(model, Q[i], QD[i], p, Ms[i], hs[i])
+
+
+@njit(cache=True)
+def _accel_batch(model, Q, QD, TAU, p, out):  # noqa: N803
+    M = np.empty((5, 5))
+    h = np.empty(5)
+    ok = np.empty(Q.shape[0], dtype=np.bool_)
+    for i in range(Q.shape[0]):
+        ok[i] = k.disk_accelerations(model, Q[i], QD[i], TAU[i], p, out[i], M, h)
+    return ok
+
+
+@njit(cache=True)
+def _energy_batch(model, Q, QD, p, out):  # noqa: N803
+    for i in range(Q.shape[0]):
+        out[i] = k.disk_energy(model, Q[i], QD[i], p)
+
+
+class DiskRodRotors:
+    """The disk-rod-rotors plant: equations (2.60) and (2.73), no Gymnasium.
+
+    Parameters
+    ----------
+    params : DiskParams, optional
+        Physical parameters; default :class:`DiskParams()` (section 3.3).
+    model : {"exact", "thesis"}
+        ``"exact"`` (default): h(q, qd) from the first-principles derivation
+        (:mod:`nonholo_envs.derivation.disk`, Kane's method with the rolling constraint).
+        ``"thesis"``: the printed M of (2.60) and h of Appendix A, for reproduction studies.
+        The two share M(q); their h differ by a gyroscopic term that does no work.
+
+    Notes
+    -----
+    Every method accepts a single state (arrays of shape (5,)) or a batch (shape (N, 5)) and
+    returns results of the matching shape.  Torque arrays have 3 entries per state.
+    """
+
+    n_q = 5
+    n_tau = 3
+
+    def __init__(self, params: DiskParams | None = None, model: str = "exact") -> None:
+        if params is None:
+            params = DiskParams()
+        if not isinstance(params, DiskParams):
+            raise TypeError(f"params must be a DiskParams, got {type(params).__name__}")
+        self.params = params
+        self.model = model
+        self._model = model_code(model)
+        self._p = params.as_array()
+
+    def __repr__(self) -> str:
+        return f"DiskRodRotors(params={self.params!r}, model={self.model!r})"
+
+    # ---------------------------------------------------------------------------------------
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q) of (2.60), shape (5, 5) or (N, 5, 5)."""
+        Q, single = as_batch(q, 5, "q")
+        Ms, _ = self._mass_bias(Q, np.zeros_like(Q))
+        return Ms[0] if single else Ms
+
+    def bias(self, q, qd) -> np.ndarray:
+        """h(q, qd) of (2.60) (Coriolis, centrifugal, gyroscopic and gravity terms)."""
+        Q, single = as_batch(q, 5, "q")
+        QD, _ = as_batch(qd, 5, "qd")
+        same_batch("q", Q, "qd", QD)
+        _, hs = self._mass_bias(Q, QD)
+        return hs[0] if single else hs
+
+    def _mass_bias(self, Q, QD):  # noqa: N803
+        Ms = np.empty((Q.shape[0], 5, 5))
+        hs = np.empty((Q.shape[0], 5))
+        _mass_bias_batch(self._model, Q, QD, self._p, Ms, hs)
+        return Ms, hs
+
+    def generalized_force(self, tau) -> np.ndarray:
+        """Gamma = (0, 0, Gamma_psi1, Gamma_alpha1, Gamma_alpha2) of (2.60)."""
+        T, single = as_batch(tau, 3, "tau")
+        G = np.zeros((T.shape[0], 5))
+        G[:, 2:] = T
+        return G[0] if single else G
+
+    def accelerations(self, q, qd, tau) -> np.ndarray:
+        """qdd solving M(q) qdd + h(q, qd) = Gamma.
+
+        Raises
+        ------
+        FloatingPointError
+            If M(q) is singular at the given state (it is not for physical parameters).
+        """
+        Q, single = as_batch(q, 5, "q")
+        QD, _ = as_batch(qd, 5, "qd")
+        T, _ = as_batch(tau, 3, "tau")
+        same_batch("q", Q, "qd", QD)
+        same_batch("q", Q, "tau", T)
+        out = np.empty_like(Q)
+        ok = _accel_batch(self._model, Q, QD, T, self._p, out)
+        if not np.all(ok):
+            raise FloatingPointError("M(q) is singular at the given state")
+        return out[0] if single else out
+
+    def energy(self, q, qd):
+        """Total energy T + V: T = qd.M(q).qd / 2, V of (2.46)."""
+        Q, single = as_batch(q, 5, "q")
+        QD, _ = as_batch(qd, 5, "qd")
+        same_batch("q", Q, "qd", QD)
+        out = np.empty(Q.shape[0])
+        _energy_batch(self._model, Q, QD, self._p, out)
+        return float(out[0]) if single else out
+
+    def power(self, qd, tau):
+        """Power of the inputs, Gamma . qd (= dE/dt along solutions)."""
+        QD, single = as_batch(qd, 5, "qd")
+        T, _ = as_batch(tau, 3, "tau")
+        same_batch("qd", QD, "tau", T)
+        out = np.einsum("ij,ij->i", QD[:, 2:], T)
+        return float(out[0]) if single else out
+
+    def contact_velocity(self, q, qd) -> np.ndarray:
+        """(dx_c/dt, dy_c/dt) of the contact point, (2.73)."""
+        Q, single = as_batch(q, 5, "q")
+        QD, _ = as_batch(qd, 5, "qd")
+        same_batch("q", Q, "qd", QD)
+        a = self.params.a
+        v = np.stack([a * QD[:, 2] * np.sin(Q[:, 1]), -a * QD[:, 2] * np.cos(Q[:, 1])], axis=1)
+        return v[0] if single else v
+
+    def contact_point_offset(self, q) -> np.ndarray:
+        """a i_theta: the contact point relative to the disk centre, (2.72), shape (3,)."""
+        Q, single = as_batch(q, 5, "q")
+        th, ph = Q[:, 0], Q[:, 1]
+        a = self.params.a
+        r = a * np.stack(
+            [np.cos(th) * np.cos(ph), np.cos(th) * np.sin(ph), -np.sin(th)], axis=1
+        )
+        return r[0] if single else r
+
+    def rhs(self, state, tau) -> np.ndarray:
+        """d/dt of the full state (q, qd, x_c, y_c), shape (12,) or (N, 12)."""
+        Y, single = as_batch(state, 12, "state")
+        T, _ = as_batch(tau, 3, "tau")
+        same_batch("state", Y, "tau", T)
+        qdd = self.accelerations(Y[:, :5], Y[:, 5:10], T)
+        out = np.concatenate([Y[:, 5:10], qdd, self.contact_velocity(Y[:, :5], Y[:, 5:10])], 1)
+        return out[0] if single else out
+
+    @staticmethod
+    def state(q, qd, contact=(0.0, 0.0)) -> np.ndarray:
+        """Assemble the full state (q, qd, x_c, y_c) used by :mod:`nonholo_envs.sim`."""
+        out = np.concatenate([np.asarray(q, float), np.asarray(qd, float),
+                              np.asarray(contact, float)])
+        if out.shape != (12,):
+            raise ValueError("state needs q (5), qd (5) and contact (2)")
+        return out

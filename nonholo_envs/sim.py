@@ -1,0 +1,164 @@
+"""Fixed-step RK4 integration of the plants, with the rotor-rate substep rule.
+
+The right-hand sides and the RK4 loops are compiled with numba (cached), so a whole control
+interval - all its substeps - is one compiled call.
+
+Substep rule
+------------
+The slender-bar rotors make M(q) of (2.60) depend on alpha1 and alpha2: entries oscillate at
+twice the rotor rates.  A fixed step therefore has to shrink as the rotors spin up.  Over a
+control interval of length ``dt`` the number of RK4 substeps is
+
+    n = ceil(dt / h),   h = min(h_max, angle_step / omega_max),
+
+where ``omega_max`` is the largest angular rate of the state at the start of the interval
+(for the disk: |theta_dot|, |phi_dot|, |psi1_dot|, |alpha1_dot|, |alpha2_dot|; for the crane:
+|theta_dot|, |alpha_dot|).  With the defaults :data:`DISK_SUBSTEP` (h_max = 1e-3 s,
+angle_step = 0.02 rad) the accuracy against scipy's DOP853 at rtol 1e-10 is asserted in
+``tests/test_sim.py`` for rotor rates from 0 to 10,000 rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from nonholo_envs.plants import _kernels as k
+
+
+@dataclass(frozen=True)
+class SubstepRule:
+    """h = min(h_max, angle_step / omega_max); n = ceil(dt / h) substeps per interval.
+
+    Parameters
+    ----------
+    h_max : float
+        Largest substep in seconds.
+    angle_step : float
+        Largest angle (rad) the fastest coordinate may turn in one substep.
+    """
+
+    h_max: float
+    angle_step: float
+
+    def __post_init__(self) -> None:
+        for name in ("h_max", "angle_step"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"SubstepRule.{name} must be finite and > 0, got {v!r}")
+
+    def substeps(self, dt: float, omega_max: float) -> int:
+        """Number of RK4 substeps for an interval ``dt`` starting at angular rate ``omega_max``."""
+        return _substeps(dt, omega_max, self.h_max, self.angle_step)
+
+
+#: Default rule for the disk-rod-rotors system.
+DISK_SUBSTEP = SubstepRule(h_max=1e-3, angle_step=0.02)
+#: Default rule for the crane (its rates are small; h_max governs).
+CRANE_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.02)
+
+
+@njit(cache=True)
+def _substeps(dt, omega_max, h_max, angle_step):
+    h = h_max
+    if omega_max * h > angle_step:
+        h = angle_step / omega_max
+    n = int(math.ceil(dt / h - 1e-9))
+    return max(n, 1)
+
+
+@njit(cache=True)
+def disk_omega_max(y):
+    """Largest angular rate of a disk state (the quantity the substep rule bounds)."""
+    w = 0.0
+    for i in range(5, 10):
+        w = max(w, abs(y[i]))
+    return w
+
+
+@njit(cache=True)
+def crane_omega_max(y):
+    """Largest angular rate of a crane state."""
+    return max(abs(y[4]), abs(y[5]))
+
+
+@njit(cache=True)
+def disk_rk4(y, tau, p, model, h, n):
+    """Advance a disk state ``n`` RK4 steps of size ``h`` with constant torque ``tau``.
+
+    Returns (y_new, ok); ``ok`` is False when M became singular or the state non-finite.
+    """
+    M = np.empty((5, 5))
+    hv = np.empty(5)
+    qdd = np.empty(5)
+    k1 = np.empty(12)
+    k2 = np.empty(12)
+    k3 = np.empty(12)
+    k4 = np.empty(12)
+    yt = np.empty(12)
+    y = y.copy()
+    ok = True
+    for _ in range(n):
+        ok &= k.disk_rhs(y, tau, p, model, k1, M, hv, qdd)
+        for i in range(12):
+            yt[i] = y[i] + 0.5 * h * k1[i]
+        ok &= k.disk_rhs(yt, tau, p, model, k2, M, hv, qdd)
+        for i in range(12):
+            yt[i] = y[i] + 0.5 * h * k2[i]
+        ok &= k.disk_rhs(yt, tau, p, model, k3, M, hv, qdd)
+        for i in range(12):
+            yt[i] = y[i] + h * k3[i]
+        ok &= k.disk_rhs(yt, tau, p, model, k4, M, hv, qdd)
+        for i in range(12):
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if not ok or not np.all(np.isfinite(y)):
+            return y, False
+    return y, ok
+
+
+@njit(cache=True)
+def crane_rk4(y, u, p, model, h, n):
+    """Advance a crane state ``n`` RK4 steps of size ``h`` with constant wheel torques ``u``."""
+    qdd = np.empty(3)
+    k1 = np.empty(6)
+    k2 = np.empty(6)
+    k3 = np.empty(6)
+    k4 = np.empty(6)
+    yt = np.empty(6)
+    y = y.copy()
+    ok = True
+    for _ in range(n):
+        ok &= k.crane_rhs(y, u, p, model, k1, qdd)
+        for i in range(6):
+            yt[i] = y[i] + 0.5 * h * k1[i]
+        ok &= k.crane_rhs(yt, u, p, model, k2, qdd)
+        for i in range(6):
+            yt[i] = y[i] + 0.5 * h * k2[i]
+        ok &= k.crane_rhs(yt, u, p, model, k3, qdd)
+        for i in range(6):
+            yt[i] = y[i] + h * k3[i]
+        ok &= k.crane_rhs(yt, u, p, model, k4, qdd)
+        for i in range(6):
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if not ok or not np.all(np.isfinite(y)):
+            return y, False
+    return y, ok
+
+
+@njit(cache=True)
+def disk_step(y, tau, p, model, dt, h_max, angle_step):
+    """One control interval of the disk with the substep rule; returns (y, ok, n_substeps)."""
+    n = _substeps(dt, disk_omega_max(y), h_max, angle_step)
+    y2, ok = disk_rk4(y, tau, p, model, dt / n, n)
+    return y2, ok, n
+
+
+@njit(cache=True)
+def crane_step(y, u, p, model, dt, h_max, angle_step):
+    """One control interval of the crane with the substep rule; returns (y, ok, n_substeps)."""
+    n = _substeps(dt, crane_omega_max(y), h_max, angle_step)
+    y2, ok = crane_rk4(y, u, p, model, dt / n, n)
+    return y2, ok, n
