@@ -123,6 +123,7 @@ def disk_rk4(y, tau, p, model, h, n):
 def crane_rk4(y, u, p, model, h, n):
     """Advance a crane state ``n`` RK4 steps of size ``h`` with constant wheel torques ``u``."""
     qdd = np.empty(3)
+    ws = k.crane_reduced_workspace()
     k1 = np.empty(6)
     k2 = np.empty(6)
     k3 = np.empty(6)
@@ -131,16 +132,16 @@ def crane_rk4(y, u, p, model, h, n):
     y = y.copy()
     ok = True
     for _ in range(n):
-        ok &= k.crane_rhs(y, u, p, model, k1, qdd)
+        ok &= k.crane_rhs(y, u, p, model, k1, qdd, ws)
         for i in range(6):
             yt[i] = y[i] + 0.5 * h * k1[i]
-        ok &= k.crane_rhs(yt, u, p, model, k2, qdd)
+        ok &= k.crane_rhs(yt, u, p, model, k2, qdd, ws)
         for i in range(6):
             yt[i] = y[i] + 0.5 * h * k2[i]
-        ok &= k.crane_rhs(yt, u, p, model, k3, qdd)
+        ok &= k.crane_rhs(yt, u, p, model, k3, qdd, ws)
         for i in range(6):
             yt[i] = y[i] + h * k3[i]
-        ok &= k.crane_rhs(yt, u, p, model, k4, qdd)
+        ok &= k.crane_rhs(yt, u, p, model, k4, qdd, ws)
         for i in range(6):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if not ok or not np.all(np.isfinite(y)):

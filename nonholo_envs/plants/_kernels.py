@@ -149,7 +149,7 @@ def disk_thesis_mass_bias(q, qd, p, M, h):
             - Io2 * (dth * s2 - dph * c2 * ct) * (dth * c2 + dph * s2 * ct))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def disk_mass_bias(model, q, qd, p, M, h):
     """M(q) and h(q, qd) of (2.60) for the chosen model."""
     if model == EXACT:
@@ -178,7 +178,7 @@ def disk_energy(model, q, qd, p):
     return T + disk_potential(q[0], p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def disk_accelerations(model, q, qd, tau, p, qdd, M, h):
     """qdd from M qdd = Gamma - h with Gamma = (0, 0, tau0, tau1, tau2); False if singular."""
     disk_mass_bias(model, q, qd, p, M, h)
@@ -190,7 +190,7 @@ def disk_accelerations(model, q, qd, tau, p, qdd, M, h):
     return solve_small(M, h, qdd)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def disk_rhs(y, tau, p, model, dy, M, h, qdd):
     """dy/dt of the full disk state, including the contact point from (2.73)."""
     ok = disk_accelerations(model, y[0:5], y[5:10], tau, p, qdd, M, h)
@@ -206,7 +206,7 @@ def disk_rhs(y, tau, p, model, dy, M, h, qdd):
 # --------------------------------------------------------------------------------------------
 # crane
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def crane_thesis_reduced(q, qd, p, N, f, E, H):
     """N, f, E of (6.15) and H1, H2, G of (6.16) exactly as printed (h2 with its l01 misprint).
 
@@ -251,11 +251,15 @@ def crane_thesis_reduced(q, qd, p, N, f, E, H):
 
 
 @njit(cache=True)
-def crane_exact_reduced(q, qd, p, N, f, E, H):
+def crane_workspace():
+    """Scratch arrays (M, h, B) for :func:`crane_exact_reduced`, allocated once per caller."""
+    return np.empty((3, 3)), np.empty(3), np.empty((3, 2))
+
+
+@njit(cache=True, inline="always")
+def crane_exact_reduced(q, qd, p, N, f, E, H, work):
     """N, f, E, (H1, H2, G) of (6.15)-(6.16) from the exact M, h, B (Schur complement on alpha)."""
-    M = np.empty((3, 3))
-    h = np.empty(3)
-    B = np.empty((3, 2))
+    M, h, B = work
     crane_exact_mass_bias_input(q, qd, p, M, h, B)
     H[0] = -M[2, 0] / M[2, 2]
     H[1] = -M[2, 1] / M[2, 2]
@@ -267,23 +271,26 @@ def crane_exact_reduced(q, qd, p, N, f, E, H):
         f[i] = h[i] + M[i, 2] * H[2]
 
 
-@njit(cache=True)
-def crane_reduced(model, q, qd, p, N, f, E, H):
+@njit(cache=True, inline="always")
+def crane_reduced(model, q, qd, p, N, f, E, H, work):
     """(6.15)-(6.16) in reduced form for the chosen model."""
     if model == EXACT:
-        crane_exact_reduced(q, qd, p, N, f, E, H)
+        crane_exact_reduced(q, qd, p, N, f, E, H, work)
     else:
         crane_thesis_reduced(q, qd, p, N, f, E, H)
 
 
 @njit(cache=True)
-def crane_accelerations(model, q, qd, u, p, qdd):
+def crane_reduced_workspace():
+    """Scratch arrays (N, f, E, H, (M, h, B)) for :func:`crane_accelerations`."""
+    return np.empty((2, 2)), np.empty(2), np.empty((2, 2)), np.empty(3), crane_workspace()
+
+
+@njit(cache=True, inline="always")
+def crane_accelerations(model, q, qd, u, p, qdd, ws):
     """(xdd, thetadd, alphadd) from N q'' = E u - f and (6.16); False if singular."""
-    N = np.empty((2, 2))
-    f = np.empty(2)
-    E = np.empty((2, 2))
-    H = np.empty(3)
-    crane_reduced(model, q, qd, p, N, f, E, H)
+    N, f, E, H, work = ws
+    crane_reduced(model, q, qd, p, N, f, E, H, work)
     r0 = E[0, 0] * u[0] + E[0, 1] * u[1] - f[0]
     r1 = E[1, 0] * u[0] + E[1, 1] * u[1] - f[1]
     det = N[0, 0] * N[1, 1] - N[0, 1] * N[1, 0]
@@ -305,9 +312,7 @@ def crane_potential(q, p):
 @njit(cache=True)
 def crane_energy(q, qd, p):
     """T + V with the exact kinetic energy (wheels included through (6.13))."""
-    M = np.empty((3, 3))
-    h = np.empty(3)
-    B = np.empty((3, 2))
+    M, h, B = crane_workspace()
     crane_exact_mass_bias_input(q, qd, p, M, h, B)
     T = 0.0
     for i in range(3):
@@ -316,10 +321,11 @@ def crane_energy(q, qd, p):
     return T + crane_potential(q, p)
 
 
-@njit(cache=True)
-def crane_rhs(y, u, p, model, dy, qdd):
-    """dy/dt of the crane state (x, theta, alpha, xd, thetad, alphad)."""
-    ok = crane_accelerations(model, y[0:3], y[3:6], u, p, qdd)
+@njit(cache=True, inline="always")
+def crane_rhs(y, u, p, model, dy, qdd, ws):
+    """dy/dt of the crane state (x, theta, alpha, xd, thetad, alphad); ws from
+    :func:`crane_reduced_workspace`."""
+    ok = crane_accelerations(model, y[0:3], y[3:6], u, p, qdd, ws)
     for i in range(3):
         dy[i] = y[3 + i]
         dy[3 + i] = qdd[i]

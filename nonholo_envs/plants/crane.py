@@ -109,15 +109,17 @@ def _full_batch(Q, QD, p, Ms, hs, Bs):  # noqa: N803
 
 @njit(cache=True)
 def _reduced_batch(model, Q, QD, p, Ns, fs, Es, Hs):  # noqa: N803
+    work = k.crane_workspace()
     for i in range(Q.shape[0]):
-        k.crane_reduced(model, Q[i], QD[i], p, Ns[i], fs[i], Es[i], Hs[i])
+        k.crane_reduced(model, Q[i], QD[i], p, Ns[i], fs[i], Es[i], Hs[i], work)
 
 
 @njit(cache=True)
 def _accel_batch(model, Q, QD, U, p, out):  # noqa: N803
     ok = np.empty(Q.shape[0], dtype=np.bool_)
+    ws = k.crane_reduced_workspace()
     for i in range(Q.shape[0]):
-        ok[i] = k.crane_accelerations(model, Q[i], QD[i], U[i], p, out[i])
+        ok[i] = k.crane_accelerations(model, Q[i], QD[i], U[i], p, out[i], ws)
     return ok
 
 
