@@ -163,3 +163,103 @@ def crane_step(y, u, p, model, dt, h_max, angle_step):
     n = _substeps(dt, crane_omega_max(y), h_max, angle_step)
     y2, ok = crane_rk4(y, u, p, model, dt / n, n)
     return y2, ok, n
+
+
+def rollout(plant, state0, inputs, dt: float, n_steps: int | None = None,
+            rule: SubstepRule | None = None):
+    """Integrate a plant over ``n_steps`` control intervals of length ``dt`` with RK4.
+
+    Parameters
+    ----------
+    plant : DiskRodRotors or Crane
+        The plant (its parameters and model are used).
+    state0 : array_like
+        Full state: (q, qd, x_c, y_c) (12) for the disk, (q, qd) (6) for the crane.
+    inputs : array_like or callable
+        Inputs held over each interval (zero-order hold): an array of shape (n_steps, n_in), or
+        a callable ``inputs(t, state) -> input`` evaluated at the start of each interval.
+    dt : float
+        Control interval in seconds.
+    n_steps : int, optional
+        Number of intervals; required when ``inputs`` is callable.
+    rule : SubstepRule, optional
+        Substep rule; default :data:`DISK_SUBSTEP` or :data:`CRANE_SUBSTEP`.
+
+    Returns
+    -------
+    states : ndarray, shape (n_steps + 1, n_state)
+    substeps : ndarray of int, shape (n_steps,)
+
+    Raises
+    ------
+    FloatingPointError
+        If the state becomes non-finite or the mass matrix singular.
+    """
+    from nonholo_envs.plants import Crane, DiskRodRotors
+
+    if isinstance(plant, DiskRodRotors):
+        step, n_state, n_in, default_rule = disk_step, 12, 3, DISK_SUBSTEP
+    elif isinstance(plant, Crane):
+        step, n_state, n_in, default_rule = crane_step, 6, 2, CRANE_SUBSTEP
+    else:
+        raise TypeError(f"plant must be a DiskRodRotors or a Crane, got {type(plant).__name__}")
+    rule = rule or default_rule
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+    y = np.asarray(state0, dtype=np.float64)
+    if y.shape != (n_state,) or not np.all(np.isfinite(y)):
+        raise ValueError(f"state0 must be a finite array of shape ({n_state},), got {y.shape}")
+    table = None
+    if callable(inputs):
+        if n_steps is None:
+            raise ValueError("n_steps is required when inputs is a callable")
+    else:
+        table = np.asarray(inputs, dtype=np.float64)
+        if table.ndim != 2 or table.shape[1] != n_in:
+            raise ValueError(f"inputs must have shape (n_steps, {n_in}), got {table.shape}")
+        n_steps = table.shape[0] if n_steps is None else n_steps
+        if n_steps > table.shape[0]:
+            raise ValueError(f"inputs has {table.shape[0]} rows, fewer than n_steps={n_steps}")
+    states = np.empty((n_steps + 1, n_state))
+    states[0] = y
+    subs = np.empty(n_steps, dtype=np.int64)
+    for i in range(n_steps):
+        u = table[i] if table is not None else np.asarray(inputs(i * dt, y.copy()), float)
+        if u.shape != (n_in,) or not np.all(np.isfinite(u)):
+            raise ValueError(f"input at step {i} must be a finite array of shape ({n_in},)")
+        y, ok, n = step(y, u, plant._p, plant._model, dt, rule.h_max, rule.angle_step)
+        if not ok:
+            raise FloatingPointError(f"integration failed at step {i} (t = {i * dt:g} s)")
+        states[i + 1] = y
+        subs[i] = n
+    return states, subs
+
+
+def make_rhs(plant):
+    """A fast ``f(state, input) -> d state/dt`` for external integrators such as scipy's.
+
+    It calls the compiled right-hand side directly, without the shape and finiteness checks of
+    ``plant.rhs``; use it as ``solve_ivp(lambda t, y: f(y, u), ...)``.
+    """
+    from nonholo_envs.plants import Crane, DiskRodRotors
+
+    if not isinstance(plant, (DiskRodRotors, Crane)):
+        raise TypeError(f"plant must be a DiskRodRotors or a Crane, got {type(plant).__name__}")
+    p, model = plant._p, plant._model
+    if isinstance(plant, DiskRodRotors):
+        M, h, qdd = np.empty((5, 5)), np.empty(5), np.empty(5)
+
+        def f(y, u):
+            dy = np.empty(12)
+            k.disk_rhs(np.asarray(y, np.float64), np.asarray(u, np.float64), p, model, dy, M,
+                       h, qdd)
+            return dy
+    else:
+        qdd, ws = np.empty(3), k.crane_reduced_workspace()
+
+        def f(y, u):
+            dy = np.empty(6)
+            k.crane_rhs(np.asarray(y, np.float64), np.asarray(u, np.float64), p, model, dy,
+                        qdd, ws)
+            return dy
+    return f

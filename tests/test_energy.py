@@ -20,7 +20,8 @@ TOL = dict(rtol=1e-11, atol=1e-11)
 
 def _disk_start():
     # leaning a little, rolling at 1.6 m/s (section 3.3), rotors spinning at +/- tens of rad/s
-    return DiskRodRotors.state([np.pi / 2 - 0.05, 0.3, 0.0, 0.2, -0.4], [0.0, 0.1, 4.0, 20.0, -30.0])
+    q0 = [np.pi / 2 - 0.05, 0.3, 0.0, 0.2, -0.4]
+    return DiskRodRotors.state(q0, [0.0, 0.1, 4.0, 20.0, -30.0])
 
 
 def _flow_derivative(f_energy, y, ydot, eps):

@@ -119,7 +119,8 @@ def generate_crane_source() -> str:
         "q, qd, p, M_out, h_out, B_out",
         unpack,
         outputs,
-        "Fill M_out (3x3), h_out (3), B_out (3x2) of M(q) qdd + h(q, qd) = B(q) u, exact (Kane), in place.",
+        "Fill M_out (3x3), h_out (3), B_out (3x2) of M(q) qdd + h(q, qd) = B(q) u, exact (Kane),"
+        " in place.",
     )
     body = body.rstrip("\n") + "\n" + "\n".join(f"    {x}" for x in sym_lines) + "\n"
     header = _HEADER.format(

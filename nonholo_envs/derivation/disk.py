@@ -71,7 +71,7 @@ def _to_plain(expr, dyn_q, dyn_u, syms: DiskSymbols):
     """Replace dynamicsymbols (and their derivatives) by the plain symbols of ``syms``."""
     t = me.dynamicsymbols._t
     rep = {}
-    for qi, ui, qs, qds in zip(dyn_q, dyn_u, syms.q, syms.qd):
+    for qi, ui, qds in zip(dyn_q, dyn_u, syms.qd):
         rep[qi.diff(t)] = qds
         rep[ui] = qds
     expr = expr.subs(rep)
@@ -232,9 +232,7 @@ def derive_lagrange_dalembert() -> LagrangeDalembertSystem:
 
     q_plain = sp.symbols("x y z", real=True) + syms.q
     qd_plain = sp.symbols("x_d y_d z_d", real=True) + syms.qd
-    rep = {}
-    for qi, qs, qds in zip(Q, q_plain, qd_plain):
-        rep[qi.diff(t)] = qds
+    rep = {qi.diff(t): qds for qi, qds in zip(Q, qd_plain)}
     rep2 = dict(zip(Q, q_plain))
 
     def plain(e):

@@ -200,7 +200,8 @@ class Crane:
         QD, _ = as_batch(qd, 3, "qd")
         same_batch("q", Q, "qd", QD)
         n = Q.shape[0]
-        Ns, fs, Es, Hs = np.empty((n, 2, 2)), np.empty((n, 2)), np.empty((n, 2, 2)), np.empty((n, 3))
+        Ns, fs, Es = np.empty((n, 2, 2)), np.empty((n, 2)), np.empty((n, 2, 2))
+        Hs = np.empty((n, 3))
         _reduced_batch(self._model, Q, QD, self._p, Ns, fs, Es, Hs)
         out = {"N": Ns, "f": fs, "E": Es, "H": Hs[:, :2], "G": Hs[:, 2]}
         if single:

@@ -1,0 +1,41 @@
+# nonholo-envs: every target sets up its own virtual environment first.
+#   make demo   - set up and run the main job (today: simulate both plants, write out/demo.png)
+#   make test   - set up and run the linter and the test suite
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup demo test test-fast bench lint derive clean-cache
+
+setup: $(STAMP)
+
+# torch first, pinned to the CPU build on this machine's disk (a bare torch pulls CUDA)
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install torch==2.13.0
+	$(BIN)/pip install -e ".[test]"
+	touch $(STAMP)
+
+demo: setup
+	$(BIN)/nonholo demo --out out
+
+lint: setup
+	$(BIN)/ruff check .
+
+test: lint
+	$(BIN)/python -m pytest -n 2
+
+test-fast: setup
+	$(BIN)/python -m pytest -n 2 -m "not slow"
+
+bench: setup
+	$(BIN)/python benchmarks/bench_plants.py
+
+# regenerate nonholo_envs/plants/_*_generated.py from the sympy derivations
+derive: setup
+	$(BIN)/python -m nonholo_envs.derivation
+
+# numba's cache does not follow edits of callees in other modules; clear it after editing kernels
+clean-cache:
+	find nonholo_envs -name '*.nbi' -o -name '*.nbc' | xargs rm -f

@@ -1,0 +1,65 @@
+"""The ``nonholo`` command line.
+
+Subcommands
+-----------
+demo    simulate both plants (exact and printed models) and write a figure
+bench   print the plant benchmark (compiled vs plain numpy)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from nonholo_envs.demo import write_demo_figure
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "demo.png"
+    numbers = write_demo_figure(path, seconds=args.seconds)
+    (out / "demo.json").write_text(json.dumps(numbers, indent=2) + "\n")
+    for key, value in numbers.items():
+        print(f"{key:<45} {value:10.4f}")
+    print(f"wrote {path} and {out / 'demo.json'}")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    bench = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_plants.py"
+    if not bench.exists():
+        print(f"benchmark script not found at {bench} (run from a source checkout)",
+              file=sys.stderr)
+        return 2
+    import runpy
+
+    runpy.run_path(str(bench), run_name="__main__")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``nonholo``."""
+    parser = argparse.ArgumentParser(prog="nonholo", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    demo = sub.add_parser("demo", help="simulate both plants and write out/demo.png")
+    demo.add_argument("--out", default="out", help="output directory (default: out)")
+    demo.add_argument("--seconds", type=float, default=10.0, help="simulated time (default 10)")
+    demo.set_defaults(func=_demo)
+    bench = sub.add_parser("bench", help="benchmark the compiled plants against plain numpy")
+    bench.set_defaults(func=_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``nonholo`` console script."""
+    args = build_parser().parse_args(argv)
+    if getattr(args, "seconds", 1.0) <= 0:
+        build_parser().error("--seconds must be > 0")
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
