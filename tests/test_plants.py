@@ -203,3 +203,14 @@ def test_wrong_shapes_and_non_finite_inputs():
         crane.accelerations(np.ones(3), np.zeros(3), np.zeros(3))
     with pytest.raises(ValueError, match="u must be finite"):
         crane.accelerations(np.ones(3), np.zeros(3), [np.nan, 0.0])
+
+
+def test_plant_layers_import_without_sympy_or_gymnasium():
+    """Plant dynamics and the integrator are the bottom layer: no derivation, no Gymnasium."""
+    import subprocess
+    import sys
+
+    code = ("import sys, nonholo_envs.plants, nonholo_envs.sim; "
+            "print(sorted(m for m in ('sympy', 'gymnasium', 'torch') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
