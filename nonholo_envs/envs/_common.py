@@ -1,0 +1,131 @@
+"""Helpers shared by the environments: action checking, parameter randomisation, rendering."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+#: Observations are clipped to [-OBS_BOUND, OBS_BOUND] (finite Box bounds).
+OBS_BOUND = 100.0
+
+
+def check_action(action, n: int) -> np.ndarray:
+    """Return the action as float64 clipped to [-1, 1]; ValueError on wrong shape or NaN/inf."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (n,):
+        raise ValueError(f"action must have shape ({n},) with entries in [-1, 1]; got shape "
+                         f"{a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite; got {a.tolist()}")
+    return np.clip(a, -1.0, 1.0)
+
+
+def reject_unknown_kwargs(cls, unknown: dict) -> None:
+    """ValueError naming unknown keyword arguments and the allowed ones (all of the MRO)."""
+    if not unknown:
+        return
+    import inspect
+
+    allowed = []
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        for name, par in inspect.signature(init).parameters.items():
+            if name != "self" and par.kind is par.POSITIONAL_OR_KEYWORD and name not in allowed:
+                allowed.append(name)
+    raise ValueError(f"unknown argument(s) {', '.join(map(repr, sorted(unknown)))} for "
+                     f"{cls.__name__}; allowed: {', '.join(allowed)}")
+
+
+def check_choice(name: str, value, allowed: tuple[str, ...]) -> str:
+    """ValueError naming the allowed values unless ``value`` is one of them."""
+    if value not in allowed:
+        raise ValueError(f"unknown {name} {value!r}; allowed: {', '.join(map(repr, allowed))}")
+    return value
+
+
+def check_positive(name: str, value: float) -> float:
+    """ValueError unless ``value`` is a finite number > 0."""
+    if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool) \
+            or not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+def check_randomize(randomize, params_cls) -> dict[str, float]:
+    """Validate ``randomize={field: fraction}``: fields of ``params_cls``, 0 <= fraction < 1."""
+    if randomize is None:
+        return {}
+    if not isinstance(randomize, dict):
+        raise ValueError("randomize must be a dict {parameter name: relative half-range}")
+    names = [f.name for f in dataclasses.fields(params_cls) if f.name != "g"]
+    out = {}
+    for key, frac in randomize.items():
+        if key not in names:
+            raise ValueError(f"cannot randomize {key!r}; allowed: {', '.join(names)}")
+        if not (isinstance(frac, (int, float)) and 0 <= frac < 1):
+            raise ValueError(f"randomize[{key!r}] must be in [0, 1), got {frac!r}")
+        out[key] = float(frac)
+    return out
+
+
+def randomized_params(base, spread: dict[str, float], rng: np.random.Generator):
+    """``base`` with each field in ``spread`` scaled by U(1 - r, 1 + r), seeded by ``rng``.
+
+    Inertias derived from randomised masses and lengths are derived anew.
+    """
+    if not spread:
+        return base
+    values = dataclasses.asdict(base)
+    derived = _derived_fields(type(base))
+    plain = type(base)(**{k: v for k, v in values.items() if k not in derived})
+    for name in derived:  # inertias the user did not override follow the randomised sizes
+        if name not in spread and values[name] == getattr(plain, name):
+            values[name] = None
+    for name, r in spread.items():
+        values[name] = values[name] * float(rng.uniform(1.0 - r, 1.0 + r))
+    return type(base)(**values)
+
+
+def _derived_fields(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls) if f.default is None)
+
+
+class Figure:
+    """A reusable matplotlib figure rendered to an RGB array (Agg) or shown ("human")."""
+
+    def __init__(self, n_axes: int, size=(8.0, 4.0), dpi: int = 80, human: bool = False):
+        import matplotlib
+
+        if not human:
+            matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        self.plt = plt
+        self.human = human
+        if human:
+            plt.ion()
+            self.fig, self.axes = plt.subplots(1, n_axes, figsize=size, dpi=dpi)
+        else:
+            from matplotlib.figure import Figure as MplFigure
+
+            self.fig = MplFigure(figsize=size, dpi=dpi)
+            FigureCanvasAgg(self.fig)
+            self.axes = self.fig.subplots(1, n_axes)
+
+    def rgb(self) -> np.ndarray:
+        self.fig.canvas.draw()
+        buf = np.asarray(self.fig.canvas.buffer_rgba())
+        return np.ascontiguousarray(buf[:, :, :3])
+
+    def show(self) -> None:
+        self.fig.canvas.draw()
+        self.plt.pause(0.001)
+
+    def close(self) -> None:
+        if self.human:
+            self.plt.close(self.fig)

@@ -1,0 +1,228 @@
+"""Compiled control-interval stepping of the actuated plants (plant + layer + actuator limits).
+
+The inverse-dynamics layer of the action mode runs inside the right-hand side, i.e. at every RK4
+stage of every substep, so with a perfect nominal model and no limits u-mode gives
+theta'' = u1 exactly and nu-mode gives x_c''' = nu1 exactly.
+
+Disk augmented state: (q, qd, x_c, y_c, u3)           (13)
+Crane augmented state: (x, theta, alpha, rates, v1, v2) (8)
+"""
+
+# ruff: noqa: N803, N806
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs.plants import _kernels as k
+from nonholo_envs.sim import _substeps
+
+DISK_TORQUE, DISK_U, DISK_NU = 0, 1, 2
+CRANE_TORQUE, CRANE_V, CRANE_DELTA = 0, 1, 2
+
+OK, SINGULAR_LAYER, FAILED = 0, 1, 2
+
+
+@njit(cache=True, inline="always")
+def _limit(tau, tau_max, omega_max, qd):
+    for i in range(tau.shape[0]):
+        if tau[i] > tau_max[i]:
+            tau[i] = tau_max[i]
+        elif tau[i] < -tau_max[i]:
+            tau[i] = -tau_max[i]
+    # rotor-speed limit: torque that would push a rotor past its limit is cut
+    for j in range(2):
+        w = qd[3 + j]
+        if abs(w) >= omega_max[j] and tau[1 + j] * w > 0.0:
+            tau[1 + j] = 0.0
+
+
+@njit(cache=True, inline="always")
+def disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dy, tau, ws):
+    """d/dt of the augmented disk state under the action mode; returns a status code."""
+    M, h, Om, F, qdd, uvec = ws
+    q = y[0:5]
+    qd = y[5:10]
+    du3 = 0.0
+    if mode == DISK_TORQUE:
+        for i in range(3):
+            tau[i] = act[i]
+    else:
+        if mode == DISK_U:
+            for i in range(3):
+                uvec[i] = act[i]
+        else:
+            if abs(qd[2]) < psi_min:
+                return SINGULAR_LAYER
+            du3, u2 = idl.auxiliary_nu(pn[0], q[1], qd[1], qd[2], y[12], act[1], act[2])
+            uvec[0] = act[0]
+            uvec[1] = u2
+            uvec[2] = y[12]
+        if not idl.inverse_dynamics_u(mn, q, qd, uvec, pn, tau, M, h, Om, F):
+            return SINGULAR_LAYER
+    _limit(tau, tau_max, omega_max, qd)
+    if not k.disk_rhs(y[0:12], tau, pp, mp, dy[0:12], M, h, qdd):
+        return FAILED
+    dy[12] = du3
+    return OK
+
+
+@njit(cache=True)
+def disk_env_workspace():
+    """Scratch arrays for :func:`disk_env_rhs`."""
+    return (np.empty((5, 5)), np.empty(5), np.empty((3, 3)), np.empty(3), np.empty(5),
+            np.empty(3))
+
+
+@njit(cache=True)
+def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dt, h_max,
+                  angle_step):
+    """One control interval (RK4, substep rule of :mod:`nonholo_envs.sim`).
+
+    Returns (y_new, status, torque applied at the start of the last substep, n_substeps).
+    """
+    ws = disk_env_workspace()
+    n = _substeps(dt, max(abs(y[5]), abs(y[6]), abs(y[7]), abs(y[8]), abs(y[9])), h_max,
+                  angle_step)
+    hs = dt / n
+    k1 = np.empty(13)
+    k2 = np.empty(13)
+    k3 = np.empty(13)
+    k4 = np.empty(13)
+    yt = np.empty(13)
+    tau = np.empty(3)
+    tau_last = np.zeros(3)
+    y = y.copy()
+    for _ in range(n):
+        st = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, k1, tau, ws)
+        if st != OK:
+            return y, st, tau_last, n
+        for i in range(3):
+            tau_last[i] = tau[i]
+        for i in range(13):
+            yt[i] = y[i] + 0.5 * hs * k1[i]
+        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, k2, tau, ws)
+        if st != OK:
+            return y, st, tau_last, n
+        for i in range(13):
+            yt[i] = y[i] + 0.5 * hs * k2[i]
+        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, k3, tau, ws)
+        if st != OK:
+            return y, st, tau_last, n
+        for i in range(13):
+            yt[i] = y[i] + hs * k3[i]
+        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, k4, tau, ws)
+        if st != OK:
+            return y, st, tau_last, n
+        for i in range(13):
+            y[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if not np.all(np.isfinite(y)):
+            return y, FAILED, tau_last, n
+    return y, OK, tau_last, n
+
+
+@njit(cache=True)
+def disk_env_derivative(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min):
+    """(d y/dt, torque, status) of the augmented disk state, for reference integrators."""
+    dy = np.empty(13)
+    tau = np.empty(3)
+    st = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dy, tau,
+                      disk_env_workspace())
+    return dy, tau, st
+
+
+@njit(cache=True, inline="always")
+def crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom, ws_plant):
+    """d/dt of the augmented crane state under the action mode; returns a status code."""
+    q = y[0:3]
+    qd = y[3:6]
+    dv0 = 0.0
+    dv1 = 0.0
+    if mode == CRANE_TORQUE:
+        u[0] = act[0]
+        u[1] = act[1]
+    else:
+        if mode == CRANE_V:
+            v[0] = act[0]
+            v[1] = act[1]
+        else:
+            v[0] = y[6]
+            v[1] = y[7]
+            dv0, dv1 = idl.command_filter(v, act, beta)
+        if not idl.inverse_dynamics_v(mn, q, qd, v, pn, u, ws_nom):
+            return SINGULAR_LAYER
+    for i in range(2):
+        if u[i] > u_max[i]:
+            u[i] = u_max[i]
+        elif u[i] < -u_max[i]:
+            u[i] = -u_max[i]
+    qdd = ws_plant
+    if not k.crane_accelerations(mp, q, qd, u, pp, qdd[0], qdd[1]):
+        return FAILED
+    for i in range(3):
+        dy[i] = y[3 + i]
+        dy[3 + i] = qdd[0][i]
+    dy[6] = dv0
+    dy[7] = dv1
+    return OK
+
+
+@njit(cache=True)
+def crane_env_workspace():
+    """Scratch arrays for :func:`crane_env_rhs`: (nominal layer, plant)."""
+    return k.crane_reduced_workspace(), (np.empty(3), k.crane_reduced_workspace())
+
+
+@njit(cache=True)
+def crane_env_step(y, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, angle_step):
+    """One control interval of the crane; returns (y_new, status, last torques, n_substeps)."""
+    ws_nom, ws_plant = crane_env_workspace()
+    n = _substeps(dt, max(abs(y[4]), abs(y[5])), h_max, angle_step)
+    hs = dt / n
+    k1 = np.empty(8)
+    k2 = np.empty(8)
+    k3 = np.empty(8)
+    k4 = np.empty(8)
+    yt = np.empty(8)
+    u = np.empty(2)
+    v = np.empty(2)
+    u_last = np.zeros(2)
+    y = y.copy()
+    for _ in range(n):
+        st = crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, k1, u, v, ws_nom, ws_plant)
+        if st != OK:
+            return y, st, u_last, n
+        u_last[0] = u[0]
+        u_last[1] = u[1]
+        for i in range(8):
+            yt[i] = y[i] + 0.5 * hs * k1[i]
+        st = crane_env_rhs(yt, mode, act, pp, mp, pn, mn, u_max, beta, k2, u, v, ws_nom, ws_plant)
+        if st != OK:
+            return y, st, u_last, n
+        for i in range(8):
+            yt[i] = y[i] + 0.5 * hs * k2[i]
+        st = crane_env_rhs(yt, mode, act, pp, mp, pn, mn, u_max, beta, k3, u, v, ws_nom, ws_plant)
+        if st != OK:
+            return y, st, u_last, n
+        for i in range(8):
+            yt[i] = y[i] + hs * k3[i]
+        st = crane_env_rhs(yt, mode, act, pp, mp, pn, mn, u_max, beta, k4, u, v, ws_nom, ws_plant)
+        if st != OK:
+            return y, st, u_last, n
+        for i in range(8):
+            y[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if not np.all(np.isfinite(y)):
+            return y, FAILED, u_last, n
+    return y, OK, u_last, n
+
+
+@njit(cache=True)
+def crane_env_derivative(y, mode, act, pp, mp, pn, mn, u_max, beta):
+    """(d y/dt, torques, status) of the augmented crane state, for reference integrators."""
+    dy = np.empty(8)
+    u = np.empty(2)
+    v = np.empty(2)
+    ws_nom, ws_plant = crane_env_workspace()
+    st = crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom, ws_plant)
+    return dy, u, st

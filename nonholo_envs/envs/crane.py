@@ -1,0 +1,320 @@
+"""Gymnasium environment on the articulated crane: CraneTransport-v0 (chapter 6)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from nonholo_envs.envs import _stepping as st
+from nonholo_envs.envs._common import (
+    OBS_BOUND,
+    Figure,
+    check_action,
+    check_choice,
+    check_positive,
+    check_randomize,
+    randomized_params,
+    reject_unknown_kwargs,
+)
+from nonholo_envs.plants import Crane, CraneParams
+from nonholo_envs.plants.disk import model_code
+from nonholo_envs.sim import CRANE_SUBSTEP
+
+ACTION_MODES = ("torque", "v", "delta")
+_MODE_CODE = {"torque": st.CRANE_TORQUE, "v": st.CRANE_V, "delta": st.CRANE_DELTA}
+DEFAULT_ACTION_SCALE = {
+    "torque": (8000.0, 8000.0),  # N m: u1, u2
+    "v": (2.0, 1.0),  # m/s^2, rad/s^2: x'', theta''
+    "delta": (2.0, 1.0),  # commands of (6.23), same units as v
+}
+
+
+@dataclass(frozen=True)
+class CraneLimits:
+    """Wheel-torque bounds |u1|, |u2| in N m (default 8,000 N m: about twice the torque that
+    holds the section 6.7 load at theta = 1.45 rad)."""
+
+    torque: tuple[float, float] = (8000.0, 8000.0)
+
+    def __post_init__(self) -> None:
+        if len(self.torque) != 2 or not all(v > 0 for v in self.torque):
+            raise ValueError(f"CraneLimits.torque must be 2 bounds > 0, got {self.torque!r}")
+
+
+@dataclass(frozen=True)
+class CraneTask:
+    """Path constraints (6.24) and terminal set (6.29) of section 6.7 (angles in rad)."""
+
+    x_f: float = 20.0
+    theta_min: float = 0.3
+    theta_max: float = 2.0
+    gamma1: float = math.radians(6.0)
+    gamma2: float = math.radians(6.0)
+    eps1: float = 0.1
+    eps2: float = 0.1
+    eps4: float = math.pi / 60.0
+
+    def __post_init__(self) -> None:
+        for name in ("theta_min", "theta_max", "gamma1", "gamma2", "eps1", "eps2", "eps4"):
+            check_positive(f"CraneTask.{name}", getattr(self, name))
+        if not self.theta_min < self.theta_max:
+            raise ValueError("CraneTask.theta_min must be < theta_max")
+
+    def path_violation(self, y: np.ndarray) -> float:
+        """Size of the violation of (6.24) at state y (0 inside A_p of (6.28))."""
+        th, al, dal = y[1], y[2], y[5]
+        return (max(self.theta_min - th, 0.0) + max(th - self.theta_max, 0.0)
+                + max(abs(al) - self.gamma1, 0.0) + max(abs(dal) - self.gamma2, 0.0))
+
+    def in_terminal_set(self, y: np.ndarray) -> bool:
+        """y in A_f of (6.29)."""
+        return (abs(y[0] - self.x_f) <= self.eps1 and abs(y[3]) <= self.eps2
+                and abs(y[4]) <= self.eps4)
+
+
+class CraneTransportEnv(gym.Env):
+    """Chapter 6's task: carry the crane from x = 0 to x_f = 20 m within t_f under the path
+    constraints (6.24) and into the terminal set (6.29), parameters of section 6.7.
+
+    The plant is the exact crane (``model="thesis"``: the printed (6.15)-(6.16) with its h2
+    misprint), integrated with RK4; the action is held over each control interval ``dt``.
+
+    ## Action space
+    ``Box(-1, 1, (2,), float32)`` scaled by ``action_scale``:
+
+    | mode     | action = +1 means                                                   |
+    |----------|---------------------------------------------------------------------|
+    | "torque" | wheel torques (u1, u2) = (8000, 8000) N m                            |
+    | "v"      | (v1, v2) = desired (x'', theta'') = (2 m/s^2, 1 rad/s^2), via (6.20) |
+    | "delta"  | commands (delta1, delta2) of the filter (6.23), beta = (0.1, 0.1) s, then (6.20) |
+
+    The layer (6.20) runs at every RK4 stage with the nominal parameters; then the wheel
+    torques are clipped to ``limits`` (``None`` for unbounded).
+
+    ## Observation space
+    ``Box(-100, 100, (9,), float32)`` (clipped): (x - x_f)/x_f, x'/2 (m/s), theta (rad),
+    theta' (rad/s), alpha/gamma1, alpha'/gamma2, v1/scale1, v2/scale2 (the filter state (6.23)
+    in delta mode, the held v in v mode, 0 in torque mode), (t_f - t)/t_f.
+
+    ## Rewards
+    Per step ``(dt/t_f) max(0, 1 - |x - x_f|/x_f)``, times 0.1 while a path constraint (6.24) is
+    violated; at t = t_f a bonus ``10 [eta in A_f] + 5 exp(-(|x - x_f|/0.5)^2)``.  All >= 0.
+    ``info["cost"]`` is the size of the (6.24) violation this step (safe-RL convention) and
+    ``info["violations"]`` the number of violating steps so far.
+
+    ## Starting state
+    Section 6.7: x = 0, theta = 1.45 rad, at rest, v = 0, with seeded noise N(0, 0.01) on theta
+    and N(0, 0.002) on alpha; ``options={"initial_state": "thesis"}`` gives it exactly.
+
+    ## Episode end
+    Terminated when theta leaves the physical range [theta_s, theta_o] of (6.19)
+    (``"out_of_range"``), or on a singular layer / failed integration; truncated at t = t_f
+    (default 10 s; the dissertation does not state it).  ``info["is_success"]`` at t_f: the
+    state is in A_f of (6.29) and no step violated (6.24).
+
+    ## Arguments
+    ``gym.make("nonholo/CraneTransport-v0", action_mode="v", params=None, nominal_params=None,
+    model="exact", nominal_model=None, limits=CraneLimits(), task=CraneTask(), t_f=10.0,
+    dt=0.05, beta=(0.1, 0.1), randomize=None, action_scale=None, render_mode=None)``.
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+
+    def __init__(
+        self,
+        action_mode: str = "v",
+        params: CraneParams | None = None,
+        nominal_params: CraneParams | None = None,
+        model: str = "exact",
+        nominal_model: str | None = None,
+        limits: CraneLimits | None = CraneLimits(),
+        task: CraneTask = CraneTask(),
+        t_f: float = 10.0,
+        dt: float = 0.05,
+        beta: tuple[float, float] = (0.1, 0.1),
+        randomize: dict[str, float] | None = None,
+        action_scale: tuple[float, float] | None = None,
+        render_mode: str | None = None,
+        **unknown,
+    ) -> None:
+        reject_unknown_kwargs(type(self), unknown)
+        self.action_mode = check_choice("action_mode", action_mode, ACTION_MODES)
+        self._mode = _MODE_CODE[action_mode]
+        for name, val in (("params", params), ("nominal_params", nominal_params)):
+            if val is not None and not isinstance(val, CraneParams):
+                raise ValueError(f"{name} must be a CraneParams, got {type(val).__name__}")
+        model_code(model)
+        self.model = model
+        self.base_params = params or CraneParams()
+        self.plant = Crane(self.base_params, model=model)
+        self.nominal = Crane(nominal_params or self.base_params, model=nominal_model or model)
+        if limits is not None and not isinstance(limits, CraneLimits):
+            raise ValueError("limits must be a CraneLimits or None (unbounded)")
+        self.limits = limits
+        self._u_max = np.array(limits.torque if limits else (np.inf, np.inf), dtype=np.float64)
+        if not isinstance(task, CraneTask):
+            raise ValueError("task must be a CraneTask")
+        self.task = task
+        self.t_f = check_positive("t_f", t_f)
+        self.dt = check_positive("dt", dt)
+        self.beta = np.array([check_positive("beta", b) for b in beta], dtype=np.float64)
+        if self.beta.shape != (2,):
+            raise ValueError("beta must be 2 numbers > 0")
+        self.randomize = check_randomize(randomize, CraneParams)
+        scale = DEFAULT_ACTION_SCALE[action_mode] if action_scale is None else action_scale
+        scale = np.asarray(scale, dtype=np.float64)
+        if scale.shape != (2,) or not np.all(np.isfinite(scale)) or not np.all(scale > 0):
+            raise ValueError("action_scale must be 2 finite numbers > 0")
+        self.action_scale = scale
+        if render_mode is not None:
+            check_choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
+        self.render_mode = render_mode
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(9,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self._y = np.zeros(8)
+        self._t = 0.0
+        self._torque = np.zeros(2)
+        self._v_held = np.zeros(2)
+        self._violations = 0
+        self._fig = None
+        self._trace: list[tuple[float, float, float]] = []
+
+    def physical_state(self) -> dict[str, Any]:
+        """Physical state: q = (x, theta, alpha), qd, v of (6.23) (delta mode), t."""
+        y = self._y
+        return {"q": y[0:3].copy(), "qd": y[3:6].copy(), "v": y[6:8].copy(), "t": self._t}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        params = randomized_params(self.base_params, self.randomize, self.np_random)
+        self.plant = Crane(params, model=self.model)
+        spec = (options or {}).get("initial_state", "near_thesis")
+        y = np.zeros(8)
+        y[1] = 1.45
+        if isinstance(spec, str):
+            if spec == "near_thesis":
+                y[1] += self.np_random.normal(0, 0.01)
+                y[2] = self.np_random.normal(0, 0.002)
+            elif spec != "thesis":
+                raise ValueError(f"unknown initial_state {spec!r}; allowed: 'near_thesis', "
+                                 "'thesis' or an array of 6 or 8 physical states")
+        else:
+            arr = np.asarray(spec, dtype=np.float64)
+            if arr.shape not in ((6,), (8,)) or not np.all(np.isfinite(arr)):
+                raise ValueError("initial_state array must be finite with shape (6,) or (8,)")
+            y[: arr.shape[0]] = arr
+        self._y = y
+        self._t = 0.0
+        self._torque = np.zeros(2)
+        self._v_held = np.zeros(2)
+        self._violations = 0
+        self._trace = [(0.0, y[0], y[2])]
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), {"time": 0.0, "torque": self._torque.copy(),
+                                     "params": params}
+
+    def step(self, action):
+        a = check_action(action, 2)
+        phys = a * self.action_scale
+        y, status, torque, n_sub = st.crane_env_step(
+            self._y, self._mode, phys, self.plant._p, self.plant._model, self.nominal._p,
+            self.nominal._model, self._u_max, self.beta, self.dt, CRANE_SUBSTEP.h_max,
+            CRANE_SUBSTEP.angle_step,
+        )
+        termination = None
+        if status == st.OK:
+            self._y, self._torque = y, torque
+            self._t += self.dt
+            if self._mode == st.CRANE_V:
+                self._v_held = phys
+        else:
+            termination = "singular" if status == st.SINGULAR_LAYER else "integration_failure"
+        p = self.plant.params
+        if termination is None and not (p.theta_s <= self._y[1] <= p.theta_o):
+            termination = "out_of_range"
+        self._trace.append((self._t, self._y[0], self._y[2]))
+        cost = self.task.path_violation(self._y)
+        self._violations += int(cost > 0)
+        terminated = termination is not None
+        truncated = (not terminated) and self._t >= self.t_f - 1e-9
+        closeness = max(0.0, 1.0 - abs(self._y[0] - self.task.x_f) / self.task.x_f)
+        reward = self.dt / self.t_f * closeness * (0.1 if cost > 0 else 1.0)
+        in_af = self.task.in_terminal_set(self._y)
+        bonus = 0.0
+        if truncated:
+            bonus = 10.0 * in_af + 5.0 * math.exp(-((abs(self._y[0] - self.task.x_f) / 0.5) ** 2))
+            reward += bonus
+        info = {"time": self._t, "torque": self._torque.copy(), "substeps": int(n_sub),
+                "cost": float(cost), "violations": self._violations,
+                "reward_closeness": closeness, "reward_terminal": bonus,
+                "in_terminal_set": bool(in_af),
+                "is_success": bool(truncated and in_af and self._violations == 0)}
+        if terminated:
+            info["termination"] = termination
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), float(reward), terminated, truncated, info
+
+    def _observation(self) -> np.ndarray:
+        y, task = self._y, self.task
+        v = y[6:8] if self._mode == st.CRANE_DELTA else self._v_held
+        obs = np.array([
+            (y[0] - task.x_f) / task.x_f, y[3] / 2.0, y[1], y[4], y[2] / task.gamma1,
+            y[5] / task.gamma2, v[0] / self.action_scale[0], v[1] / self.action_scale[1],
+            (self.t_f - self._t) / self.t_f,
+        ])
+        return np.clip(np.nan_to_num(obs, nan=0.0), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode="
+                            "'rgb_array' or 'human' to gym.make")
+            return None
+        if self._fig is None:
+            self._fig = Figure(2, human=self.render_mode == "human")
+        side, trace = self._fig.axes
+        side.clear()
+        trace.clear()
+        p = self.plant.params
+        x, th, al = self._y[0], self._y[1], self._y[2]
+        s2, c2 = math.sin(th / 2), math.cos(th / 2)
+        top = np.array([x, p.l * c2])
+        for sgn in (-1, 1):
+            wheel = np.array([x + sgn * p.l * s2, 0.0])
+            side.plot([wheel[0], top[0]], [wheel[1], top[1]], "k-", lw=3)
+            side.add_patch(self._fig.plt.Circle(wheel, p.a, fill=False, color="b"))
+        load = top + p.L * np.array([math.sin(al), -math.cos(al)])
+        side.plot([top[0], load[0]], [top[1], load[1]], "g-")
+        side.plot(*load, "rs", ms=10)
+        side.axhline(-p.a, color="gray")
+        side.axvline(self.task.x_f, color="r", ls="--")
+        side.set(xlim=(x - 6, x + 6), ylim=(-1, 5), aspect="equal",
+                 title=f"crane, t = {self._t:.2f} s")
+        tr = np.array(self._trace)
+        trace.plot(tr[:, 0], tr[:, 1], label="x [m]")
+        trace.plot(tr[:, 0], np.degrees(tr[:, 2]), label="alpha [deg]")
+        trace.set(xlim=(0, self.t_f), xlabel="t [s]")
+        trace.legend(fontsize=7)
+        if self.render_mode == "human":
+            self._fig.show()
+            return None
+        return self._fig.rgb()
+
+    def close(self):
+        if self._fig is not None:
+            self._fig.close()
+            self._fig = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_fig"] = None
+        return state

@@ -1,0 +1,547 @@
+"""Gymnasium environments on the disk-rod-rotors plant: DiskTrack-v0 (chapter 3) and
+DiskPointToPoint-v0 (chapter 4)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from nonholo_envs.envs import _stepping as st
+from nonholo_envs.envs._common import (
+    OBS_BOUND,
+    Figure,
+    check_action,
+    check_choice,
+    check_positive,
+    check_randomize,
+    randomized_params,
+    reject_unknown_kwargs,
+)
+from nonholo_envs.envs.references import make_reference
+from nonholo_envs.plants import DiskParams, DiskRodRotors
+from nonholo_envs.plants.disk import model_code
+from nonholo_envs.sim import DISK_SUBSTEP
+
+ACTION_MODES = ("torque", "u", "nu")
+_MODE_CODE = {"torque": st.DISK_TORQUE, "u": st.DISK_U, "nu": st.DISK_NU}
+
+#: Physical value of action = +1 per mode (per component), documented in the class docstrings.
+DEFAULT_ACTION_SCALE = {
+    "torque": (20.0, 5.0, 5.0),  # N m: Gamma_psi1, Gamma_alpha1, Gamma_alpha2
+    "u": (30.0, 30.0, 30.0),  # rad/s^2: theta'', phi'', psi1''
+    "nu": (30.0, 50.0, 50.0),  # rad/s^2 (u1), m/s^3 (nu1, nu2)
+}
+
+
+@dataclass(frozen=True)
+class DiskLimits:
+    """Actuator limits of the disk-rod-rotors system.
+
+    Attributes
+    ----------
+    torque : (float, float, float)
+        |Gamma_psi1|, |Gamma_alpha1|, |Gamma_alpha2| bounds in N m.  Default (20, 5, 5): a
+        pedalling torque that accelerates the 12 kg disk at about 3 m/s^2, and rotor motors of
+        about 2 kW peak (5 N m at 400 rad/s) for 0.5 kg, 0.3 m bars.
+    rotor_speed : (float, float)
+        |alpha1_dot|, |alpha2_dot| bounds in rad/s (default 400 rad/s, about 3,800 rpm: a tip
+        speed of 60 m/s).  Torque that would push a rotor past its bound is cut to zero.
+    """
+
+    torque: tuple[float, float, float] = (20.0, 5.0, 5.0)
+    rotor_speed: tuple[float, float] = (400.0, 400.0)
+
+    def __post_init__(self) -> None:
+        if len(self.torque) != 3 or len(self.rotor_speed) != 2:
+            raise ValueError("DiskLimits needs 3 torque bounds and 2 rotor-speed bounds")
+        for name, vals in (("torque", self.torque), ("rotor_speed", self.rotor_speed)):
+            for v in vals:
+                if not (v > 0):
+                    raise ValueError(f"DiskLimits.{name} bounds must be > 0, got {vals!r}")
+
+
+class _DiskEnv(gym.Env):
+    """Shared machinery of the disk tasks (see the concrete classes for the documentation)."""
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+    n_task_obs = 0
+
+    def __init__(
+        self,
+        action_mode: str = "nu",
+        params: DiskParams | None = None,
+        nominal_params: DiskParams | None = None,
+        model: str = "exact",
+        nominal_model: str | None = None,
+        limits: DiskLimits | None = DiskLimits(),
+        dt: float = 0.02,
+        lean_limit: float = math.radians(45.0),
+        randomize: dict[str, float] | None = None,
+        action_scale: tuple[float, float, float] | None = None,
+        episode_seconds: float = 20.0,
+        render_mode: str | None = None,
+        **unknown,
+    ) -> None:
+        reject_unknown_kwargs(type(self), unknown)
+        self.action_mode = check_choice("action_mode", action_mode, ACTION_MODES)
+        self._mode = _MODE_CODE[action_mode]
+        if params is not None and not isinstance(params, DiskParams):
+            raise ValueError(f"params must be a DiskParams, got {type(params).__name__}")
+        if nominal_params is not None and not isinstance(nominal_params, DiskParams):
+            raise ValueError(f"nominal_params must be a DiskParams, got "
+                             f"{type(nominal_params).__name__}")
+        self.base_params = params or DiskParams()
+        self.nominal = DiskRodRotors(nominal_params or self.base_params,
+                                     model=nominal_model or model)
+        model_code(model)
+        self.model = model
+        self.plant = DiskRodRotors(self.base_params, model=model)
+        if limits is not None and not isinstance(limits, DiskLimits):
+            raise ValueError("limits must be a DiskLimits or None (the dissertation's unbounded "
+                             "actuators)")
+        self.limits = limits
+        self._tau_max = np.array(limits.torque if limits else (np.inf,) * 3, dtype=np.float64)
+        self._omega_max = np.array(limits.rotor_speed if limits else (np.inf,) * 2,
+                                   dtype=np.float64)
+        self.dt = check_positive("dt", dt)
+        self.lean_limit = check_positive("lean_limit", lean_limit)
+        if self.lean_limit >= math.pi / 2:
+            raise ValueError("lean_limit must be < pi/2 (sin(theta) = 0 is singular)")
+        self.episode_seconds = check_positive("episode_seconds", episode_seconds)
+        self.randomize = check_randomize(randomize, DiskParams)
+        scale = DEFAULT_ACTION_SCALE[action_mode] if action_scale is None else action_scale
+        scale = np.asarray(scale, dtype=np.float64)
+        if scale.shape != (3,) or not np.all(np.isfinite(scale)) or not np.all(scale > 0):
+            raise ValueError("action_scale must be 3 finite numbers > 0")
+        self.action_scale = scale
+        if render_mode is not None:
+            check_choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
+        self.render_mode = render_mode
+        self.psi_min = 0.05  # rad/s: (3.8) is singular at dpsi1/dt = 0
+        self._omega_scale = float(self._omega_max[0]) if limits else 1000.0
+        n_obs = 13 + self.n_task_obs
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n_obs,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+        self._y = np.zeros(13)
+        self._t = 0.0
+        self._torque = np.zeros(3)
+        self._fig = None
+        self._trace: list[np.ndarray] = []
+
+    # ------------------------------------------------------------------------------------
+    def physical_state(self) -> dict[str, Any]:
+        """Physical state: q, qd (rad, rad/s), contact point (m), u3 (rad/s^2), t (s)."""
+        y = self._y
+        return {"q": y[0:5].copy(), "qd": y[5:10].copy(), "contact": y[10:12].copy(),
+                "u3": float(y[12]), "t": self._t}
+
+    def _initial_state(self, options: dict | None) -> np.ndarray:
+        spec = (options or {}).get("initial_state", "near_reference")
+        if isinstance(spec, str):
+            if spec == "thesis":  # section 3.3
+                y = np.zeros(13)
+                y[0], y[1], y[7] = math.radians(60.0), math.pi / 2, 4.0
+                return y
+            if spec == "near_reference":
+                return self._near_start()
+            raise ValueError(f"unknown initial_state {spec!r}; allowed: 'near_reference', "
+                             "'thesis' or an array of 12 or 13 physical states")
+        y = np.asarray(spec, dtype=np.float64)
+        if y.shape not in ((12,), (13,)) or not np.all(np.isfinite(y)):
+            raise ValueError("initial_state array must be finite with shape (12,) or (13,): "
+                             "(q, qd, x_c, y_c[, u3])")
+        return np.concatenate([y, [0.0]]) if y.shape == (12,) else y.copy()
+
+    def _start_moving(self, pos, vel, acc, y):
+        """Fill y with a near-upright state at ``pos`` rolling with velocity ``vel``."""
+        rng = self.np_random
+        speed = float(np.hypot(*vel))
+        y[0] = math.pi / 2 + rng.normal(0, 0.02)
+        y[5] = rng.normal(0, 0.02)
+        y[1] = math.atan2(vel[0], -vel[1]) + rng.normal(0, 0.05)  # (2.73): v ~ (sin, -cos)
+        y[6] = (vel[0] * acc[1] - vel[1] * acc[0]) / max(speed**2, 1e-9)
+        y[7] = speed / self.plant.params.a * (1 + rng.normal(0, 0.02))
+        y[10:12] = np.asarray(pos) + rng.normal(0, 0.1, 2)
+        return y
+
+    # ------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        params = randomized_params(self.base_params, self.randomize, self.np_random)
+        self.plant = DiskRodRotors(params, model=self.model)
+        self._t = 0.0
+        self._task_reset(options)
+        self._y = self._initial_state(options)
+        self._torque = np.zeros(3)
+        self._trace = [self._y[10:12].copy()]
+        self._episode_stats_reset()
+        obs = self._observation()
+        info = {"time": 0.0, "torque": self._torque.copy(), "params": params}
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action):
+        a = check_action(action, 3)
+        phys = a * self.action_scale
+        y, status, torque, n_sub = st.disk_env_step(
+            self._y, self._mode, phys, self.plant._p, self.plant._model, self.nominal._p,
+            self.nominal._model, self._tau_max, self._omega_max, self.psi_min, self.dt,
+            DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step,
+        )
+        termination = None
+        if status == st.OK:
+            self._y = y
+            self._t += self.dt
+            self._torque = torque
+        elif status == st.SINGULAR_LAYER:
+            termination = ("singular_rolling" if self._mode == st.DISK_NU
+                           and abs(self._y[7]) < self.psi_min else "singular_lean")
+        else:
+            termination = "integration_failure"
+        if termination is None and abs(self._y[0] - math.pi / 2) > self.lean_limit:
+            termination = "fallen"
+        if termination is None and self._mode == st.DISK_NU and abs(self._y[7]) < self.psi_min:
+            termination = "singular_rolling"
+        self._trace.append(self._y[10:12].copy())
+        terminated = termination is not None
+        obs = self._observation()
+        reward, terms = self._reward(a, terminated)
+        truncated = (not terminated) and self._t >= self.episode_seconds - 1e-9
+        info = {"time": self._t, "torque": self._torque.copy(), "substeps": int(n_sub),
+                **terms, "is_success": self._success(terminated, truncated)}
+        if terminated:
+            info["termination"] = termination
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), terminated, truncated, info
+
+    # ------------------------------------------------------------------------------------
+    def _contact_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Contact point position, velocity (2.73) and acceleration under the last torque."""
+        y = self._y
+        a = self.plant.params.a
+        vel = np.array([a * y[7] * math.sin(y[1]), -a * y[7] * math.cos(y[1])])
+        try:
+            psi_dd = self.plant.accelerations(y[0:5], y[5:10], self._torque)[2]
+        except (FloatingPointError, ValueError):
+            psi_dd = 0.0
+        sp, cp = math.sin(y[1]), math.cos(y[1])
+        acc = np.array([a * (psi_dd * sp + y[7] * y[6] * cp),
+                        a * (-psi_dd * cp + y[7] * y[6] * sp)])
+        return y[10:12].copy(), vel, acc
+
+    def _physical_obs(self) -> np.ndarray:
+        y = self._y
+        w = self._omega_scale
+        return np.array([
+            y[0] - math.pi / 2, y[5], math.sin(y[1]), math.cos(y[1]), y[6], y[7] / 10.0,
+            math.sin(y[3]), math.cos(y[3]), math.sin(y[4]), math.cos(y[4]), y[8] / w, y[9] / w,
+            y[12] / 10.0,
+        ])
+
+    def _observation(self) -> np.ndarray:
+        obs = np.concatenate([self._physical_obs(), self._task_obs()])
+        return np.clip(np.nan_to_num(obs, nan=0.0), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    def _effort_factor(self, a: np.ndarray) -> float:
+        return 1.0 - 0.1 * float(np.mean(a**2))
+
+    def _lean_term(self) -> float:
+        return math.exp(-(((self._y[0] - math.pi / 2) / 0.2) ** 2))
+
+    # ------------------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode="
+                            "'rgb_array' or 'human' to gym.make")
+            return None
+        if self._fig is None:
+            self._fig = Figure(2, human=self.render_mode == "human")
+        top, side = self._fig.axes
+        top.clear()
+        side.clear()
+        self._draw_top(top)
+        lean = self._y[0] - math.pi / 2
+        p = self.plant.params
+        d = np.array([-math.sin(lean), math.cos(lean)])  # up the disk plane, seen from behind
+        side.plot(*np.array([[0.0, 0.0], 2 * p.a * d]).T, "b-", lw=4, label="disk")
+        side.plot(*np.array([p.a * d, (p.a + p.L12) * d]).T, "k-", lw=2, label="rod")
+        for dist, half in ((p.L12, p.L_o1 / 2), (p.L13, p.L_o2 / 2)):
+            c = (p.a + dist) * d
+            side.plot([c[0] - half * d[1], c[0] + half * d[1]],
+                      [c[1] + half * d[0], c[1] - half * d[0]], "r-", lw=2)
+        side.axhline(0, color="gray")
+        side.set(xlim=(-1.5, 1.5), ylim=(-0.1, 1.8), aspect="equal",
+                 title=f"lean {math.degrees(lean):+.1f} deg, t = {self._t:.2f} s")
+        if self.render_mode == "human":
+            self._fig.show()
+            return None
+        return self._fig.rgb()
+
+    def close(self):
+        if self._fig is not None:
+            self._fig.close()
+            self._fig = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_fig"] = None
+        return state
+
+    # hooks ------------------------------------------------------------------------------
+    def _task_reset(self, options):  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _near_start(self) -> np.ndarray:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _task_obs(self) -> np.ndarray:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _reward(self, a, terminated):  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _success(self, terminated, truncated) -> bool:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _episode_stats_reset(self) -> None:
+        pass
+
+    def _draw_top(self, ax) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+
+class DiskTrackEnv(_DiskEnv):
+    """Chapter 3's task: keep the disk upright while its contact point tracks a ground reference.
+
+    The plant is the exact disk-rod-rotors system (2.60), (2.73) (``model="thesis"`` for the
+    printed equations), integrated with RK4 and the rotor-rate substep rule of
+    :mod:`nonholo_envs.sim`; the action is held over each control interval ``dt``.
+
+    ## Action space
+    ``Box(-1, 1, (3,), float32)``, scaled by ``action_scale`` (defaults per mode):
+
+    | mode     | action = +1 means                                                      |
+    |----------|------------------------------------------------------------------------|
+    | "torque" | (Gamma_psi1, Gamma_alpha1, Gamma_alpha2) = (20, 5, 5) N m               |
+    | "u"      | (u1, u2, u3) = (theta'', phi'', psi1'') desired = 30 rad/s^2, via (3.1) |
+    | "nu"     | u1 = 30 rad/s^2, (nu1, nu2) = (x_c''', y_c''') = 50 m/s^3, via (3.8), (3.1) |
+
+    In nu mode u3 is an internal state integrated from du3/dt of (3.8) (u3 = 0 at reset).
+
+    The layers run at every RK4 stage with the **nominal** parameters (``nominal_params``,
+    default the plant's); then the actuator ``limits`` apply (torque bounds, and torque that
+    would push a rotor past its speed bound is cut).
+
+    ## Observation space
+    ``Box(-100, 100, (25,), float32)`` (entries clipped to [-100, 100]):
+
+    | idx   | observation                                             | unit      |
+    |-------|---------------------------------------------------------|-----------|
+    | 0     | theta - pi/2 (lean)                                     | rad       |
+    | 1     | theta_dot                                               | rad/s     |
+    | 2, 3  | sin(phi), cos(phi)                                      |           |
+    | 4     | phi_dot                                                 | rad/s     |
+    | 5     | psi1_dot / 10                                           | 10 rad/s  |
+    | 6-9   | sin, cos of alpha1 and alpha2 (they enter M(q))         |           |
+    | 10,11 | alpha1_dot, alpha2_dot / rotor-speed limit (or / 1000)  |           |
+    | 12    | u3 / 10 (nu mode; 0 otherwise)                          | rad/s^2   |
+    | 13,14 | contact-point error x_c - x_dr, y_c - y_dr              | m         |
+    | 15,16 | velocity error                                          | m/s       |
+    | 17,18 | acceleration error (contact acceleration under the last torque) | m/s^2 |
+    | 19-24 | reference velocity, acceleration and jerk (feed-forward)| m/s^k     |
+
+    ## Rewards
+    ``r = (0.7 exp(-(|e|/0.5 m)^2) + 0.3 exp(-((theta - pi/2)/0.2)^2)) (1 - 0.1 mean(a^2))``,
+    in [0, 1], so ending early never pays.  ``info`` holds ``reward_track``, ``reward_lean``,
+    ``effort_factor`` and ``tracking_error`` (m).
+
+    ## Starting state
+    ``"near_reference"`` (default): contact point within N(0, 0.1 m) of the reference at t = 0,
+    heading and rolling speed matched to the reference velocity (noise 0.05 rad, 2%), turn rate
+    matched to its curvature, lean N(0, 0.02 rad), rotors at rest.
+    ``options={"initial_state": "thesis"}``: section 3.3 (theta = 60 deg, phi = pi/2,
+    psi1_dot = 4 rad/s, at the origin) - use with ``limits=None`` for the dissertation's setting.
+    An array of 12 or 13 physical states is accepted too.
+
+    ## Episode end
+    Terminated when |theta - pi/2| > ``lean_limit`` (45 deg; ``"fallen"``), when the layer is
+    singular (``"singular_lean"``; in nu mode |psi1_dot| < 0.05 rad/s, ``"singular_rolling"``),
+    or if integration fails; ``info["termination"]`` names the reason.  Truncated after
+    ``episode_seconds`` (20 s = 1000 steps).  ``info["is_success"]``: not terminated and
+    tracking error < 0.25 m.
+
+    ## Arguments
+    ``gym.make("nonholo/DiskTrack-v0", action_mode="nu", reference="circle", params=None,
+    nominal_params=None, model="exact", nominal_model=None, limits=DiskLimits(), dt=0.02,
+    lean_limit=pi/4, randomize=None, action_scale=None, episode_seconds=20.0,
+    render_mode=None)``.  ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``,
+    ``"random"`` (seeded per reset) or a callable ``t -> array (4, 2)`` (position, velocity,
+    acceleration, jerk).  ``randomize``: ``{field: r}`` scales DiskParams fields by
+    U(1 - r, 1 + r) at each reset (Table 5.1 uses +-20%).
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    n_task_obs = 12
+
+    def __init__(self, reference="circle", **kwargs) -> None:
+        super().__init__(**kwargs)
+        make_reference(reference, np.random.default_rng(0))  # validate now
+        self.reference_spec = reference
+        self.reference = None
+
+    def _task_reset(self, options):
+        self.reference = make_reference(self.reference_spec, self.np_random)
+
+    def _near_start(self):
+        ref = self.reference(0.0)
+        return self._start_moving(ref[0], ref[1], ref[2], np.zeros(13))
+
+    def _errors(self):
+        pos, vel, acc = self._contact_kinematics()
+        ref = self.reference(self._t)
+        return pos - ref[0], vel - ref[1], acc - ref[2], ref
+
+    def _task_obs(self):
+        ep, ev, ea, ref = self._errors()
+        return np.concatenate([ep, ev, ea, ref[1], ref[2], ref[3]])
+
+    def _reward(self, a, terminated):
+        err = float(np.hypot(*self._errors()[0]))
+        track = math.exp(-((err / 0.5) ** 2))
+        lean = self._lean_term()
+        eff = self._effort_factor(a)
+        self._last_error = err
+        return (0.7 * track + 0.3 * lean) * eff, {
+            "reward_track": track, "reward_lean": lean, "effort_factor": eff,
+            "tracking_error": err,
+        }
+
+    def _success(self, terminated, truncated):
+        return bool(not terminated and self._last_error < 0.25)
+
+    def _draw_top(self, ax):
+        ts = np.linspace(0, max(self._t, 10.0), 200)
+        path = np.array([self.reference(t)[0] for t in ts])
+        tr = np.array(self._trace)
+        ax.plot(path[:, 0], path[:, 1], "k--", lw=1, label="reference")
+        ax.plot(tr[:, 0], tr[:, 1], "b-", label="contact point")
+        ax.plot(*self.reference(self._t)[0], "rx")
+        ax.set(aspect="equal", title="top view")
+        ax.legend(loc="upper right", fontsize=7)
+
+
+class DiskPointToPointEnv(_DiskEnv):
+    """Chapter 4's task: move the contact point from P1 to P2 in the fixed time t_f, arriving
+    with the prescribed velocity and acceleration (the Q2 of (4.9)), disk upright.
+
+    Same plant, action modes, limits and arguments as :class:`DiskTrackEnv` (see there), plus
+    ``target=(10, 10)`` (P2, m), ``final_velocity=(0, 1.6)`` (m/s; non-zero by default because
+    rest-to-rest is singular: psi1_dot -> 0 makes Lambda of (3.7) singular),
+    ``final_acceleration=(0, 0)``, ``t_f=10.0`` (s) and ``target_range=None`` (if a number r, P2 is
+    drawn uniformly in the square of half-side r around ``target`` at each reset).
+
+    ## Observation space
+    ``Box(-100, 100, (20,), float32)`` (clipped): entries 0-12 as in :class:`DiskTrackEnv`, then
+    P2 - r_c (m, 2), final velocity - contact velocity (m/s, 2), final acceleration - contact
+    acceleration (m/s^2, 2), and (t_f - t) / t_f.
+
+    ## Rewards
+    Per step ``0.5 dt/t_f [exp(-|P2 - r_c| / |P2 - P1|) + exp(-((theta - pi/2)/0.2)^2)]
+    (1 - 0.1 mean(a^2))``, and at t = t_f a bonus
+    ``10 exp(-(|e_p|/0.5)^2) + 5 exp(-(|e_v|/0.5)^2)``; all terms >= 0.
+    ``info``: ``reward_progress``, ``reward_lean``, ``effort_factor``,
+    ``distance`` and at t_f ``final_position_error``, ``final_velocity_error``.
+
+    ## Starting state
+    ``"near_reference"``: at P1 = (0, 0) (noise 0.05 m) rolling towards +x at 1.6 m/s (the
+    section 4.5 speed), heading noise 0.05 rad, near upright; ``"thesis"``: section 4.5.
+
+    ## Episode end
+    Terminations as in :class:`DiskTrackEnv`; truncated at t = t_f (500 steps).
+    ``info["is_success"]`` at t_f: final position error < 0.2 m and velocity error < 0.3 m/s.
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    n_task_obs = 7
+
+    def __init__(self, target=(10.0, 10.0), final_velocity=(0.0, 1.6),
+                 final_acceleration=(0.0, 0.0), t_f: float = 10.0, target_range=None,
+                 **kwargs) -> None:
+        kwargs.setdefault("episode_seconds", t_f)
+        super().__init__(**kwargs)
+        self.t_f = check_positive("t_f", t_f)
+        self.episode_seconds = self.t_f
+        vals = {}
+        for name, v in (("target", target), ("final_velocity", final_velocity),
+                        ("final_acceleration", final_acceleration)):
+            arr = np.asarray(v, dtype=np.float64)
+            if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be 2 finite numbers (x, y)")
+            vals[name] = arr
+        self.target0 = vals["target"]
+        self.final_velocity = vals["final_velocity"]
+        self.final_acceleration = vals["final_acceleration"]
+        if target_range is not None:
+            check_positive("target_range", target_range)
+        self.target_range = target_range
+        self.target = self.target0.copy()
+        self.start = np.zeros(2)
+
+    def _task_reset(self, options):
+        self.target = self.target0.copy()
+        if self.target_range is not None:
+            self.target = self.target + self.np_random.uniform(-1, 1, 2) * self.target_range
+        self._final = {}
+
+    def _near_start(self):
+        y = self._start_moving(np.zeros(2), np.array([1.6, 0.0]), np.zeros(2), np.zeros(13))
+        y[10:12] = self.np_random.normal(0, 0.05, 2)
+        return y
+
+    def _task_obs(self):
+        pos, vel, acc = self._contact_kinematics()
+        return np.concatenate([self.target - pos, self.final_velocity - vel,
+                               self.final_acceleration - acc,
+                               [(self.t_f - self._t) / self.t_f]])
+
+    def _reward(self, a, terminated):
+        pos, vel, _ = self._contact_kinematics()
+        dist = float(np.hypot(*(self.target - pos)))
+        span = max(float(np.hypot(*(self.target - self.start))), 1.0)
+        progress = math.exp(-dist / span)
+        lean = self._lean_term()
+        eff = self._effort_factor(a)
+        r = 0.5 * self.dt / self.t_f * (progress + lean) * eff
+        terms = {"reward_progress": progress, "reward_lean": lean, "effort_factor": eff,
+                 "distance": dist}
+        if not terminated and self._t >= self.t_f - 1e-9:
+            ep = dist
+            ev = float(np.hypot(*(self.final_velocity - vel)))
+            r += 10 * math.exp(-((ep / 0.5) ** 2)) + 5 * math.exp(-((ev / 0.5) ** 2))
+            self._final = {"final_position_error": ep, "final_velocity_error": ev}
+            terms.update(self._final)
+        return r, terms
+
+    def _success(self, terminated, truncated):
+        f = getattr(self, "_final", {})
+        return bool(not terminated and f and f["final_position_error"] < 0.2
+                    and f["final_velocity_error"] < 0.3)
+
+    def _draw_top(self, ax):
+        tr = np.array(self._trace)
+        ax.plot(tr[:, 0], tr[:, 1], "b-", label="contact point")
+        ax.plot(*self.start, "ko", label="P1")
+        ax.plot(*self.target, "r*", ms=12, label="P2")
+        ax.set(aspect="equal", title=f"top view, t = {self._t:.2f} / {self.t_f:.1f} s")
+        ax.legend(loc="upper left", fontsize=7)

@@ -1,0 +1,135 @@
+"""Smooth ground references for the disk's contact point (chapter 3).
+
+A reference maps time t to an array (4, 2): rows are position, velocity, acceleration and jerk,
+columns x and y.  The tracking law (3.10)-(3.11) needs all four.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+REFERENCE_NAMES = ("circle", "line", "figure8", "random")
+
+
+class Circle:
+    """x = R cos(w t), y = R sin(w t): (3.12) with R = 8 m, w = pi/5 rad/s by default."""
+
+    def __init__(self, radius: float = 8.0, omega: float = math.pi / 5.0,
+                 center: tuple[float, float] = (0.0, 0.0)) -> None:
+        if not (radius > 0 and math.isfinite(radius)) or not math.isfinite(omega) or omega == 0:
+            raise ValueError("Circle needs a finite radius > 0 and a finite non-zero omega")
+        self.radius, self.omega, self.center = float(radius), float(omega), tuple(center)
+
+    def __call__(self, t: float) -> np.ndarray:
+        R, w = self.radius, self.omega
+        c, s = math.cos(w * t), math.sin(w * t)
+        return np.array([
+            [self.center[0] + R * c, self.center[1] + R * s],
+            [-R * w * s, R * w * c],
+            [-R * w**2 * c, -R * w**2 * s],
+            [R * w**3 * s, -R * w**3 * c],
+        ])
+
+
+class Line:
+    """Straight line at constant speed from ``start`` along ``heading`` (rad from +x)."""
+
+    def __init__(self, speed: float = 2.0, heading: float = 0.0,
+                 start: tuple[float, float] = (0.0, 0.0)) -> None:
+        if not (math.isfinite(speed) and speed > 0):
+            raise ValueError("Line needs a finite speed > 0")
+        self.speed, self.heading, self.start = float(speed), float(heading), tuple(start)
+
+    def __call__(self, t: float) -> np.ndarray:
+        d = np.array([math.cos(self.heading), math.sin(self.heading)])
+        out = np.zeros((4, 2))
+        out[0] = np.asarray(self.start) + self.speed * t * d
+        out[1] = self.speed * d
+        return out
+
+
+class Figure8:
+    """Lemniscate of Gerono: x = A sin(w t), y = (A/2) sin(2 w t)."""
+
+    def __init__(self, size: float = 8.0, omega: float = math.pi / 10.0) -> None:
+        if not (size > 0 and math.isfinite(size)) or not (omega > 0 and math.isfinite(omega)):
+            raise ValueError("Figure8 needs finite size > 0 and omega > 0")
+        self.size, self.omega = float(size), float(omega)
+
+    def __call__(self, t: float) -> np.ndarray:
+        A, w = self.size, self.omega
+        s1, c1 = math.sin(w * t), math.cos(w * t)
+        s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
+        B, w2 = A / 2, 2 * w
+        return np.array([
+            [A * s1, B * s2],
+            [A * w * c1, B * w2 * c2],
+            [-A * w**2 * s1, -B * w2**2 * s2],
+            [-A * w**3 * c1, -B * w2**3 * c2],
+        ])
+
+
+class RandomSmooth:
+    """A seeded smooth curve: straight motion at ``speed`` plus a few random sinusoids.
+
+    The amplitudes are small enough that the speed stays within about +-50% of ``speed``.
+    """
+
+    def __init__(self, rng: np.random.Generator, speed: float = 3.0, n_modes: int = 3) -> None:
+        self.speed = float(speed)
+        self.heading = float(rng.uniform(-math.pi, math.pi))
+        self.omega = rng.uniform(0.1, 0.5, size=(n_modes, 2))
+        self.phase = rng.uniform(-math.pi, math.pi, size=(n_modes, 2))
+        # amplitude * omega (velocity amplitude) bounded by speed / (2 n_modes)
+        self.amp = rng.uniform(0.3, 1.0, size=(n_modes, 2)) * self.speed / (2 * n_modes)
+        self.amp /= self.omega
+        self._offset = -self.amp * np.sin(self.phase)  # start at the origin
+
+    def __call__(self, t: float) -> np.ndarray:
+        d = np.array([math.cos(self.heading), math.sin(self.heading)])
+        arg = self.omega * t + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        A, w = self.amp, self.omega
+        out = np.empty((4, 2))
+        out[0] = self.speed * t * d + np.sum(A * s + self._offset, axis=0)
+        out[1] = self.speed * d + np.sum(A * w * c, axis=0)
+        out[2] = np.sum(-A * w**2 * s, axis=0)
+        out[3] = np.sum(-A * w**3 * c, axis=0)
+        return out
+
+
+class _Checked:
+    """Wraps a user callable and checks that it returns a finite (4, 2) array."""
+
+    def __init__(self, fn: Callable[[float], np.ndarray]) -> None:
+        self.fn = fn
+
+    def __call__(self, t: float) -> np.ndarray:
+        out = np.asarray(self.fn(t), dtype=np.float64)
+        if out.shape != (4, 2) or not np.all(np.isfinite(out)):
+            raise ValueError(
+                "a reference callable must return a finite array of shape (4, 2) "
+                f"(position, velocity, acceleration, jerk) x (x, y); got shape {out.shape}"
+            )
+        return out
+
+
+def make_reference(spec, rng: np.random.Generator):
+    """Build a reference from a name in :data:`REFERENCE_NAMES` or a callable ``t -> (4, 2)``."""
+    if callable(spec):
+        return _Checked(spec)
+    if spec == "circle":
+        return Circle()
+    if spec == "line":
+        return Line()
+    if spec == "figure8":
+        return Figure8()
+    if spec == "random":
+        return RandomSmooth(rng)
+    raise ValueError(
+        f"unknown reference {spec!r}; allowed: {', '.join(map(repr, REFERENCE_NAMES))} "
+        "or a callable t -> array (4, 2)"
+    )
