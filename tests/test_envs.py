@@ -1,0 +1,358 @@
+"""The registered environments: Gymnasium/SB3 conventions, exact layers, accuracy, bad input."""
+
+from __future__ import annotations
+
+import math
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as hs
+from scipy.integrate import solve_ivp
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import nonholo_envs  # noqa: F401  (registers the ids)
+from nonholo_envs.envs import _stepping as st
+from nonholo_envs.plants import CraneParams, DiskParams
+
+ENV_MODES = [
+    ("nonholo/DiskTrack-v0", "torque"), ("nonholo/DiskTrack-v0", "u"),
+    ("nonholo/DiskTrack-v0", "nu"),
+    ("nonholo/DiskPointToPoint-v0", "torque"), ("nonholo/DiskPointToPoint-v0", "u"),
+    ("nonholo/DiskPointToPoint-v0", "nu"),
+    ("nonholo/CraneTransport-v0", "torque"), ("nonholo/CraneTransport-v0", "v"),
+    ("nonholo/CraneTransport-v0", "delta"),
+]
+TERMINATIONS = {"fallen", "singular_lean", "singular_rolling", "integration_failure",
+                "out_of_range", "singular"}
+
+
+@pytest.mark.parametrize("env_id,mode", ENV_MODES)
+def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id, mode):
+    env = gym.make(env_id, action_mode=mode, render_mode="rgb_array")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=False)
+        sb3_check_env(env.unwrapped, warn=True)
+    assert [str(w.message) for w in caught] == []
+    env.close()
+
+
+def test_module_prefixed_id_and_spec():
+    env = gym.make("nonholo_envs:nonholo/DiskTrack-v0")
+    assert env.spec.max_episode_steps == 1000
+    assert env.unwrapped.action_mode == "nu"
+    assert gym.make("nonholo/CraneTransport-v0").spec.max_episode_steps == 200
+
+
+@pytest.mark.parametrize("env_id,mode", ENV_MODES)
+def test_seeded_determinism(env_id, mode):
+    actions = np.random.default_rng(1).uniform(-0.3, 0.3, (40, 3))
+    runs = []
+    for _ in range(2):
+        env = gym.make(env_id, action_mode=mode, randomize={"a": 0.1} if "Disk" in env_id
+                       else {"M": 0.1})
+        obs, _ = env.reset(seed=7)
+        out = [obs]
+        for a in actions:
+            obs, r, term, trunc, _ = env.step(a[: env.action_space.shape[0]])
+            out.append(np.append(obs, r))
+            if term or trunc:
+                break
+        runs.append(out)
+    assert len(runs[0]) == len(runs[1])
+    for x, y in zip(*runs):
+        np.testing.assert_array_equal(x, y)
+    other, _ = gym.make(env_id, action_mode=mode).reset(seed=8)
+    assert not np.array_equal(other, runs[0][0])
+
+
+def test_u_mode_is_exactly_the_double_integrator():
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="u", limits=None).unwrapped
+    env.reset(seed=0)
+    s0 = env.physical_state()
+    a = np.array([0.02, -0.01, 0.03], dtype=np.float32)
+    u = a.astype(float) * env.action_scale
+    for _ in range(50):
+        env.step(a)
+    s = env.physical_state()
+    t = s["t"]
+    expect = s0["q"][:3] + s0["qd"][:3] * t + 0.5 * u * t**2
+    np.testing.assert_allclose(s["q"][:3], expect, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s["qd"][:3], s0["qd"][:3] + u * t, rtol=0, atol=1e-9)
+
+
+def test_nu_mode_gives_the_contact_jerk_exactly():
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="nu", limits=None).unwrapped
+    env.reset(seed=0)
+    s0 = env.physical_state()
+    a = env.plant.params.a
+    th, ph, ps = s0["q"][:3]
+    dth, dph, dps = s0["qd"][:3]
+    v0 = a * dps * np.array([np.sin(ph), -np.cos(ph)])
+    acc0 = a * dps * dph * np.array([np.cos(ph), np.sin(ph)])  # u3(0) = 0
+    act = np.array([0.0, 0.02, -0.01], dtype=np.float32)
+    nu = act[1:].astype(float) * env.action_scale[1:]
+    for _ in range(50):
+        env.step(act)
+    s = env.physical_state()
+    t = s["t"]
+    expect = s0["contact"] + v0 * t + 0.5 * acc0 * t**2 + nu * t**3 / 6
+    np.testing.assert_allclose(s["contact"], expect, rtol=0, atol=1e-7)
+
+
+def test_mismatched_nominal_model_breaks_exactness():
+    nominal = DiskParams(a=0.44)  # 10% radius error, Table 5.1 case 5
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="u", limits=None,
+                   nominal_params=nominal).unwrapped
+    env.reset(seed=0)
+    s0 = env.physical_state()
+    a = np.array([0.02, -0.01, 0.03], dtype=np.float32)
+    u = a.astype(float) * env.action_scale
+    for _ in range(50):
+        env.step(a)
+    s = env.physical_state()
+    expect = s0["q"][:3] + s0["qd"][:3] * s["t"] + 0.5 * u * s["t"] ** 2
+    assert np.max(np.abs(s["q"][:3] - expect)) > 1e-3
+
+
+def _zoh_reference(derivative, y0, actions, dt):
+    y = np.asarray(y0, float)
+    for act in actions:
+        sol = solve_ivp(lambda t, z, act=act: derivative(z, act), (0, dt), y, method="DOP853",
+                        rtol=1e-11, atol=1e-11)
+        y = sol.y[:, -1]
+    return y
+
+
+@pytest.mark.parametrize("mode,kwargs,amp", [("u", {"limits": None}, (0.01, 0.2, 0.2)),
+                                              ("nu", {"limits": None}, (0.01, 0.2, 0.2)),
+                                              ("torque", {}, (0.05, 0.05, 0.05))])
+def test_disk_episode_matches_dop853_reference(mode, kwargs, amp):
+    """2 s of seeded actions against DOP853 on the same zero-order-hold closed loop (the
+    actuator limits make the right-hand side non-smooth where they bind, which DOP853 cannot
+    cross at tight tolerance, so the limit-free modes run unbounded and torque mode stays
+    inside its bounds)."""
+    env = gym.make("nonholo/DiskTrack-v0", action_mode=mode, **kwargs).unwrapped
+    env.reset(seed=3)
+    y0 = env._y.copy()
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (100, 3)) * np.asarray(amp)
+    for a in acts:
+        _, _, term, _, _ = env.step(a)
+        assert not term
+    phys = acts * env.action_scale
+
+    def derivative(z, act):
+        dy, _, status = st.disk_env_derivative(
+            z, env._mode, act, env.plant._p, env.plant._model, env.nominal._p,
+            env.nominal._model, env._tau_max, env._omega_max, env.psi_min)
+        assert status == st.OK
+        return dy
+
+    ref = _zoh_reference(derivative, y0, phys, env.dt)
+    assert np.max(np.abs(env._y - ref)) <= 1e-4
+    assert np.max(np.abs(env._y[8:10])) < env._omega_max[0]  # no limit was reached
+
+
+def test_crane_episode_matches_dop853_reference():
+    env = gym.make("nonholo/CraneTransport-v0", action_mode="delta").unwrapped
+    env.reset(seed=3)
+    y0 = env._y.copy()
+    acts = np.tile([0.5, 0.0], (60, 1))
+    for a in acts:
+        env.step(a)
+    phys = acts * env.action_scale
+
+    def derivative(z, act):
+        dy, _, status = st.crane_env_derivative(
+            z, env._mode, act, env.plant._p, env.plant._model, env.nominal._p,
+            env.nominal._model, env._u_max, env.beta)
+        assert status == st.OK
+        return dy
+
+    ref = _zoh_reference(derivative, y0, phys, env.dt)
+    assert np.max(np.abs(env._y - ref)) <= 1e-4
+    assert env._y[0] > 1.0  # it moved
+
+
+def test_termination_reasons():
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="torque")
+    env.reset(seed=0)
+    for _ in range(500):
+        # brake the wheel: a disk that stops rolling falls over
+        _, r, term, trunc, info = env.step(np.array([-1.0, 0.0, 0.0], dtype=np.float32))
+        assert r >= 0
+        if term:
+            break
+    assert info["termination"] == "fallen" and not info["is_success"]
+
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="nu")
+    y = np.zeros(12)
+    y[0], y[7] = np.pi / 2, 0.01  # barely rolling: Lambda of (3.7) is singular
+    env.reset(seed=0, options={"initial_state": y})
+    _, _, term, _, info = env.step(np.zeros(3, dtype=np.float32))
+    assert term and info["termination"] == "singular_rolling"
+
+    env = gym.make("nonholo/CraneTransport-v0", action_mode="torque")
+    env.reset(seed=0)
+    for _ in range(200):
+        _, _, term, trunc, info = env.step(np.zeros(2, dtype=np.float32))
+        if term or trunc:
+            break
+    assert term and info["termination"] == "out_of_range"
+
+    env = gym.make("nonholo/CraneTransport-v0", action_mode="v")
+    env.reset(seed=0)
+    n = 0
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(2, dtype=np.float32))
+        n += 1
+        if term or trunc:
+            break
+    assert trunc and not term and n == 200 and info["is_success"] is False
+    assert "termination" not in info
+
+
+def test_thesis_setting_runs_unbounded():
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="u", limits=None, model="thesis")
+    obs, _ = env.reset(seed=0, options={"initial_state": "thesis"})
+    s = env.unwrapped.physical_state()
+    assert math.isclose(s["q"][0], math.radians(60)) and s["qd"][2] == 4.0
+    assert np.all(np.isfinite(obs))
+
+
+def test_info_torque_and_physical_state():
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="torque")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.5, -0.2, 0.1], dtype=np.float32))
+    np.testing.assert_allclose(info["torque"], [10.0, -1.0, 0.5])
+    for key in ("reward_track", "reward_lean", "effort_factor", "tracking_error", "time"):
+        assert key in info
+    s = env.unwrapped.physical_state()
+    assert set(s) == {"q", "qd", "contact", "u3", "t"} and s["t"] == pytest.approx(0.02)
+    env = gym.make("nonholo/CraneTransport-v0", action_mode="v")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.5, 0.0], dtype=np.float32))
+    assert info["torque"].shape == (2,) and "cost" in info and "violations" in info
+
+
+@pytest.mark.parametrize("env_id", ["nonholo/DiskTrack-v0", "nonholo/DiskPointToPoint-v0",
+                                    "nonholo/CraneTransport-v0"])
+def test_render_rgb_array(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    env.step(env.action_space.sample())
+    second = env.render()
+    assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
+    assert first.shape == second.shape and first.shape[0] >= 200
+    assert first.std() > 0  # something is drawn
+    env.close()
+
+
+def test_envs_pickle_and_run_in_subprocesses():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    env = gym.make("nonholo/DiskTrack-v0")
+    env.reset(seed=0)
+    clone = pickle.loads(pickle.dumps(env))
+    a = np.zeros(3, dtype=np.float32)
+    np.testing.assert_array_equal(env.step(a)[0], clone.step(a)[0])
+    # worker processes import the package through the module-prefixed id
+    vec = make_vec_env("nonholo_envs:nonholo/CraneTransport-v0", n_envs=2,
+                       vec_env_cls=SubprocVecEnv, seed=0)
+    obs = vec.reset()
+    for _ in range(3):
+        obs, _, _, _ = vec.step(np.zeros((2, 2), dtype=np.float32))
+    assert obs.shape == (2, 9) and np.all(np.isfinite(obs))
+    vec.close()
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"foo": 1}, "unknown argument.*'foo'.*allowed: reference, action_mode"),
+        ({"action_mode": "v"}, "unknown action_mode 'v'; allowed: 'torque', 'u', 'nu'"),
+        ({"reference": "spiral"}, "unknown reference 'spiral'; allowed: 'circle'"),
+        ({"params": CraneParams()}, "params must be a DiskParams"),
+        ({"dt": -0.01}, "dt must be a finite number > 0"),
+        ({"randomize": {"colour": 0.1}}, "cannot randomize 'colour'; allowed: m_D"),
+        ({"randomize": {"a": 1.5}}, r"randomize\['a'\] must be in \[0, 1\)"),
+        ({"render_mode": "ascii"}, "unknown render_mode 'ascii'"),
+        ({"lean_limit": 2.0}, "lean_limit must be < pi/2"),
+        ({"model": "printed"}, "unknown model 'printed'"),
+    ],
+)
+def test_bad_constructor_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("nonholo/DiskTrack-v0", **kwargs)
+
+
+def test_bad_actions_and_options():
+    env = gym.make("nonholo/DiskTrack-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be finite"):
+        env.step(np.array([np.nan, 0, 0], dtype=np.float32))
+    with pytest.raises(ValueError, match=r"action must have shape \(3,\)"):
+        env.step(np.zeros(2, dtype=np.float32))
+    with pytest.raises(ValueError, match="unknown initial_state 'upright'"):
+        env.reset(options={"initial_state": "upright"})
+    with pytest.raises(ValueError, match="a reference callable must return"):
+        bad = gym.make("nonholo/DiskTrack-v0", reference=lambda t: np.zeros(3))
+        bad.reset(seed=0)
+    crane = gym.make("nonholo/CraneTransport-v0")
+    crane.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be finite"):
+        crane.step(np.array([np.inf, 0.0], dtype=np.float32))
+    with pytest.raises(ValueError, match="unknown action_mode 'u'; allowed: 'torque', 'v'"):
+        gym.make("nonholo/CraneTransport-v0", action_mode="u")
+
+
+@pytest.mark.parametrize("name", ["circle", "line", "figure8", "random"])
+def test_references_are_consistent_derivatives(name):
+    """Each reference's rows are the time derivatives of the previous row."""
+    from nonholo_envs.envs.references import make_reference
+
+    ref = make_reference(name, np.random.default_rng(0))
+    for t in (0.0, 1.3, 7.7):
+        h = 1e-5
+        d = (ref(t + h) - ref(t - h)) / (2 * h)
+        np.testing.assert_allclose(d[:3], ref(t)[1:], rtol=1e-6, atol=1e-6)
+    if name == "circle":  # (3.12)
+        np.testing.assert_allclose(ref(2.5)[0], [8 * math.cos(math.pi / 2), 8.0], atol=1e-12)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    case=hs.sampled_from(ENV_MODES),
+    seed=hs.integers(0, 2**31 - 1),
+    scale=hs.floats(0.8, 1.2),
+    actions=hs.lists(hs.lists(hs.floats(-1, 1), min_size=3, max_size=3), min_size=1,
+                     max_size=25),
+)
+def test_fuzz_random_actions_parameters_and_seeds(case, seed, scale, actions):
+    env_id, mode = case
+    if "Disk" in env_id:
+        params = DiskParams(m_D=10 * scale, a=0.4 * scale, L12=0.75 / scale)
+    else:
+        params = CraneParams(M=1000 * scale, l=4 * scale)
+    env = gym.make(env_id, action_mode=mode, params=params, randomize={"m_o1": 0.2}
+                   if "Disk" in env_id else {"m": 0.2})
+    obs, _ = env.reset(seed=seed)
+    assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
+    n_act = env.action_space.shape[0]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(np.asarray(a[:n_act], dtype=np.float32))
+        assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
+        assert np.isfinite(r) and r >= 0
+        if term:
+            assert info["termination"] in TERMINATIONS
+            break
+        if trunc:
+            break
