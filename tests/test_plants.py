@@ -206,11 +206,17 @@ def test_wrong_shapes_and_non_finite_inputs():
 
 
 def test_plant_layers_import_without_sympy_or_gymnasium():
-    """Plant dynamics and the integrator are the bottom layer: no derivation, no Gymnasium."""
+    """Plants, integrator and inverse-dynamics layers are importable with Gymnasium, sympy and
+    torch unavailable (the layers above them are not needed)."""
     import subprocess
     import sys
 
-    code = ("import sys, nonholo_envs.plants, nonholo_envs.sim; "
-            "print(sorted(m for m in ('sympy', 'gymnasium', 'torch') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    code = ("import sys\n"
+            "for m in ('gymnasium', 'sympy', 'torch', 'stable_baselines3'):\n"
+            "    sys.modules[m] = None  # makes 'import m' fail\n"
+            "import nonholo_envs.plants, nonholo_envs.sim, nonholo_envs.inverse_dynamics\n"
+            "from nonholo_envs.plants import DiskRodRotors\n"
+            "print(DiskRodRotors().energy([1.5, 0, 0, 0, 0], [0, 0, 4, 0, 0]) > 0)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "True"

@@ -36,8 +36,8 @@ DEFAULT_ACTION_SCALE = {
 
 @dataclass(frozen=True)
 class CraneLimits:
-    """Wheel-torque bounds |u1|, |u2| in N m (default 8,000 N m: about twice the torque that
-    holds the section 6.7 load at theta = 1.45 rad)."""
+    """Wheel-torque bounds |u1|, |u2| in N m (default 8,000 N m: about three times the
+    2,500 N m per wheel that holds the section 6.7 crane still at theta = 1.45 rad)."""
 
     torque: tuple[float, float] = (8000.0, 8000.0)
 
