@@ -2,8 +2,9 @@
 
 Subcommands
 -----------
-demo    simulate both plants (exact and printed models) and write a figure
-bench   print the plant benchmark (compiled vs plain numpy)
+demo       simulate both plants (exact and printed models) and write a figure
+reproduce  the dissertation's numerical studies (chapters 3 and 5 so far): figures and JSON
+bench      print the plant benchmark (compiled vs plain numpy)
 """
 
 from __future__ import annotations
@@ -28,6 +29,22 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from baselines.reproduce import CHAPTERS, DEFAULT_ANGLE_STEP
+
+    out = Path(args.out)
+    chapters = list(CHAPTERS) if args.chapter == "all" else [args.chapter]
+    for chapter in chapters:
+        kwargs = {"model": args.model,
+                  "angle_step": args.angle_step or DEFAULT_ANGLE_STEP}
+        if args.seconds is not None:
+            kwargs["t_end"] = args.seconds
+        numbers = CHAPTERS[chapter](out, **kwargs)
+        print(json.dumps({chapter: numbers}, indent=2))
+    print(f"wrote figures and JSON to {out}")
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
     bench = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_plants.py"
     if not bench.exists():
@@ -48,6 +65,17 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="out", help="output directory (default: out)")
     demo.add_argument("--seconds", type=float, default=10.0, help="simulated time (default 10)")
     demo.set_defaults(func=_demo)
+    rep = sub.add_parser("reproduce", help="reproduce the dissertation's numerical studies")
+    rep.add_argument("chapter", choices=["ch3", "ch5", "all"],
+                     help="study to run (chapters 4 and 6 are not implemented yet)")
+    rep.add_argument("--out", default="out/reproduce", help="output directory")
+    rep.add_argument("--model", choices=["thesis", "exact"], default="thesis",
+                     help="disk model: the printed equations (default) or the exact ones")
+    rep.add_argument("--seconds", type=float, default=None,
+                     help="simulated time (default: the dissertation's, 10 s ch3, 30 s ch5)")
+    rep.add_argument("--angle-step", type=float, default=None,
+                     help="substep rule angle bound in rad (default 0.2)")
+    rep.set_defaults(func=_reproduce)
     bench = sub.add_parser("bench", help="benchmark the compiled plants against plain numpy")
     bench.set_defaults(func=_bench)
     return parser
@@ -56,8 +84,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``nonholo`` console script."""
     args = build_parser().parse_args(argv)
-    if getattr(args, "seconds", 1.0) <= 0:
+    if (getattr(args, "seconds", None) or 1.0) <= 0:
         build_parser().error("--seconds must be > 0")
+    if (getattr(args, "angle_step", None) or 1.0) <= 0:
+        build_parser().error("--angle-step must be > 0")
     return args.func(args)
 
 

@@ -1,0 +1,210 @@
+"""``nonholo reproduce``: the dissertation's numerical studies of chapters 3 and 5.
+
+Each study runs in the dissertation's own setting - its printed model by default
+(``model="exact"`` for the first-principles plant), unbounded actuators, the section 3.3
+initial conditions, the circle (3.12), gains k1 = 10, k2 = 24, gamma = (15, 75, 125) - with the
+controller evaluated continuously (at every RK4 stage), writes the figures the dissertation
+shows as PNG and ``chN.json`` with the headline numbers.
+
+Step: the rotor-rate substep rule with ``angle_step`` = 0.2 rad by default.  Rotor 1 winds up
+to ~1e5 rad/s here; under the chapter 3 law the inverse dynamics cancels the rotor-angle
+dependence of M(q), so the disk's states are insensitive to the rotor-angle resolution
+(``tests/test_reproduce.py`` checks 0.2 against 0.05 rad).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from baselines.tracking import TrackingGains, TrackingRun, simulate_tracking, tracking_law
+from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs.plants import DiskParams, DiskRodRotors
+
+#: System values of Table 5.1 (the controller keeps DiskParams(), the "controller values").
+TABLE_5_1 = {
+    1: dict(m_D=8.0, m_R1=0.6, m_R2=0.25, m_o1=0.4, m_o2=0.4),
+    2: dict(m_D=12.0, m_R1=0.9, m_R2=0.25, m_o1=0.6, m_o2=0.6),
+    3: dict(L11=0.2, L12=0.6, L13=0.41, L_o1=0.24, L_o2=0.24),
+    4: dict(L11=0.3, L12=0.9, L13=0.6, L_o1=0.36, L_o2=0.36),
+    5: dict(a=0.36),
+    6: dict(a=0.44),
+}
+DEFAULT_ANGLE_STEP = 0.2
+_DT_OUT = 0.002
+
+
+def auxiliary_inputs(run: TrackingRun, controller: DiskRodRotors,
+                     gains: TrackingGains = TrackingGains()) -> np.ndarray:
+    """(u1, u2, u3) of the run at its sample times, recomputed with the same law."""
+    out = np.empty((len(run.t), 3))
+    g = gains.as_array()
+    a_c = controller.params.a
+    ref = np.empty((4, 2))
+    for i, (t, y) in enumerate(zip(run.t, run.states)):
+        w, R = run.omega, run.radius
+        c, s = math.cos(w * t), math.sin(w * t)
+        ref[:] = [[R * c, R * s], [-R * w * s, R * w * c], [-R * w**2 * c, -R * w**2 * s],
+                  [R * w**3 * s, -R * w**3 * c]]
+        u1, nu1, nu2 = tracking_law(y[0], y[5], y[1], y[6], y[7], y[12], y[13], y[14], ref,
+                                    a_c, g)
+        _, u2 = idl.auxiliary_nu(a_c, y[1], y[6], y[7], y[12], nu1, nu2)
+        out[i] = (u1, u2, y[12])
+    return out
+
+
+def _run_case(args):
+    case, model, t_end, angle_step = args
+    plant_params = DiskParams(**TABLE_5_1[case]) if case else DiskParams()
+    return case, simulate_tracking(DiskRodRotors(plant_params, model=model),
+                                   controller_params=DiskParams(), controller_model=model,
+                                   t_end=t_end, dt_out=_DT_OUT, angle_step=angle_step)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(plt, path: Path, t, series, ylabel: str, title: str, xy: bool = False) -> None:
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for label, values in series:
+        if xy:
+            ax.plot(values[0], values[1], label=label)
+        else:
+            ax.plot(t, values, label=label)
+    ax.set(xlabel="x_c [m]" if xy else "t [s]", ylabel=ylabel, title=title)
+    if xy:
+        ax.axis("equal")
+    if len(series) > 1:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def _at(run: TrackingRun, t: float, values: np.ndarray) -> float:
+    return float(values[min(int(round(t / _DT_OUT)), len(values) - 1)])
+
+
+def reproduce_ch3(out: Path, model: str = "thesis", t_end: float = 10.0,
+                  angle_step: float = DEFAULT_ANGLE_STEP) -> dict:
+    """Section 3.3: figures 3.1-3.15 and ch3.json."""
+    out.mkdir(parents=True, exist_ok=True)
+    _, run = _run_case((0, model, t_end, angle_step))
+    if not run.ok:
+        raise FloatingPointError("the chapter 3 closed loop hit a singular state")
+    plant = DiskRodRotors(model=model)
+    u = auxiliary_inputs(run, plant)
+    s, t = run.states, run.t
+    plt = _plt()
+    figs = [
+        ("3.1", s[:, 0] - math.pi / 2, "theta - pi/2 [rad]"),
+        ("3.2", s[:, 5], "dtheta/dt [rad/s]"), ("3.3", s[:, 1], "phi [rad]"),
+        ("3.4", s[:, 6], "dphi/dt [rad/s]"), ("3.5", s[:, 7], "dpsi1/dt [rad/s]"),
+        ("3.6", s[:, 8] / 1000, "dalpha1/dt [1000 rad/s]"),
+        ("3.7", s[:, 9] / 1000, "dalpha2/dt [1000 rad/s]"),
+        ("3.8", u[:, 0], "u1 [rad/s^2]"), ("3.9", u[:, 1], "u2 [rad/s^2]"),
+        ("3.10", u[:, 2], "u3 [rad/s^2]"), ("3.11", run.torques[:, 0], "Gamma_psi1 [N m]"),
+        ("3.12", run.torques[:, 1], "Gamma_alpha1 [N m]"),
+        ("3.13", run.torques[:, 2], "Gamma_alpha2 [N m]"),
+        ("3.14", np.hypot(s[:, 10], s[:, 11]), "sqrt(x_c^2 + y_c^2) [m]"),
+    ]
+    for num, values, label in figs:
+        _save(plt, out / f"fig{num}.png", t, [("", values)], label, f"Figure {num} ({model})")
+    _save(plt, out / "fig3.15.png", t, [("contact point", (s[:, 10], s[:, 11])),
+                                        ("reference (3.12)", (8 * np.cos(run.omega * t),
+                                                              8 * np.sin(run.omega * t)))],
+          "y_c [m]", f"Figure 3.15 ({model})", xy=True)
+    err = run.tracking_error
+    numbers = {
+        "model": model, "t_end_s": t_end, "angle_step_rad": angle_step,
+        "theta_minus_half_pi_rad": {str(ts): _at(run, ts, s[:, 0] - math.pi / 2)
+                                    for ts in (1, 2, 5, 10) if ts <= t_end},
+        "tracking_error_m": {str(ts): _at(run, ts, err) for ts in (1, 2, 5, 10) if ts <= t_end},
+        "peak_abs_torque_Nm": dict(zip(("Gamma_psi1", "Gamma_alpha1", "Gamma_alpha2"),
+                                       np.abs(run.torques).max(axis=0).tolist())),
+        "peak_abs_rotor_rate_rad_s": dict(zip(("alpha1_dot", "alpha2_dot"),
+                                              np.abs(s[:, 8:10]).max(axis=0).tolist())),
+        "rotor1_mean_acceleration_last_5s_rad_s2": float(
+            (s[-1, 8] - _at(run, t_end - 5, s[:, 8])) / 5) if t_end > 5 else None,
+    }
+    (out / "ch3.json").write_text(json.dumps(numbers, indent=2) + "\n")
+    return numbers
+
+
+def reproduce_ch5(out: Path, model: str = "thesis", t_end: float = 30.0,
+                  angle_step: float = DEFAULT_ANGLE_STEP, workers: int = 2) -> dict:
+    """Section 5.3: the six cases of Table 5.1, figures 5.1-5.19 and ch5.json.
+
+    ``theta_offset_deg`` and ``radius_m`` are means over the last 10 s (or the last third of a
+    shorter run); ``controller_radius_estimate_m`` is the same mean of the controller's own
+    contact-point estimate.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(case, model, t_end, angle_step) for case in range(7)]
+    if workers > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            runs = dict(pool.map(_run_case, jobs))
+    else:
+        runs = dict(map(_run_case, jobs))
+    window = min(10.0, t_end / 3)
+    numbers = {"model": model, "t_end_s": t_end, "window_s": window,
+               "angle_step_rad": angle_step, "cases": {}}
+    for case in range(1, 7):
+        run = runs[case]
+        last = run.t >= t_end - window - 1e-9
+        s = run.states[last]
+        numbers["cases"][str(case)] = {
+            "system_values": TABLE_5_1[case],
+            "completed": run.ok,
+            "theta_offset_deg": float(np.degrees(np.mean(s[:, 0] - math.pi / 2))),
+            "radius_m": float(np.mean(np.hypot(s[:, 10], s[:, 11]))),
+            "controller_radius_estimate_m": float(np.mean(np.hypot(s[:, 13], s[:, 14]))),
+        }
+    plt = _plt()
+    controller = DiskRodRotors(model=model)
+    groups = [((1, 2), "mass", 1), ((3, 4), "size", 8), ((5, 6), "disk radius", 13)]
+    for cases, what, first in groups:
+        series = {c: runs[c] for c in (0, *cases)}
+        u = {c: auxiliary_inputs(r, controller) for c, r in series.items()}
+
+        def label(c):
+            return "Controller" if c == 0 else f"case {c}"  # noqa: B023
+
+        panels = [
+            ("theta - pi/2 [rad]", lambda r, c: r.states[:, 0] - math.pi / 2),
+            ("dalpha1/dt [1000 rad/s]", lambda r, c: r.states[:, 8] / 1000),
+            ("dalpha2/dt [1000 rad/s]", lambda r, c: r.states[:, 9] / 1000),
+            ("u1 [rad/s^2]", lambda r, c: u[c][:, 0]),  # noqa: B023
+            ("u3 [rad/s^2]", lambda r, c: u[c][:, 2]),  # noqa: B023
+            ("Gamma_alpha1 [N m]", lambda r, c: r.torques[:, 1]),
+            ("sqrt(x_c^2 + y_c^2) [m]", lambda r, c: np.hypot(r.states[:, 10], r.states[:, 11])),
+        ]
+        if what == "size":
+            panels = [panels[i] for i in (0, 1, 2, 4, 6)]
+        if what == "disk radius":
+            panels = [panels[i] for i in (0, 1, 2, 3, 5, 6)]
+        num = first
+        for ylabel, fn in panels:
+            _save(plt, out / f"fig5.{num}.png", series[0].t,
+                  [(label(c), fn(r, c)) for c, r in series.items()], ylabel,
+                  f"Figure 5.{num}: {what} varied ({model})")
+            num += 1
+        if what == "disk radius":
+            _save(plt, out / f"fig5.{num}.png", None,
+                  [(label(c), (r.states[:, 10], r.states[:, 11])) for c, r in series.items()],
+                  "y_c [m]", f"Figure 5.{num}: {what} varied ({model})", xy=True)
+    (out / "ch5.json").write_text(json.dumps(numbers, indent=2) + "\n")
+    return numbers
+
+
+CHAPTERS = {"ch3": reproduce_ch3, "ch5": reproduce_ch5}
