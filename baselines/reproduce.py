@@ -39,10 +39,10 @@ _DT_OUT = 0.002
 
 
 def auxiliary_inputs(run: TrackingRun, controller: DiskRodRotors,
-                     gains: TrackingGains = TrackingGains()) -> np.ndarray:
+                     gains: TrackingGains | None = None) -> np.ndarray:
     """(u1, u2, u3) of the run at its sample times, recomputed with the same law."""
     out = np.empty((len(run.t), 3))
-    g = gains.as_array()
+    g = (gains or TrackingGains()).as_array()
     a_c = controller.params.a
     ref = np.empty((4, 2))
     for i, (t, y) in enumerate(zip(run.t, run.states)):

@@ -197,7 +197,7 @@ def simulate_tracking(
     plant: DiskRodRotors,
     controller_params: DiskParams | None = None,
     controller_model: str | None = None,
-    gains: TrackingGains = TrackingGains(),
+    gains: TrackingGains | None = None,
     t_end: float = 10.0,
     dt_out: float = 0.002,
     radius: float = 8.0,
@@ -220,7 +220,7 @@ def simulate_tracking(
         raise ValueError("y0 must have 15 entries: q, qd, x_c, y_c, u3, estimate (2)")
     states, torques, ok = _simulate(
         y, plant._p, plant._model, nominal._p, nominal._model, nominal.params.a,
-        gains.as_array(), radius, omega, t_end, dt_out, h_max, angle_step,
+        (gains or TrackingGains()).as_array(), radius, omega, t_end, dt_out, h_max, angle_step,
     )
     t = np.arange(states.shape[0]) * dt_out
     return TrackingRun(t, states, torques, bool(ok), radius, omega)
