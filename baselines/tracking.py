@@ -224,3 +224,112 @@ def simulate_tracking(
     )
     t = np.arange(states.shape[0]) * dt_out
     return TrackingRun(t, states, torques, bool(ok), radius, omega)
+
+
+class TrackingController:
+    """Chapter 3's controller as a reference policy for ``nonholo/DiskTrack-v0``.
+
+    It reads only the observation (the table in :class:`nonholo_envs.envs.DiskTrackEnv`) and
+    the env's control interval and action scaling, taken once by :meth:`for_env` from
+    ``env.unwrapped`` (or ``get_attr`` on a vector env).  Its recurrent ``state`` (one row per
+    env) holds its own contact-point estimate error, integrated from (2.73) with its own radius
+    a' (``nominal_params.a``), and, in the ``u`` and ``torque`` modes, its u3 of (3.8).
+
+    Parameters
+    ----------
+    dt, action_scale, action_mode, omega_scale
+        The env's control interval, action scale, action mode and rotor-rate observation scale.
+    nominal_params : DiskParams, optional
+        The controller's own parameters (default :class:`DiskParams()`, the Table 5.1
+        "controller values").
+    gains : TrackingGains, optional
+        k1, k2, gamma; default (10, 24, (15, 75, 125)).
+    model : str
+        Model used by the controller's own (3.1) in ``torque`` mode.
+    """
+
+    modes = ("nu", "u", "torque")
+
+    def __init__(self, dt: float, action_scale, action_mode: str = "nu",
+                 omega_scale: float = 400.0, nominal_params: DiskParams | None = None,
+                 gains: TrackingGains | None = None, model: str = "exact") -> None:
+        if action_mode not in self.modes:
+            raise ValueError(f"TrackingController supports action modes {self.modes}, "
+                             f"got {action_mode!r}")
+        self.dt = float(dt)
+        self.action_scale = np.asarray(action_scale, dtype=np.float64)
+        self.action_mode = action_mode
+        self.omega_scale = float(omega_scale)
+        self.nominal = DiskRodRotors(nominal_params or DiskParams(), model=model)
+        self.gains = gains or TrackingGains()
+        self._g = self.gains.as_array()
+
+    @classmethod
+    def for_env(cls, env, **kwargs) -> TrackingController:
+        """Build the controller for an env made with ``gym.make("nonholo/DiskTrack-v0")``
+        (through any wrappers) or an SB3 / Gymnasium vector env of them."""
+        if hasattr(env, "get_attr"):  # SB3 VecEnv
+            get = lambda name: env.get_attr(name)[0]  # noqa: E731
+        else:
+            base = env.unwrapped
+            get = lambda name: getattr(base, name)  # noqa: E731
+        try:
+            obs_dim = get("observation_space").shape[0]
+            spec = (get("dt"), get("action_scale"), get("action_mode"), get("_omega_scale"))
+        except AttributeError as err:
+            raise ValueError("TrackingController needs a nonholo/DiskTrack-v0 environment") \
+                from err
+        if obs_dim != 25:
+            raise ValueError(f"TrackingController needs the DiskTrack-v0 observation (25 "
+                             f"entries), got {obs_dim}")
+        return cls(spec[0], spec[1], spec[2], spec[3], **kwargs)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3-style: actions in [-1, 1] for one observation (25,) or a batch (N, 25)."""
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        obs = np.atleast_2d(obs)
+        if obs.shape[1] != 25:
+            raise ValueError(f"observation must have 25 entries (DiskTrack-v0), got "
+                             f"{obs.shape[1]}")
+        n = obs.shape[0]
+        starts = np.ones(n, bool) if episode_start is None and state is None else \
+            np.asarray(episode_start if episode_start is not None else np.zeros(n), bool)
+        st = np.zeros((n, 5)) if state is None else np.array(state, dtype=np.float64)
+        actions = np.empty((n, 3))
+        a_c = self.nominal.params.a
+        for i in range(n):
+            o = obs[i]
+            lean, th_d, sp, cp, ph_d = o[0], o[1], o[2], o[3], o[4]
+            psi_d = 10.0 * o[5]
+            v_hat = a_c * psi_d * np.array([sp, -cp])
+            ev = v_hat - o[19:21]
+            if starts[i]:
+                st[i] = (o[13], o[14], ev[0], ev[1], 0.0)  # estimate starts at the true error
+            else:  # d(estimate error)/dt = v_hat - v_ref, trapezoidal over the interval
+                st[i, 0:2] += 0.5 * self.dt * (st[i, 2:4] + ev)
+                st[i, 2:4] = ev
+            u3 = 10.0 * o[12] if self.action_mode == "nu" else st[i, 4]
+            # the law needs estimate - reference only: pass the estimate error against a zero
+            # reference position, with the observed reference velocity, acceleration, jerk
+            ref = np.array([[0.0, 0.0], o[19:21], o[21:23], o[23:25]])
+            u1, nu1, nu2 = tracking_law(lean + 0.5 * math.pi, th_d, math.atan2(sp, cp), ph_d,
+                                        psi_d, u3, st[i, 0], st[i, 1], ref, a_c, self._g)
+            if self.action_mode == "nu":
+                phys = np.array([u1, nu1, nu2])
+            else:
+                du3, u2 = idl.disk_nu_layer(a_c, math.atan2(sp, cp), ph_d, psi_d, u3,
+                                            [nu1, nu2])
+                st[i, 4] = u3 + self.dt * du3
+                uvec = np.array([u1, u2, u3])
+                if self.action_mode == "u":
+                    phys = uvec
+                else:
+                    q = np.array([lean + 0.5 * math.pi, math.atan2(sp, cp), 0.0,
+                                  math.atan2(o[6], o[7]), math.atan2(o[8], o[9])])
+                    qd = np.array([th_d, ph_d, psi_d, o[10] * self.omega_scale,
+                                   o[11] * self.omega_scale])
+                    phys = idl.disk_torques_from_u(self.nominal, q, qd, uvec)
+            actions[i] = np.clip(phys / self.action_scale, -1.0, 1.0)
+        actions = actions.astype(np.float32)
+        return (actions[0] if single else actions), st

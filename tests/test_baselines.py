@@ -1,0 +1,67 @@
+"""The chapter 3 controller as a reference policy in the registered environment."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nonholo_envs  # noqa: F401
+from baselines.tracking import TrackingController
+
+
+def _episode(env, ctrl, seed):
+    obs, _ = env.reset(seed=seed)
+    state, start = None, np.array([True])
+    while True:
+        action, state = ctrl.predict(obs, state, start)
+        start = np.array([False])
+        obs, reward, term, trunc, info = env.step(action)
+        if term or trunc:
+            return info
+
+
+@pytest.mark.parametrize("mode", ["nu", "u", "torque"])
+def test_tracking_controller_succeeds_on_the_line_within_default_limits(mode):
+    env = gym.make("nonholo/DiskTrack-v0", action_mode=mode, reference="line")
+    ctrl = TrackingController.for_env(env)
+    for seed in (0, 1):
+        info = _episode(env, ctrl, seed)
+        assert info["is_success"] and "termination" not in info
+        assert info["tracking_error"] < 1e-4
+
+
+def test_tracking_controller_on_the_circle_unbounded_and_saturated():
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="nu", limits=None, episode_seconds=3.0)
+    info = _episode(env, TrackingController.for_env(env), 0)
+    assert info["is_success"] and info["tracking_error"] < 1e-2
+    # with the default rotor-speed limit the sustained turn saturates rotor 1: the disk falls
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="nu")
+    info = _episode(env, TrackingController.for_env(env), 0)
+    assert info["termination"] == "fallen"
+
+
+def test_tracking_controller_on_a_vector_env():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    vec = make_vec_env("nonholo/DiskTrack-v0", n_envs=2, seed=0,
+                       env_kwargs={"reference": "line"})
+    ctrl = TrackingController.for_env(vec)
+    obs = vec.reset()
+    state, starts = None, np.ones(2, bool)
+    for _ in range(100):
+        actions, state = ctrl.predict(obs, state, starts)
+        obs, _, dones, infos = vec.step(actions)
+        starts = dones
+    assert actions.shape == (2, 3) and state.shape == (2, 5)
+    assert all(info["tracking_error"] < 0.05 for info in infos)
+
+
+def test_tracking_controller_rejects_other_envs():
+    with pytest.raises(ValueError, match="DiskTrack-v0"):
+        TrackingController.for_env(gym.make("nonholo/CraneTransport-v0"))
+    with pytest.raises(ValueError, match="supports action modes"):
+        TrackingController(0.02, (1, 1, 1), action_mode="delta")
+    ctrl = TrackingController.for_env(gym.make("nonholo/DiskTrack-v0"))
+    with pytest.raises(ValueError, match="observation must have 25 entries"):
+        ctrl.predict(np.zeros(20))
