@@ -21,7 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.tracking import TrackingGains, TrackingRun, simulate_tracking, tracking_law
+from baselines.point_to_point import contact_q, simulate_point_to_point
+from baselines.tracking import (
+    TrackingGains,
+    TrackingRun,
+    circle_reference,
+    polynomial_reference,
+    simulate_tracking,
+    tracking_law,
+)
 from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 
@@ -38,23 +46,27 @@ DEFAULT_ANGLE_STEP = 0.2
 _DT_OUT = 0.002
 
 
-def auxiliary_inputs(run: TrackingRun, controller: DiskRodRotors,
-                     gains: TrackingGains | None = None) -> np.ndarray:
-    """(u1, u2, u3) of the run at its sample times, recomputed with the same law."""
-    out = np.empty((len(run.t), 3))
-    g = (gains or TrackingGains()).as_array()
-    a_c = controller.params.a
+def auxiliary_inputs(t: np.ndarray, states: np.ndarray, reference, a_c: float,
+                     gains: np.ndarray) -> np.ndarray:
+    """(u1, u2, u3) of a run at its sample times, recomputed with the same law.
+
+    ``reference(t, out)`` fills the (4, 2) reference; ``gains`` is (k1, k2, gamma1..3).
+    """
+    out = np.empty((len(t), 3))
     ref = np.empty((4, 2))
-    for i, (t, y) in enumerate(zip(run.t, run.states)):
-        w, R = run.omega, run.radius
-        c, s = math.cos(w * t), math.sin(w * t)
-        ref[:] = [[R * c, R * s], [-R * w * s, R * w * c], [-R * w**2 * c, -R * w**2 * s],
-                  [R * w**3 * s, -R * w**3 * c]]
+    for i, (ti, y) in enumerate(zip(t, states)):
+        reference(ti, ref)
         u1, nu1, nu2 = tracking_law(y[0], y[5], y[1], y[6], y[7], y[12], y[13], y[14], ref,
-                                    a_c, g)
+                                    a_c, gains)
         _, u2 = idl.auxiliary_nu(a_c, y[1], y[6], y[7], y[12], nu1, nu2)
         out[i] = (u1, u2, y[12])
     return out
+
+
+def _circle_inputs(run: TrackingRun, a_c: float) -> np.ndarray:
+    return auxiliary_inputs(run.t, run.states,
+                            lambda t, out: circle_reference(t, run.radius, run.omega, out),
+                            a_c, TrackingGains().as_array())
 
 
 def _run_case(args):
@@ -102,8 +114,7 @@ def reproduce_ch3(out: Path, model: str = "thesis", t_end: float = 10.0,
     _, run = _run_case((0, model, t_end, angle_step))
     if not run.ok:
         raise FloatingPointError("the chapter 3 closed loop hit a singular state")
-    plant = DiskRodRotors(model=model)
-    u = auxiliary_inputs(run, plant)
+    u = _circle_inputs(run, DiskParams().a)
     s, t = run.states, run.t
     plt = _plt()
     figs = [
@@ -171,11 +182,10 @@ def reproduce_ch5(out: Path, model: str = "thesis", t_end: float = 30.0,
             "controller_radius_estimate_m": float(np.mean(np.hypot(s[:, 13], s[:, 14]))),
         }
     plt = _plt()
-    controller = DiskRodRotors(model=model)
     groups = [((1, 2), "mass", 1), ((3, 4), "size", 8), ((5, 6), "disk radius", 13)]
     for cases, what, first in groups:
         series = {c: runs[c] for c in (0, *cases)}
-        u = {c: auxiliary_inputs(r, controller) for c, r in series.items()}
+        u = {c: _circle_inputs(r, DiskParams().a) for c, r in series.items()}
 
         def label(c):
             return "Controller" if c == 0 else f"case {c}"  # noqa: B023
@@ -207,4 +217,65 @@ def reproduce_ch5(out: Path, model: str = "thesis", t_end: float = 30.0,
     return numbers
 
 
-CHAPTERS = {"ch3": reproduce_ch3, "ch5": reproduce_ch5}
+def reproduce_ch4(out: Path, model: str = "thesis", t_end: float = 10.0,
+                  angle_step: float = DEFAULT_ANGLE_STEP, target=(10.0, 10.0),
+                  final_velocity=(0.0, 1.6), final_acceleration=(0.0, 0.0)) -> dict:
+    """Section 4.5: the open-loop Gramian law (4.10)-(4.17) from the section 4.5 start to P2
+    in t_f = ``t_end``, figures 4.1-4.20 and ch4.json (with the closed-loop variant's errors).
+
+    The dissertation does not state P2, t_f or the final velocity in its text; the ones used
+    are written to ch4.json.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    plant = DiskRodRotors(model=model)
+    runs = {cl: simulate_point_to_point(plant, target, final_velocity, final_acceleration,
+                                        t_end, closed_loop=cl, dt_out=_DT_OUT,
+                                        angle_step=angle_step) for cl in (False, True)}
+    run = runs[False]
+    if not run.ok:
+        raise FloatingPointError("the chapter 4 closed loop hit a singular state")
+    s, t = run.states, run.t
+    a = plant.params.a
+    g = TrackingGains().as_array()
+    g[2:] = 0.0
+    u = auxiliary_inputs(t, s, lambda ti, o: polynomial_reference(min(ti, t_end), run.plan, o),
+                         a, g)
+    q = np.array([contact_q(y, a) for y in s])  # (K, 3, 2)
+    plt = _plt()
+    figs = [
+        ("4.1", s[:, 0] - math.pi / 2, "theta - pi/2 [rad]"),
+        ("4.2", s[:, 5], "dtheta/dt [rad/s]"), ("4.3", s[:, 1], "phi [rad]"),
+        ("4.4", s[:, 6], "dphi/dt [rad/s]"), ("4.5", s[:, 7], "dpsi1/dt [rad/s]"),
+        ("4.6", s[:, 8] / 1000, "dalpha1/dt [1000 rad/s]"),
+        ("4.7", s[:, 9] / 1000, "dalpha2/dt [1000 rad/s]"),
+        ("4.8", u[:, 0], "u1 [rad/s^2]"), ("4.9", u[:, 1], "u2 [rad/s^2]"),
+        ("4.10", u[:, 2], "u3 [rad/s^2]"), ("4.11", run.torques[:, 0], "Gamma_psi1 [N m]"),
+        ("4.12", run.torques[:, 1], "Gamma_alpha1 [N m]"),
+        ("4.13", run.torques[:, 2], "Gamma_alpha2 [N m]"),
+        ("4.15", q[:, 0, 0], "x_c [m]"), ("4.16", q[:, 0, 1], "y_c [m]"),
+        ("4.17", q[:, 1, 0], "dx_c/dt [m/s]"), ("4.18", q[:, 2, 0], "d2x_c/dt2 [m/s^2]"),
+        ("4.19", q[:, 1, 1], "dy_c/dt [m/s]"), ("4.20", q[:, 2, 1], "d2y_c/dt2 [m/s^2]"),
+    ]
+    for num, values, label in figs:
+        _save(plt, out / f"fig{num}.png", t, [("", values)], label, f"Figure {num} ({model})")
+    _save(plt, out / "fig4.14.png", t, [("contact point", (q[:, 0, 0], q[:, 0, 1]))],
+          "y_c [m]", f"Figure 4.14 ({model})", xy=True)
+    numbers = {"model": model, "angle_step_rad": angle_step,
+               "P1_m": q[0, 0].tolist(), "initial_velocity_m_s": q[0, 1].tolist(),
+               "P2_m": list(target), "t_f_s": t_end, "final_velocity_m_s": list(final_velocity),
+               "final_acceleration_m_s2": list(final_acceleration)}
+    for cl, r in runs.items():
+        qf = contact_q(r.states[-1], a)
+        key = "closed_loop" if cl else "open_loop"
+        numbers[key] = {
+            "completed": r.ok,
+            "final_position_error_m": float(np.hypot(*(qf[0] - target))),
+            "final_velocity_error_m_s": float(np.hypot(*(qf[1] - final_velocity))),
+            "final_acceleration_error_m_s2": float(np.hypot(*(qf[2] - final_acceleration))),
+            "final_lean_rad": float(r.states[-1, 0] - math.pi / 2),
+        }
+    (out / "ch4.json").write_text(json.dumps(numbers, indent=2) + "\n")
+    return numbers
+
+
+CHAPTERS = {"ch3": reproduce_ch3, "ch4": reproduce_ch4, "ch5": reproduce_ch5}

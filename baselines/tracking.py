@@ -84,10 +84,35 @@ def circle_reference(t, R, w, out):
 
 
 @njit(cache=True, inline="always")
-def _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, R, w, dy, tau, ws):
-    """Plant (12) + u3 + controller's contact estimate (2): d/dt under chapter 3's law."""
+def polynomial_reference(t, coeffs, out):
+    """Reference from polynomial coefficients: coeffs[k, j] multiplies t^k in coordinate j."""
+    for j in range(2):
+        for d in range(4):
+            acc = 0.0
+            for kk in range(d, coeffs.shape[0]):
+                f = 1.0
+                for m in range(d):
+                    f *= kk - m
+                acc += f * coeffs[kk, j] * t ** (kk - d)
+            out[d, j] = acc
+
+
+@njit(cache=True, inline="always")
+def _reference(t, kind, R, w, coeffs, out):
+    if kind == 0:
+        circle_reference(t, R, w, out)
+    else:
+        polynomial_reference(t, coeffs, out)
+
+
+@njit(cache=True, inline="always")
+def _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, dy, tau, ws):
+    """Plant (12) + u3 + controller's contact estimate (2): d/dt under chapter 3's law.
+
+    Reference: circle (rk = 0, radius R, rate w) or polynomial coefficients cf (rk = 1).
+    """
     M, h, Om, F, qdd, uvec, ref = ws
-    circle_reference(t, R, w, ref)
+    _reference(t, rk, R, w, cf, ref)
     u1, nu1, nu2 = tracking_law(y[0], y[5], y[1], y[6], y[7], y[12], y[13], y[14], ref, a_c,
                                 gains)
     if abs(y[7]) < 1e-9:
@@ -107,7 +132,7 @@ def _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, R, w, dy, tau, ws):
 
 
 @njit(cache=True)
-def _simulate(y0, pp, mp, pn, mn, a_c, gains, R, w, t_end, dt_out, h_max, angle_step):
+def _simulate(y0, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, t_end, dt_out, h_max, angle_step):
     n_out = int(round(t_end / dt_out))
     out = np.empty((n_out + 1, 15))
     torques = np.zeros((n_out + 1, 3))
@@ -127,28 +152,29 @@ def _simulate(y0, pp, mp, pn, mn, a_c, gains, R, w, t_end, dt_out, h_max, angle_
                       h_max, angle_step)
         hs = dt_out / n
         for sub in range(n):
-            ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, R, w, k1, tau, ws)
+            ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k1, tau, ws)
             if sub == 0:  # torque at the sample time
                 for j in range(3):
                     torques[i, j] = tau[j]
             for j in range(15):
                 yt[j] = y[j] + 0.5 * hs * k1[j]
-            ok &= _closed_loop_rhs(t + 0.5 * hs, yt, pp, mp, pn, mn, a_c, gains, R, w, k2, tau,
-                                   ws)
+            ok &= _closed_loop_rhs(t + 0.5 * hs, yt, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k2,
+                                   tau, ws)
             for j in range(15):
                 yt[j] = y[j] + 0.5 * hs * k2[j]
-            ok &= _closed_loop_rhs(t + 0.5 * hs, yt, pp, mp, pn, mn, a_c, gains, R, w, k3, tau,
-                                   ws)
+            ok &= _closed_loop_rhs(t + 0.5 * hs, yt, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k3,
+                                   tau, ws)
             for j in range(15):
                 yt[j] = y[j] + hs * k3[j]
-            ok &= _closed_loop_rhs(t + hs, yt, pp, mp, pn, mn, a_c, gains, R, w, k4, tau, ws)
+            ok &= _closed_loop_rhs(t + hs, yt, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k4,
+                                   tau, ws)
             if not ok:
                 return out[: i + 1], torques[: i + 1], False
             for j in range(15):
                 y[j] += hs / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
             t += hs
         out[i + 1] = y
-    ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, R, w, k1, tau, ws)
+    ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k1, tau, ws)
     for j in range(3):
         torques[n_out, j] = tau[j]
     return out, torques, ok
@@ -220,7 +246,8 @@ def simulate_tracking(
         raise ValueError("y0 must have 15 entries: q, qd, x_c, y_c, u3, estimate (2)")
     states, torques, ok = _simulate(
         y, plant._p, plant._model, nominal._p, nominal._model, nominal.params.a,
-        (gains or TrackingGains()).as_array(), radius, omega, t_end, dt_out, h_max, angle_step,
+        (gains or TrackingGains()).as_array(), 0, radius, omega, np.zeros((6, 2)), t_end, dt_out,
+        h_max, angle_step,
     )
     t = np.arange(states.shape[0]) * dt_out
     return TrackingRun(t, states, torques, bool(ok), radius, omega)

@@ -65,3 +65,17 @@ def test_tracking_controller_rejects_other_envs():
     ctrl = TrackingController.for_env(gym.make("nonholo/DiskTrack-v0"))
     with pytest.raises(ValueError, match="observation must have 25 entries"):
         ctrl.predict(np.zeros(20))
+
+
+@pytest.mark.parametrize("closed_loop,tol", [(False, 0.2), (True, 1e-3)])
+def test_point_to_point_controller_reaches_p2(closed_loop, tol):
+    from baselines.point_to_point import PointToPointController
+
+    env = gym.make("nonholo/DiskPointToPoint-v0", action_mode="nu", limits=None)
+    ctrl = PointToPointController.for_env(env, closed_loop=closed_loop)
+    for seed in (0, 1):
+        info = _episode(env, ctrl, seed)
+        assert info["is_success"] and info["final_position_error"] < tol
+    with pytest.raises(ValueError, match="'nu' mode"):
+        PointToPointController.for_env(gym.make("nonholo/DiskPointToPoint-v0",
+                                                action_mode="u"))

@@ -90,3 +90,39 @@ def test_gains_and_cli_validation(tmp_path):
         main(["reproduce", "ch3", "--seconds", "-2"])
     assert main(["reproduce", "ch3", "--seconds", "1", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "fig3.1.png").exists() and (tmp_path / "ch3.json").exists()
+
+
+def test_gramian_inverse_as_printed_is_the_inverse():
+    from baselines.point_to_point import gramian_inverse
+
+    for T in (0.5, 3.0, 10.0):
+        C = np.array([[T**5 / 20, T**4 / 8, T**3 / 6], [T**4 / 8, T**3 / 3, T**2 / 2],
+                      [T**3 / 6, T**2 / 2, T]])  # (4.11) with (4.12)
+        np.testing.assert_allclose(C @ gramian_inverse(T), np.eye(3), atol=1e-9)
+
+
+def test_gramian_plan_meets_both_ends():
+    from baselines.point_to_point import gramian_plan
+    from baselines.tracking import polynomial_reference
+
+    q1 = np.array([[0.0, 0.0], [1.6, 0.0], [0.0, 0.0]])
+    q2 = np.array([[10.0, 10.0], [0.0, 1.6], [0.0, 0.0]])
+    plan = gramian_plan(q1, q2, 10.0)
+    out = np.empty((4, 2))
+    polynomial_reference(0.0, plan, out)
+    np.testing.assert_allclose(out[:3], q1, atol=1e-12)
+    polynomial_reference(10.0, plan, out)
+    np.testing.assert_allclose(out[:3], q2, atol=1e-9)
+
+
+def test_chapter4_reaches_p2_exactly(tmp_path):
+    from baselines.reproduce import reproduce_ch4
+
+    n = reproduce_ch4(tmp_path, model="thesis")
+    for key in ("open_loop", "closed_loop"):
+        assert n[key]["completed"]
+        assert n[key]["final_position_error_m"] < 1e-6  # section 4.5
+        assert n[key]["final_velocity_error_m_s"] < 1e-6
+    assert n["P2_m"] == [10.0, 10.0] and n["t_f_s"] == 10.0
+    for num in range(1, 21):
+        assert (tmp_path / f"fig4.{num}.png").exists()

@@ -1,0 +1,199 @@
+"""Chapter 4's point-to-point controller: the open-loop Gramian law (4.10)-(4.17), and the
+closed-loop variant the dissertation suggests in section 4.6 (track the planned path with the
+chapter 3 feedback).
+
+The plan is the contact-point path driven by nu^c of (4.16)-(4.17); since nu^c is quadratic in
+t, the planned x_c(t), y_c(t) are quintics, which :func:`gramian_plan` returns as polynomial
+coefficients so the same compiled closed loop as chapter 3 can follow them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from baselines.tracking import (
+    TrackingGains,
+    _simulate,
+    polynomial_reference,
+    thesis_initial_state,
+    tracking_law,
+)
+from nonholo_envs.plants import DiskParams, DiskRodRotors
+
+
+def gramian_inverse(t_f: float) -> np.ndarray:
+    """(C')^{-1} of (4.15) as printed."""
+    T = t_f
+    return 3.0 / T**5 * np.array([
+        [240.0, -120.0 * T, 20.0 * T**2],
+        [-120.0 * T, 64.0 * T**2, -12.0 * T**3],
+        [20.0 * T**2, -12.0 * T**3, 3.0 * T**4],
+    ])
+
+
+def gramian_plan(q1: np.ndarray, q2: np.ndarray, t_f: float) -> np.ndarray:
+    """Polynomial coefficients (6, 2) of the path steered by nu^c of (4.10), (4.16)-(4.17).
+
+    ``q1``, ``q2``: (3, 2) arrays of (position, velocity, acceleration) x (x, y) at 0 and t_f
+    (the Q1 of (4.8) and Q2 of (4.9)).  Row k multiplies t^k.
+    """
+    q1 = np.asarray(q1, dtype=np.float64)
+    q2 = np.asarray(q2, dtype=np.float64)
+    if q1.shape != (3, 2) or q2.shape != (3, 2):
+        raise ValueError("q1 and q2 must be (3, 2): position, velocity, acceleration x (x, y)")
+    if not (math.isfinite(t_f) and t_f > 0):
+        raise ValueError(f"t_f must be finite and > 0, got {t_f!r}")
+    T = t_f
+    alpha = np.array([[1.0, T, T**2 / 2], [0.0, 1.0, T], [0.0, 0.0, 1.0]])  # (4.13)
+    c = gramian_inverse(T) @ (q2 - alpha @ q1)  # (4.16)-(4.17): nu = gamma(t) c
+    # nu(t) = c0 (T - t)^2 / 2 + c1 (T - t) + c2 = A0 + A1 t + A2 t^2
+    A0 = c[0] * T**2 / 2 + c[1] * T + c[2]
+    A1 = -c[0] * T - c[1]
+    A2 = c[0] / 2
+    return np.array([q1[0], q1[1], q1[2] / 2, A0 / 6, A1 / 24, A2 / 60])
+
+
+def nu_c(plan: np.ndarray, t: float) -> np.ndarray:
+    """nu^c(t) of (4.10): the jerk of the plan."""
+    out = np.empty((4, 2))
+    polynomial_reference(t, plan, out)
+    return out[3]
+
+
+@dataclass(frozen=True)
+class PointToPointRun:
+    """Result of :func:`simulate_point_to_point` (columns as in ``TrackingRun``)."""
+
+    t: np.ndarray
+    states: np.ndarray
+    torques: np.ndarray
+    plan: np.ndarray
+    ok: bool
+
+    def planned(self) -> np.ndarray:
+        """Planned (position, velocity, acceleration, jerk) at the sample times, (K, 4, 2)."""
+        out = np.empty((len(self.t), 4, 2))
+        for i, t in enumerate(self.t):
+            polynomial_reference(t, self.plan, out[i])
+        return out
+
+
+def contact_q(y: np.ndarray, a: float) -> np.ndarray:
+    """(position, velocity, acceleration) of the contact point with u3 for psi1'', (2.73)."""
+    sp, cp = math.sin(y[1]), math.cos(y[1])
+    return np.array([
+        y[10:12],
+        [a * y[7] * sp, -a * y[7] * cp],
+        [a * (y[12] * sp + y[7] * y[6] * cp), a * (-y[12] * cp + y[7] * y[6] * sp)],
+    ])
+
+
+def simulate_point_to_point(
+    plant: DiskRodRotors,
+    target=(10.0, 10.0),
+    final_velocity=(0.0, 1.6),
+    final_acceleration=(0.0, 0.0),
+    t_f: float = 10.0,
+    closed_loop: bool = False,
+    controller_params: DiskParams | None = None,
+    gains: TrackingGains | None = None,
+    y0: np.ndarray | None = None,
+    dt_out: float = 0.002,
+    h_max: float = 1e-3,
+    angle_step: float = 0.2,
+) -> PointToPointRun:
+    """Chapter 4's closed loop from the section 4.5 start (default), controller continuous.
+
+    Open loop (default): nu = nu^c(t) of (4.10), u1 by (4.3).  ``closed_loop=True``: the
+    chapter 3 law tracks the planned path (section 4.6).
+    """
+    nominal = DiskRodRotors(controller_params or plant.params, model=plant.model)
+    y = thesis_initial_state() if y0 is None else np.asarray(y0, dtype=np.float64).copy()
+    q1 = contact_q(y, nominal.params.a)
+    q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
+    plan = gramian_plan(q1, q2, t_f)
+    g = (gains or TrackingGains()).as_array()
+    if not closed_loop:
+        g[2:] = 0.0  # no position feedback: nu = the plan's jerk = nu^c(t)
+    states, torques, ok = _simulate(
+        y, plant._p, plant._model, nominal._p, nominal._model, nominal.params.a, g, 1, 0.0,
+        0.0, plan, t_f, dt_out, h_max, angle_step,
+    )
+    return PointToPointRun(np.arange(states.shape[0]) * dt_out, states, torques, plan, bool(ok))
+
+
+class PointToPointController:
+    """Chapter 4's controller as a reference policy for ``nonholo/DiskPointToPoint-v0``
+    (``nu`` mode).
+
+    At the start of an episode it plans from the observed contact point (the env's target minus
+    the observed offset; velocity from (2.73), acceleration with u3 = 0) to the env's target,
+    final velocity and acceleration in t_f, then applies nu^c(t) (open loop) or, with
+    ``closed_loop=True``, the chapter 3 feedback around the plan.  Time is read from the
+    observation's last entry, (t_f - t) / t_f.  Recurrent state per env: the controller's own
+    contact-point estimate (2), its last velocity (2) and the plan coefficients (12).
+    """
+
+    def __init__(self, dt: float, action_scale, target, final_velocity, final_acceleration,
+                 t_f: float, closed_loop: bool = False,
+                 nominal_params: DiskParams | None = None,
+                 gains: TrackingGains | None = None) -> None:
+        self.dt, self.t_f = float(dt), float(t_f)
+        self.action_scale = np.asarray(action_scale, dtype=np.float64)
+        self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
+        self.closed_loop = closed_loop
+        self.nominal = DiskRodRotors(nominal_params or DiskParams())
+        self._g = (gains or TrackingGains()).as_array()
+        if not closed_loop:
+            self._g[2:] = 0.0
+
+    @classmethod
+    def for_env(cls, env, **kwargs) -> PointToPointController:
+        """Build it for ``gym.make("nonholo/DiskPointToPoint-v0", action_mode="nu")``."""
+        base = env.unwrapped
+        if not hasattr(base, "final_velocity") or getattr(base, "action_mode", None) != "nu":
+            raise ValueError("PointToPointController needs nonholo/DiskPointToPoint-v0 in "
+                             "'nu' mode")
+        if base.target_range is not None:
+            raise ValueError("PointToPointController reads the target from the env at "
+                             "construction; use target_range=None")
+        return cls(base.dt, base.action_scale, base.target, base.final_velocity,
+                   base.final_acceleration, base.t_f, **kwargs)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
+        obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
+        single = np.ndim(observation) == 1
+        if obs.shape[1] != 20:
+            raise ValueError(f"observation must have 20 entries (DiskPointToPoint-v0), got "
+                             f"{obs.shape[1]}")
+        n = obs.shape[0]
+        starts = np.ones(n, bool) if state is None else np.asarray(
+            episode_start if episode_start is not None else np.zeros(n), bool)
+        st = np.zeros((n, 16)) if state is None else np.array(state, dtype=np.float64)
+        a_c = self.nominal.params.a
+        actions = np.empty((n, 3))
+        ref = np.empty((4, 2))
+        for i in range(n):
+            o = obs[i]
+            sp, cp, ph_d, psi_d, u3 = o[2], o[3], o[4], 10.0 * o[5], 10.0 * o[12]
+            v_hat = a_c * psi_d * np.array([sp, -cp])
+            t = self.t_f * (1.0 - o[19])
+            if starts[i]:
+                pos = self.q2[0] - o[13:15]
+                acc = a_c * psi_d * ph_d * np.array([cp, sp])  # u3 = 0 at reset
+                plan = gramian_plan(np.array([pos, v_hat, acc]), self.q2, self.t_f)
+                st[i, 0:2], st[i, 2:4], st[i, 4:16] = pos, v_hat, plan.ravel()
+            else:
+                st[i, 0:2] += 0.5 * self.dt * (st[i, 2:4] + v_hat)
+                st[i, 2:4] = v_hat
+            polynomial_reference(min(t, self.t_f), st[i, 4:16].reshape(6, 2), ref)
+            u1, nu1, nu2 = tracking_law(o[0] + 0.5 * math.pi, o[1], math.atan2(sp, cp), ph_d,
+                                        psi_d, u3, st[i, 0], st[i, 1], ref, a_c, self._g)
+            actions[i] = np.clip(np.array([u1, nu1, nu2]) / self.action_scale, -1.0, 1.0)
+        actions = actions.astype(np.float32)
+        return (actions[0] if single else actions), st
+
