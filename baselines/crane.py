@@ -1,0 +1,302 @@
+"""Chapter 6's feasible command strategy for the crane, (6.23)-(6.34).
+
+The motion under (6.20) is the double integrator (6.21) with the load's swing (6.22) and the
+command filter (6.23), so a rollout needs only H1, H2, G of (6.16) (exactly the printed ones:
+the h2 misprint does not enter them).  :func:`solve_feasible` minimises the penalty functional
+(6.34) over the 2N node values c of the piecewise-linear commands (6.25)-(6.27):
+
+* rollouts are compiled (numba, fixed-step RK4 aligned with the nodes) and the 2N + 1
+  rollouts of a forward-difference gradient run in one call;
+* F(c) = 0 sits on the tolerance boundary, where plain minimisation creeps towards 0 without
+  reaching it, so L-BFGS-B minimises F against *tightened* tolerances and stops as soon as F
+  with the printed tolerances is exactly 0.
+"""
+
+# ruff: noqa: N803, N806
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit, prange
+
+from nonholo_envs.envs.crane import CraneTask
+from nonholo_envs.plants import CraneParams
+
+
+@dataclass(frozen=True)
+class PenaltyWeights:
+    """P1, P2, P4, P9, P10 of (6.34), section 6.7 values."""
+
+    P1: float = 10.0
+    P2: float = 100.0
+    P4: float = 10.0
+    P9: float = 5e3
+    P10: float = 5e2
+
+
+@njit(cache=True, inline="always")
+def _G(z, lam):
+    """(6.32)."""
+    return (max(z - lam, 0.0) + min(z + lam, 0.0)) ** 2
+
+
+@njit(cache=True, inline="always")
+def _G12(z, lam1, lam2):
+    """(6.33)."""
+    return (max(z - lam2, 0.0) + min(z - lam1, 0.0)) ** 2
+
+
+@njit(cache=True, inline="always")
+def _deriv(z, d1, d2, l01, L, g, b1, b2, th_min, th_max, gam1, gam2, dz):
+    th, thd, al, ald, v1, v2 = z[2], z[3], z[4], z[5], z[6], z[7]
+    s2 = math.sin(0.5 * th)
+    c2 = math.cos(0.5 * th)
+    sa = math.sin(al)
+    ca = math.cos(al)
+    dz[0] = z[1]
+    dz[1] = v1  # (6.21)
+    dz[2] = thd
+    dz[3] = v2
+    dz[4] = ald
+    dz[5] = (-ca / L) * v1 + (l01 / L) * s2 * sa * v2 + (0.5 * l01 * thd * thd * c2 - g) * sa / L
+    dz[6] = (d1 - v1) / b1  # (6.23)
+    dz[7] = (d2 - v2) / b2
+    dz[8] = _G12(th, th_min, th_max)  # integrands of (6.34)
+    dz[9] = _G(al, gam1) + _G(ald, gam2)
+
+
+@njit(cache=True)
+def rollout(c, z0, t_f, n_nodes, steps_per_interval, consts, zoh_dt, keep):
+    """Integrate (6.21)-(6.23) under the commands of c; returns the final augmented state and,
+    if ``keep``, the samples at every RK4 step.  ``zoh_dt > 0`` holds delta over intervals of
+    that length (as an environment does) instead of interpolating it (6.25)-(6.27)."""
+    l01, L, g, b1, b2, th_min, th_max, gam1, gam2 = consts
+    delta_t = t_f / (n_nodes - 1)
+    n_steps = (n_nodes - 1) * steps_per_interval
+    h = t_f / n_steps
+    z = np.zeros(10)
+    z[:8] = z0
+    out = np.empty((n_steps + 1 if keep else 1, 10))
+    out[0] = z
+    k1 = np.empty(10)
+    k2 = np.empty(10)
+    k3 = np.empty(10)
+    k4 = np.empty(10)
+    zt = np.empty(10)
+    for i in range(n_steps):
+        t = i * h
+        ds = np.empty((3, 2))
+        for s, ts in enumerate((t, t + 0.5 * h, t + h)):
+            tt = ts
+            if zoh_dt > 0.0:
+                tt = math.floor((t + 1e-9) / zoh_dt) * zoh_dt
+            j = min(int(tt / delta_t), n_nodes - 2)
+            B = (tt - j * delta_t) / delta_t
+            A = 1.0 - B
+            ds[s, 0] = A * c[j] + B * c[j + 1]
+            ds[s, 1] = A * c[n_nodes + j] + B * c[n_nodes + j + 1]
+        _deriv(z, ds[0, 0], ds[0, 1], l01, L, g, b1, b2, th_min, th_max, gam1, gam2, k1)
+        for m in range(10):
+            zt[m] = z[m] + 0.5 * h * k1[m]
+        _deriv(zt, ds[1, 0], ds[1, 1], l01, L, g, b1, b2, th_min, th_max, gam1, gam2, k2)
+        for m in range(10):
+            zt[m] = z[m] + 0.5 * h * k2[m]
+        _deriv(zt, ds[1, 0], ds[1, 1], l01, L, g, b1, b2, th_min, th_max, gam1, gam2, k3)
+        for m in range(10):
+            zt[m] = z[m] + h * k3[m]
+        _deriv(zt, ds[2, 0], ds[2, 1], l01, L, g, b1, b2, th_min, th_max, gam1, gam2, k4)
+        for m in range(10):
+            z[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
+        if keep:
+            out[i + 1] = z
+    if not keep:
+        out[0] = z
+    return out
+
+
+@njit(cache=True, inline="always")
+def _penalty(zf, x_f, eps1, eps2, eps4, P):
+    """F(c) of (6.34) from the final augmented state (integrals in zf[8], zf[9])."""
+    return (P[0] * _G(zf[0] - x_f, eps1) + P[1] * _G(zf[1], eps2) + P[2] * _G(zf[3], eps4)
+            + P[3] * zf[8] + P[4] * zf[9])
+
+
+@njit(cache=True, parallel=True)
+def penalty_and_gradient(c, z0, t_f, n_nodes, spi, consts, zoh_dt, x_f, eps, P, fd):
+    """F(c) and its forward-difference gradient: 2N + 1 rollouts in one parallel call."""
+    n = c.shape[0]
+    vals = np.empty(n + 1)
+    for k in prange(n + 1):
+        ck = c.copy()
+        if k > 0:
+            ck[k - 1] += fd
+        zf = rollout(ck, z0, t_f, n_nodes, spi, consts, zoh_dt, False)[0]
+        vals[k] = _penalty(zf, x_f, eps[0], eps[1], eps[2], P)
+    return vals[0], (vals[1:] - vals[0]) / fd
+
+
+@dataclass
+class FeasibleSolution:
+    """A command vector c of (6.25)-(6.27) and how it was found."""
+
+    c: np.ndarray
+    F_printed: float
+    F_tight: float
+    iterations: int
+    evaluations: int
+    wall_time_s: float
+    t_f: float
+    n_nodes: int
+    feasible: bool
+    history: list = field(default_factory=list)
+
+
+class FeasibleCraneController:
+    """Chapter 6's controller: a feasible command strategy found by minimising (6.34).
+
+    Parameters
+    ----------
+    params : CraneParams, optional
+        The controller's (nominal) parameters; section 6.7 by default.
+    task : CraneTask, optional
+        Path constraints (6.24) and terminal set (6.29) (section 6.7 values).
+    t_f : float
+        Final time (10 s default; the dissertation does not state it).
+    n_nodes : int
+        N of (6.25)-(6.27) (11).
+    beta : (float, float)
+        Filter constants of (6.23) (0.1 s).
+    weights : PenaltyWeights
+        P1, P2, P4, P9, P10 of section 6.7.
+    zoh_dt : float
+        0 for the dissertation's piecewise-linear commands; an environment's control interval
+        to plan for commands held over each interval (what the env applies).
+    """
+
+    def __init__(self, params: CraneParams | None = None, task: CraneTask | None = None,
+                 t_f: float = 10.0, n_nodes: int = 11, beta=(0.1, 0.1),
+                 weights: PenaltyWeights | None = None, zoh_dt: float = 0.0,
+                 steps_per_interval: int = 50) -> None:
+        if n_nodes < 2:
+            raise ValueError("n_nodes (N of (6.25)) must be >= 2")
+        if not (t_f > 0 and math.isfinite(t_f)):
+            raise ValueError(f"t_f must be finite and > 0, got {t_f!r}")
+        self.params = params or CraneParams()
+        self.task = task or CraneTask()
+        self.t_f = float(t_f)
+        self.n_nodes = int(n_nodes)
+        self.beta = tuple(float(b) for b in beta)
+        self.weights = weights or PenaltyWeights()
+        self.zoh_dt = float(zoh_dt)
+        if self.zoh_dt > 0:  # align the RK4 steps with the hold intervals
+            per = (self.t_f / (self.n_nodes - 1)) / self.zoh_dt
+            steps_per_interval = max(1, int(round(per)))
+        self.steps_per_interval = int(steps_per_interval)
+        self.solution: FeasibleSolution | None = None
+
+    def _consts(self, task: CraneTask) -> np.ndarray:
+        p = self.params
+        return np.array([p.l01, p.L, p.g, self.beta[0], self.beta[1], task.theta_min,
+                         task.theta_max, task.gamma1, task.gamma2])
+
+    def _eps(self, task: CraneTask) -> np.ndarray:
+        return np.array([task.eps1, task.eps2, task.eps4])
+
+    def penalty(self, c, eta0=None, task: CraneTask | None = None) -> float:
+        """F(c) of (6.34) with the given (default: printed) tolerances."""
+        task = task or self.task
+        z0 = self._eta0(eta0)
+        zf = rollout(np.asarray(c, float), z0, self.t_f, self.n_nodes, self.steps_per_interval,
+                     self._consts(task), self.zoh_dt, False)[0]
+        w = self.weights
+        return float(w.P1 * _G(zf[0] - task.x_f, task.eps1) + w.P2 * _G(zf[1], task.eps2)
+                     + w.P4 * _G(zf[3], task.eps4) + w.P9 * zf[8] + w.P10 * zf[9])
+
+    @staticmethod
+    def _eta0(eta0) -> np.ndarray:
+        if eta0 is None:  # section 6.7
+            return np.array([0.0, 0.0, 1.45, 0.0, 0.0, 0.0, 0.0, 0.0])
+        z = np.asarray(eta0, dtype=np.float64)
+        if z.shape != (8,) or not np.all(np.isfinite(z)):
+            raise ValueError("eta0 must be 8 finite numbers (x, x', theta, theta', alpha, "
+                             "alpha', v1, v2)")
+        return z
+
+    def tightened(self, margin: float = 0.5) -> CraneTask:
+        """The task with every tolerance shrunk by ``margin`` (and theta kept further in)."""
+        t = self.task
+        return CraneTask(
+            x_f=t.x_f, theta_min=t.theta_min + 0.05, theta_max=t.theta_max - 0.05,
+            gamma1=t.gamma1 * (1 - margin / 2), gamma2=t.gamma2 * (1 - margin / 2),
+            eps1=t.eps1 * margin, eps2=t.eps2 * margin, eps4=t.eps4 * margin,
+        )
+
+    def solve(self, eta0=None, c0=None, max_iter: int = 2000) -> FeasibleSolution:
+        """Find c with F(c) = 0 (printed tolerances); raises RuntimeError if none is found."""
+        from scipy.optimize import minimize
+
+        z0 = self._eta0(eta0)
+        tight = self.tightened()
+        consts_t, eps_t = self._consts(tight), self._eps(tight)
+        w = self.weights
+        P = np.array([w.P1, w.P2, w.P4, w.P9, w.P10])
+        c = np.zeros(2 * self.n_nodes) if c0 is None else np.asarray(c0, float).copy()
+        state = {"evals": 0, "history": []}
+        t0 = time.perf_counter()
+
+        def fun(cc):
+            state["evals"] += 1
+            return penalty_and_gradient(cc, z0, self.t_f, self.n_nodes,
+                                        self.steps_per_interval, consts_t, self.zoh_dt,
+                                        tight.x_f, eps_t, P, 1e-7)
+
+        class _Done(Exception):
+            pass
+
+        def callback(intermediate):
+            xk = intermediate.x if hasattr(intermediate, "x") else intermediate
+            f = self.penalty(xk, z0)
+            state["history"].append(f)
+            if f == 0.0:
+                state["c"] = xk.copy()
+                raise StopIteration
+
+        res = minimize(fun, c, jac=True, method="L-BFGS-B", callback=callback,
+                       options={"maxiter": max_iter, "maxfun": 4 * max_iter, "ftol": 0.0,
+                                "gtol": 1e-14})
+        c_best = state.get("c", res.x)
+        wall = time.perf_counter() - t0
+        F_printed = self.penalty(c_best, z0)
+        sol = FeasibleSolution(
+            c=c_best, F_printed=F_printed, F_tight=self.penalty(c_best, z0, tight),
+            iterations=int(res.nit), evaluations=state["evals"], wall_time_s=wall,
+            t_f=self.t_f, n_nodes=self.n_nodes, feasible=F_printed == 0.0,
+            history=state["history"],
+        )
+        self.solution = sol
+        if not sol.feasible:
+            raise RuntimeError(f"no feasible command found: F(c) = {F_printed:.3e} after "
+                               f"{res.nit} iterations")
+        return sol
+
+    def command(self, t: float) -> np.ndarray:
+        """delta(t) of (6.25)-(6.27) for the solved c."""
+        if self.solution is None:
+            raise RuntimeError("call solve() first")
+        c, n = self.solution.c, self.n_nodes
+        dt_node = self.t_f / (n - 1)
+        tt = min(max(t, 0.0), self.t_f)
+        j = min(int(tt / dt_node), n - 2)
+        B = (tt - j * dt_node) / dt_node
+        return np.array([(1 - B) * c[j] + B * c[j + 1], (1 - B) * c[n + j] + B * c[n + j + 1]])
+
+    def trajectory(self, eta0=None) -> tuple[np.ndarray, np.ndarray]:
+        """(t, eta) of the planned motion (6.21)-(6.23) at every RK4 step."""
+        if self.solution is None:
+            raise RuntimeError("call solve() first")
+        z = rollout(self.solution.c, self._eta0(eta0), self.t_f, self.n_nodes,
+                    self.steps_per_interval, self._consts(self.task), self.zoh_dt, True)
+        return np.linspace(0.0, self.t_f, z.shape[0]), z[:, :8]
