@@ -91,7 +91,7 @@ def rollout(c, z0, t_f, n_nodes, steps_per_interval, consts, zoh_dt, keep):
         ds = np.empty((3, 2))
         for s, ts in enumerate((t, t + 0.5 * h, t + h)):
             tt = ts
-            if zoh_dt > 0.0:
+            if zoh_dt > 0.0:  # held over [k zoh_dt, (k + 1) zoh_dt): use the step's start
                 tt = math.floor((t + 1e-9) / zoh_dt) * zoh_dt
             j = min(int(tt / delta_t), n_nodes - 2)
             B = (tt - j * delta_t) / delta_t
@@ -191,9 +191,11 @@ class FeasibleCraneController:
         self.beta = tuple(float(b) for b in beta)
         self.weights = weights or PenaltyWeights()
         self.zoh_dt = float(zoh_dt)
-        if self.zoh_dt > 0:  # align the RK4 steps with the hold intervals
+        if self.zoh_dt > 0:  # align the RK4 steps with the hold intervals, 4 per interval
             per = (self.t_f / (self.n_nodes - 1)) / self.zoh_dt
-            steps_per_interval = max(1, int(round(per)))
+            if abs(per - round(per)) > 1e-9:
+                raise ValueError("zoh_dt must divide the node spacing t_f / (n_nodes - 1)")
+            steps_per_interval = 4 * max(1, int(round(per)))
         self.steps_per_interval = int(steps_per_interval)
         self.solution: FeasibleSolution | None = None
 
@@ -225,14 +227,24 @@ class FeasibleCraneController:
                              "alpha', v1, v2)")
         return z
 
-    def tightened(self, margin: float = 0.5) -> CraneTask:
-        """The task with every tolerance shrunk by ``margin`` (and theta kept further in)."""
+    def tightened(self, terminal: float = 0.5, path: float = 0.98) -> CraneTask:
+        """The task with tightened tolerances: terminal ones scaled by ``terminal``, the swing
+        bounds of (6.24) by ``path`` (the feasible set is thin there: the 20 m move in 10 s
+        needs almost all of the 6 deg and 6 deg/s), theta kept 0.05 rad further inside."""
         t = self.task
         return CraneTask(
             x_f=t.x_f, theta_min=t.theta_min + 0.05, theta_max=t.theta_max - 0.05,
-            gamma1=t.gamma1 * (1 - margin / 2), gamma2=t.gamma2 * (1 - margin / 2),
-            eps1=t.eps1 * margin, eps2=t.eps2 * margin, eps4=t.eps4 * margin,
+            gamma1=t.gamma1 * path, gamma2=t.gamma2 * path,
+            eps1=t.eps1 * terminal, eps2=t.eps2 * terminal, eps4=t.eps4 * terminal,
         )
+
+    def initial_guess(self, z0: np.ndarray) -> np.ndarray:
+        """delta1 = A sin(2 pi t / t_f), the acceleration profile that covers x_f - x(0) in t_f
+        from rest to rest (A = 2 pi (x_f - x0) / t_f^2), sampled at the nodes; delta2 = 0."""
+        tau = np.linspace(0.0, self.t_f, self.n_nodes)
+        amp = 2 * math.pi * (self.task.x_f - z0[0]) / self.t_f**2
+        return np.concatenate([amp * np.sin(2 * math.pi * tau / self.t_f),
+                               np.zeros(self.n_nodes)])
 
     def solve(self, eta0=None, c0=None, max_iter: int = 2000) -> FeasibleSolution:
         """Find c with F(c) = 0 (printed tolerances); raises RuntimeError if none is found."""
@@ -243,7 +255,7 @@ class FeasibleCraneController:
         consts_t, eps_t = self._consts(tight), self._eps(tight)
         w = self.weights
         P = np.array([w.P1, w.P2, w.P4, w.P9, w.P10])
-        c = np.zeros(2 * self.n_nodes) if c0 is None else np.asarray(c0, float).copy()
+        c = self.initial_guess(z0) if c0 is None else np.asarray(c0, float).copy()
         state = {"evals": 0, "history": []}
         t0 = time.perf_counter()
 
@@ -260,13 +272,14 @@ class FeasibleCraneController:
             xk = intermediate.x if hasattr(intermediate, "x") else intermediate
             f = self.penalty(xk, z0)
             state["history"].append(f)
-            if f == 0.0:
+            if f == 0.0:  # feasible; keep going until the tightened problem is solved too
                 state["c"] = xk.copy()
-                raise StopIteration
+                if self.penalty(xk, z0, tight) == 0.0:
+                    raise StopIteration
 
         res = minimize(fun, c, jac=True, method="L-BFGS-B", callback=callback,
                        options={"maxiter": max_iter, "maxfun": 4 * max_iter, "ftol": 0.0,
-                                "gtol": 1e-14})
+                                "gtol": 1e-14, "maxcor": 30})
         c_best = state.get("c", res.x)
         wall = time.perf_counter() - t0
         F_printed = self.penalty(c_best, z0)
@@ -300,3 +313,53 @@ class FeasibleCraneController:
         z = rollout(self.solution.c, self._eta0(eta0), self.t_f, self.n_nodes,
                     self.steps_per_interval, self._consts(self.task), self.zoh_dt, True)
         return np.linspace(0.0, self.t_f, z.shape[0]), z[:, :8]
+
+
+class FeasibleCranePolicy:
+    """The feasible command strategy as a reference policy for ``nonholo/CraneTransport-v0``
+    in ``delta`` mode.
+
+    At each episode start it solves (6.34) from the observed initial state (warm-started from
+    the previous solution), planning for commands held over the env's control interval, and
+    then plays delta(t).  It reads the observation (time from its last entry, the initial state
+    from the others) and, once, the env's parameters via :meth:`for_env`.
+    """
+
+    def __init__(self, controller: FeasibleCraneController, dt: float, action_scale) -> None:
+        self.controller = controller
+        self.dt = float(dt)
+        self.action_scale = np.asarray(action_scale, dtype=np.float64)
+        self._c = None
+
+    @classmethod
+    def for_env(cls, env, **kwargs) -> FeasibleCranePolicy:
+        """Build it for ``gym.make("nonholo/CraneTransport-v0", action_mode="delta")``."""
+        base = env.unwrapped
+        if getattr(base, "action_mode", None) != "delta" or not hasattr(base, "task"):
+            raise ValueError("FeasibleCranePolicy needs nonholo/CraneTransport-v0 in 'delta' "
+                             "mode")
+        ctrl = FeasibleCraneController(params=base.nominal.params, task=base.task, t_f=base.t_f,
+                                       beta=tuple(base.beta), zoh_dt=base.dt, **kwargs)
+        return cls(ctrl, base.dt, base.action_scale)
+
+    def _eta0(self, o: np.ndarray) -> np.ndarray:
+        task = self.controller.task
+        return np.array([(o[0] + 1.0) * task.x_f, 2.0 * o[1], o[2], o[3], o[4] * task.gamma1,
+                         o[5] * task.gamma2, o[6] * self.action_scale[0],
+                         o[7] * self.action_scale[1]])
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3-style: the planned command for one observation (9,) (single env)."""
+        o = np.asarray(observation, dtype=np.float64)
+        if o.shape != (9,):
+            raise ValueError(f"FeasibleCranePolicy takes one CraneTransport-v0 observation of "
+                             f"shape (9,), got {o.shape}")
+        start = state is None if episode_start is None else bool(np.ravel(episode_start)[0])
+        if start or self.controller.solution is None:
+            self.controller.solve(self._eta0(o), c0=self._c)
+            self._c = self.controller.solution.c
+        # steps start at multiples of dt; the float32 observation only approximates t
+        t = round(self.controller.t_f * (1.0 - o[8]) / self.dt) * self.dt
+        delta = self.controller.command(t)
+        action = np.clip(delta / self.action_scale, -1.0, 1.0).astype(np.float32)
+        return action, np.zeros(1)
