@@ -31,6 +31,7 @@ test-fast: setup
 
 bench: setup
 	$(BIN)/python benchmarks/bench_plants.py
+	$(BIN)/python benchmarks/bench_crane_solve.py
 
 # regenerate nonholo_envs/plants/_*_generated.py from the sympy derivations
 derive: setup

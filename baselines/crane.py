@@ -265,9 +265,6 @@ class FeasibleCraneController:
                                         self.steps_per_interval, consts_t, self.zoh_dt,
                                         tight.x_f, eps_t, P, 1e-7)
 
-        class _Done(Exception):
-            pass
-
         def callback(intermediate):
             xk = intermediate.x if hasattr(intermediate, "x") else intermediate
             f = self.penalty(xk, z0)

@@ -278,4 +278,63 @@ def reproduce_ch4(out: Path, model: str = "thesis", t_end: float = 10.0,
     return numbers
 
 
-CHAPTERS = {"ch3": reproduce_ch3, "ch4": reproduce_ch4, "ch5": reproduce_ch5}
+def reproduce_ch6(out: Path, model: str = "exact", t_end: float = 10.0,
+                  angle_step: float = DEFAULT_ANGLE_STEP) -> dict:
+    """Section 6.7: a feasible command strategy (F(c) = 0) for the crane with t_f = ``t_end``
+    (the dissertation does not state t_f), figures 6.2-6.11 and ch6.json.
+
+    The crane is always the exact model: the printed h2 is a misprint.  ``model`` and
+    ``angle_step`` are accepted for a uniform command line and recorded.
+    """
+    from baselines.crane import FeasibleCraneController, penalty_and_gradient
+    from nonholo_envs.inverse_dynamics import crane_torques_from_v
+    from nonholo_envs.plants import Crane
+
+    out.mkdir(parents=True, exist_ok=True)
+    ctrl = FeasibleCraneController(t_f=t_end)
+    z0 = ctrl._eta0(None)
+    # compile (or load from cache) before timing the solve
+    penalty_and_gradient(np.zeros(2 * ctrl.n_nodes), z0, ctrl.t_f, ctrl.n_nodes, 2,
+                         ctrl._consts(ctrl.task), 0.0, ctrl.task.x_f, ctrl._eps(ctrl.task),
+                         np.ones(5), 1e-7)
+    sol = ctrl.solve()
+    t, eta = ctrl.trajectory()
+    crane = Crane()
+    q = eta[:, [0, 2, 4]]
+    qd = eta[:, [1, 3, 5]]
+    u = crane_torques_from_v(crane, q, qd, eta[:, 6:8])
+    task = ctrl.task
+    plt = _plt()
+    figs = [("6.2", eta[:, 0], "x [m]"), ("6.3", eta[:, 1], "dx/dt [m/s]"),
+            ("6.4", eta[:, 2], "theta [rad]"), ("6.5", eta[:, 3], "dtheta/dt [rad/s]"),
+            ("6.6", np.degrees(eta[:, 4]), "alpha [deg]"),
+            ("6.7", np.degrees(eta[:, 5]), "dalpha/dt [deg/s]"),
+            ("6.8", eta[:, 6], "v1 [m/s^2]"), ("6.9", eta[:, 7], "v2 [rad/s^2]"),
+            ("6.10", u[:, 0], "u1 [N m]"), ("6.11", u[:, 1], "u2 [N m]")]
+    for num, values, label in figs:
+        _save(plt, out / f"fig{num}.png", t, [("", values)], label, f"Figure {num} (exact)")
+    final = eta[-1]
+    numbers = {
+        "model": "exact", "t_f_s": t_end, "N": ctrl.n_nodes, "beta": list(ctrl.beta),
+        "F_c": sol.F_printed, "F_c_tightened": sol.F_tight, "iterations": sol.iterations,
+        "evaluations": sol.evaluations, "solve_wall_time_s": sol.wall_time_s,
+        "final_state": dict(zip(("x", "x_dot", "theta", "theta_dot", "alpha", "alpha_dot",
+                                 "v1", "v2"), final.tolist())),
+        "terminal_set_6_29": bool(task.in_terminal_set(final[[0, 2, 4, 1, 3, 5]])),
+        "path_constraints_6_30": bool(all(task.path_violation(e[[0, 2, 4, 1, 3, 5]]) == 0
+                                          for e in eta)),
+        "max_abs_alpha_deg": float(np.degrees(np.abs(eta[:, 4]).max())),
+        "alpha_limit_deg": math.degrees(task.gamma1),
+        "max_abs_alpha_dot_deg_s": float(np.degrees(np.abs(eta[:, 5]).max())),
+        "alpha_dot_limit_deg_s": math.degrees(task.gamma2),
+        "theta_range_rad": [float(eta[:, 2].min()), float(eta[:, 2].max())],
+        "torque_range_Nm": {"u1": [float(u[:, 0].min()), float(u[:, 0].max())],
+                            "u2": [float(u[:, 1].min()), float(u[:, 1].max())]},
+        "c": sol.c.tolist(),
+    }
+    (out / "ch6.json").write_text(json.dumps(numbers, indent=2) + "\n")
+    return numbers
+
+
+CHAPTERS = {"ch3": reproduce_ch3, "ch4": reproduce_ch4, "ch5": reproduce_ch5,
+            "ch6": reproduce_ch6}

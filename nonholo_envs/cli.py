@@ -3,7 +3,7 @@
 Subcommands
 -----------
 demo       simulate both plants (exact and printed models) and write a figure
-reproduce  the dissertation's numerical studies (chapters 3-5 so far): figures and JSON
+reproduce  the dissertation's numerical studies (chapters 3-6): figures and JSON
 bench      print the plant benchmark (compiled vs plain numpy)
 """
 
@@ -35,7 +35,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
     chapters = list(CHAPTERS) if args.chapter == "all" else [args.chapter]
     for chapter in chapters:
-        kwargs = {"model": args.model,
+        kwargs = {"model": "exact" if chapter == "ch6" else args.model,
                   "angle_step": args.angle_step or DEFAULT_ANGLE_STEP}
         if args.seconds is not None:
             kwargs["t_end"] = args.seconds
@@ -66,13 +66,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seconds", type=float, default=10.0, help="simulated time (default 10)")
     demo.set_defaults(func=_demo)
     rep = sub.add_parser("reproduce", help="reproduce the dissertation's numerical studies")
-    rep.add_argument("chapter", choices=["ch3", "ch4", "ch5", "all"],
-                     help="study to run (chapter 6 is not implemented yet)")
+    rep.add_argument("chapter", choices=["ch3", "ch4", "ch5", "ch6", "all"],
+                     help="study to run")
     rep.add_argument("--out", default="out/reproduce", help="output directory")
     rep.add_argument("--model", choices=["thesis", "exact"], default="thesis",
-                     help="disk model: the printed equations (default) or the exact ones")
+                     help="disk model: the printed equations (default) or the exact ones; "
+                          "the crane (ch6) is always exact")
     rep.add_argument("--seconds", type=float, default=None,
-                     help="simulated time (default: 10 s ch3, t_f = 10 s ch4, 30 s ch5)")
+                     help="simulated time (default: 10 s ch3, t_f = 10 s ch4 and ch6, 30 s ch5)")
     rep.add_argument("--angle-step", type=float, default=None,
                      help="substep rule angle bound in rad (default 0.2)")
     rep.set_defaults(func=_reproduce)

@@ -79,3 +79,28 @@ def test_point_to_point_controller_reaches_p2(closed_loop, tol):
     with pytest.raises(ValueError, match="'nu' mode"):
         PointToPointController.for_env(gym.make("nonholo/DiskPointToPoint-v0",
                                                 action_mode="u"))
+
+
+def test_feasible_crane_policy_succeeds_in_the_environment():
+    from baselines.crane import FeasibleCranePolicy
+
+    env = gym.make("nonholo/CraneTransport-v0", action_mode="delta")
+    policy = FeasibleCranePolicy.for_env(env)
+    for seed in (0, 1, 2):
+        info = _episode(env, policy, seed)
+        assert info["is_success"] and info["violations"] == 0 and info["in_terminal_set"]
+    with pytest.raises(ValueError, match="'delta' mode"):
+        FeasibleCranePolicy.for_env(gym.make("nonholo/CraneTransport-v0", action_mode="v"))
+
+
+def test_feasible_crane_controller_validation():
+    from baselines.crane import FeasibleCraneController
+
+    with pytest.raises(ValueError, match="n_nodes"):
+        FeasibleCraneController(n_nodes=1)
+    with pytest.raises(ValueError, match="zoh_dt must divide"):
+        FeasibleCraneController(zoh_dt=0.3)
+    with pytest.raises(RuntimeError, match="solve"):
+        FeasibleCraneController().command(1.0)
+    with pytest.raises(ValueError, match="eta0 must be 8"):
+        FeasibleCraneController().penalty(np.zeros(22), eta0=np.zeros(3))

@@ -126,3 +126,15 @@ def test_chapter4_reaches_p2_exactly(tmp_path):
     assert n["P2_m"] == [10.0, 10.0] and n["t_f_s"] == 10.0
     for num in range(1, 21):
         assert (tmp_path / f"fig4.{num}.png").exists()
+
+
+def test_chapter6_feasible_command_strategy(tmp_path):
+    from baselines.reproduce import reproduce_ch6
+
+    n = reproduce_ch6(tmp_path)
+    assert n["F_c"] == 0.0  # a feasible command vector, (6.34)
+    assert n["terminal_set_6_29"] and n["path_constraints_6_30"]  # (6.30)-(6.31)
+    assert n["max_abs_alpha_deg"] <= 6.0 and n["max_abs_alpha_dot_deg_s"] <= 6.0
+    assert abs(n["final_state"]["x"] - 20.0) <= 0.1
+    for num in range(2, 12):
+        assert (tmp_path / f"fig6.{num}.png").exists()
