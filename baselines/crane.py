@@ -15,6 +15,7 @@ the h2 misprint does not enter them).  :func:`solve_feasible` minimises the pena
 # ruff: noqa: N803, N806
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -51,7 +52,11 @@ def _G12(z, lam1, lam2):
 
 @njit(cache=True, inline="always")
 def _deriv(z, d1, d2, l01, L, g, b1, b2, th_min, th_max, gam1, gam2, dz):
-    th, thd, al, ald, v1, v2 = z[2], z[3], z[4], z[5], z[6], z[7]
+    th, thd, al, ald = z[2], z[3], z[4], z[5]
+    if b1 > 0.0:  # v follows delta through the filter (6.23)
+        v1, v2 = z[6], z[7]
+    else:  # no filter (the env's "v" and "torque" modes): v is the held command itself
+        v1, v2 = d1, d2
     s2 = math.sin(0.5 * th)
     c2 = math.cos(0.5 * th)
     sa = math.sin(al)
@@ -62,8 +67,12 @@ def _deriv(z, d1, d2, l01, L, g, b1, b2, th_min, th_max, gam1, gam2, dz):
     dz[3] = v2
     dz[4] = ald
     dz[5] = (-ca / L) * v1 + (l01 / L) * s2 * sa * v2 + (0.5 * l01 * thd * thd * c2 - g) * sa / L
-    dz[6] = (d1 - v1) / b1  # (6.23)
-    dz[7] = (d2 - v2) / b2
+    if b1 > 0.0:
+        dz[6] = (d1 - v1) / b1  # (6.23)
+        dz[7] = (d2 - v2) / b2
+    else:
+        dz[6] = 0.0
+        dz[7] = 0.0
     dz[8] = _G12(th, th_min, th_max)  # integrands of (6.34)
     dz[9] = _G(al, gam1) + _G(ald, gam2)
 
@@ -110,6 +119,9 @@ def rollout(c, z0, t_f, n_nodes, steps_per_interval, consts, zoh_dt, keep):
         _deriv(zt, ds[2, 0], ds[2, 1], l01, L, g, b1, b2, th_min, th_max, gam1, gam2, k4)
         for m in range(10):
             z[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
+        if b1 <= 0.0:  # record the command in force as v
+            z[6] = ds[0, 0]
+            z[7] = ds[0, 1]
         if keep:
             out[i + 1] = z
     if not keep:
@@ -174,12 +186,15 @@ class FeasibleCraneController:
     zoh_dt : float
         0 for the dissertation's piecewise-linear commands; an environment's control interval
         to plan for commands held over each interval (what the env applies).
+    command_filter : bool
+        True: the commands drive v through (6.23) (the dissertation, the env's "delta" mode);
+        False: the command is v itself (the env's "v" and "torque" modes).
     """
 
     def __init__(self, params: CraneParams | None = None, task: CraneTask | None = None,
                  t_f: float = 10.0, n_nodes: int = 11, beta=(0.1, 0.1),
                  weights: PenaltyWeights | None = None, zoh_dt: float = 0.0,
-                 steps_per_interval: int = 50) -> None:
+                 steps_per_interval: int = 50, command_filter: bool = True) -> None:
         if n_nodes < 2:
             raise ValueError("n_nodes (N of (6.25)) must be >= 2")
         if not (t_f > 0 and math.isfinite(t_f)):
@@ -191,6 +206,7 @@ class FeasibleCraneController:
         self.beta = tuple(float(b) for b in beta)
         self.weights = weights or PenaltyWeights()
         self.zoh_dt = float(zoh_dt)
+        self.command_filter = bool(command_filter)
         if self.zoh_dt > 0:  # align the RK4 steps with the hold intervals, 4 per interval
             per = (self.t_f / (self.n_nodes - 1)) / self.zoh_dt
             if abs(per - round(per)) > 1e-9:
@@ -201,8 +217,9 @@ class FeasibleCraneController:
 
     def _consts(self, task: CraneTask) -> np.ndarray:
         p = self.params
-        return np.array([p.l01, p.L, p.g, self.beta[0], self.beta[1], task.theta_min,
-                         task.theta_max, task.gamma1, task.gamma2])
+        b1, b2 = self.beta if self.command_filter else (0.0, 0.0)
+        return np.array([p.l01, p.L, p.g, b1, b2, task.theta_min, task.theta_max, task.gamma1,
+                         task.gamma2])
 
     def _eps(self, task: CraneTask) -> np.ndarray:
         return np.array([task.eps1, task.eps2, task.eps4])
@@ -313,50 +330,77 @@ class FeasibleCraneController:
 
 
 class FeasibleCranePolicy:
-    """The feasible command strategy as a reference policy for ``nonholo/CraneTransport-v0``
-    in ``delta`` mode.
+    """The feasible command strategy as a reference policy for ``nonholo/CraneTransport-v0``.
 
     At each episode start it solves (6.34) from the observed initial state (warm-started from
-    the previous solution), planning for commands held over the env's control interval, and
-    then plays delta(t).  It reads the observation (time from its last entry, the initial state
-    from the others) and, once, the env's parameters via :meth:`for_env`.
+    the previous solution), planning for commands held over the env's control interval, then
+    plays the plan: in ``delta`` mode the commands of (6.23); in ``v`` mode the planned v (the
+    plan is made without the filter); in ``torque`` mode the wheel torques of (6.20) for the
+    planned v at the observed state, with the controller's (nominal) parameters.  It reads the
+    observation (time from its last entry, the state from the others) and, once, the env's
+    parameters via :meth:`for_env`.
     """
 
-    def __init__(self, controller: FeasibleCraneController, dt: float, action_scale) -> None:
+    def __init__(self, controller: FeasibleCraneController, dt: float, action_scale,
+                 action_mode: str = "delta") -> None:
+        from nonholo_envs.plants import Crane
+
+        if action_mode not in ("delta", "v", "torque"):
+            raise ValueError(f"FeasibleCranePolicy supports 'delta', 'v', 'torque'; got "
+                             f"{action_mode!r}")
         self.controller = controller
         self.dt = float(dt)
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
+        self.action_mode = action_mode
+        self._crane = Crane(controller.params)
         self._c = None
+        self.torque_gains = (4.0, 4.0)
 
     @classmethod
     def for_env(cls, env, **kwargs) -> FeasibleCranePolicy:
-        """Build it for ``gym.make("nonholo/CraneTransport-v0", action_mode="delta")``."""
+        """Build it for ``gym.make("nonholo/CraneTransport-v0", action_mode=...)``."""
         base = env.unwrapped
-        if getattr(base, "action_mode", None) != "delta" or not hasattr(base, "task"):
-            raise ValueError("FeasibleCranePolicy needs nonholo/CraneTransport-v0 in 'delta' "
-                             "mode")
-        ctrl = FeasibleCraneController(params=base.nominal.params, task=base.task, t_f=base.t_f,
-                                       beta=tuple(base.beta), zoh_dt=base.dt, **kwargs)
-        return cls(ctrl, base.dt, base.action_scale)
+        mode = getattr(base, "action_mode", None)
+        if mode not in ("delta", "v", "torque") or not hasattr(base, "task"):
+            raise ValueError("FeasibleCranePolicy needs nonholo/CraneTransport-v0")
+        task = base.task
+        if mode == "torque":  # held torques follow the plan less closely: keep off the bounds
+            task = dataclasses.replace(task, gamma1=0.95 * task.gamma1,
+                                       gamma2=0.95 * task.gamma2)
+        ctrl = FeasibleCraneController(params=base.nominal.params, task=task, t_f=base.t_f,
+                                       beta=tuple(base.beta), zoh_dt=base.dt,
+                                       command_filter=mode == "delta", **kwargs)
+        return cls(ctrl, base.dt, base.action_scale, mode)
 
     def _eta0(self, o: np.ndarray) -> np.ndarray:
         task = self.controller.task
+        v = o[6:8] * self.action_scale if self.action_mode == "delta" else np.zeros(2)
         return np.array([(o[0] + 1.0) * task.x_f, 2.0 * o[1], o[2], o[3], o[4] * task.gamma1,
-                         o[5] * task.gamma2, o[6] * self.action_scale[0],
-                         o[7] * self.action_scale[1]])
+                         o[5] * task.gamma2, v[0], v[1]])
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """SB3-style: the planned command for one observation (9,) (single env)."""
+        """SB3-style: the planned action for one observation (9,) (single env)."""
         o = np.asarray(observation, dtype=np.float64)
         if o.shape != (9,):
             raise ValueError(f"FeasibleCranePolicy takes one CraneTransport-v0 observation of "
                              f"shape (9,), got {o.shape}")
         start = state is None if episode_start is None else bool(np.ravel(episode_start)[0])
+        eta = self._eta0(o)
         if start or self.controller.solution is None:
-            self.controller.solve(self._eta0(o), c0=self._c)
+            self.controller.solve(eta, c0=self._c)
             self._c = self.controller.solution.c
+            self._plan_t, self._plan = self.controller.trajectory(eta)
         # steps start at multiples of dt; the float32 observation only approximates t
         t = round(self.controller.t_f * (1.0 - o[8]) / self.dt) * self.dt
-        delta = self.controller.command(t)
-        action = np.clip(delta / self.action_scale, -1.0, 1.0).astype(np.float32)
+        command = self.controller.command(t)
+        if self.action_mode == "torque":
+            # torques are held over the interval, so close the loop on (x, theta) around the
+            # plan (PD, 2 rad/s) before mapping v to torques with (6.20)
+            from nonholo_envs.inverse_dynamics import crane_torques_from_v
+
+            ref = self._plan[min(int(round(t / self._plan_t[1])), len(self._plan) - 1)]
+            kp, kd = self.torque_gains
+            command = command + kp * (ref[[0, 2]] - eta[[0, 2]]) + kd * (ref[[1, 3]] - eta[[1, 3]])
+            command = crane_torques_from_v(self._crane, eta[[0, 2, 4]], eta[[1, 3, 5]], command)
+        action = np.clip(command / self.action_scale, -1.0, 1.0).astype(np.float32)
         return action, np.zeros(1)

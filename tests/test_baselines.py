@@ -81,16 +81,15 @@ def test_point_to_point_controller_reaches_p2(closed_loop, tol):
                                                 action_mode="u"))
 
 
-def test_feasible_crane_policy_succeeds_in_the_environment():
+@pytest.mark.parametrize("mode", ["delta", "v", "torque"])
+def test_feasible_crane_policy_succeeds_in_the_environment(mode):
     from baselines.crane import FeasibleCranePolicy
 
-    env = gym.make("nonholo/CraneTransport-v0", action_mode="delta")
+    env = gym.make("nonholo/CraneTransport-v0", action_mode=mode)
     policy = FeasibleCranePolicy.for_env(env)
     for seed in (0, 1, 2):
         info = _episode(env, policy, seed)
         assert info["is_success"] and info["violations"] == 0 and info["in_terminal_set"]
-    with pytest.raises(ValueError, match="'delta' mode"):
-        FeasibleCranePolicy.for_env(gym.make("nonholo/CraneTransport-v0", action_mode="v"))
 
 
 def test_feasible_crane_controller_validation():
@@ -104,3 +103,7 @@ def test_feasible_crane_controller_validation():
         FeasibleCraneController().command(1.0)
     with pytest.raises(ValueError, match="eta0 must be 8"):
         FeasibleCraneController().penalty(np.zeros(22), eta0=np.zeros(3))
+    with pytest.raises(ValueError, match="needs nonholo/CraneTransport-v0"):
+        from baselines.crane import FeasibleCranePolicy
+
+        FeasibleCranePolicy.for_env(gym.make("nonholo/DiskTrack-v0"))
