@@ -17,6 +17,7 @@ import numpy as np
 from baselines.tracking import (
     TrackingGains,
     _simulate,
+    mode_action,
     polynomial_reference,
     thesis_initial_state,
     tracking_law,
@@ -126,21 +127,27 @@ def simulate_point_to_point(
 
 
 class PointToPointController:
-    """Chapter 4's controller as a reference policy for ``nonholo/DiskPointToPoint-v0``
-    (``nu`` mode).
+    """Chapter 4's controller as a reference policy for ``nonholo/DiskPointToPoint-v0`` in the
+    ``nu``, ``u`` and ``torque`` modes.
 
     At the start of an episode it plans from the observed contact point (the env's target minus
     the observed offset; velocity from (2.73), acceleration with u3 = 0) to the env's target,
     final velocity and acceleration in t_f, then applies nu^c(t) (open loop) or, with
     ``closed_loop=True``, the chapter 3 feedback around the plan.  Time is read from the
     observation's last entry, (t_f - t) / t_f.  Recurrent state per env: the controller's own
-    contact-point estimate (2), its last velocity (2) and the plan coefficients (12).
+    contact-point estimate (2), its last velocity (2), the plan coefficients (12) and, in the
+    ``u`` and ``torque`` modes, its own u3 of (3.8).
     """
 
     def __init__(self, dt: float, action_scale, target, final_velocity, final_acceleration,
                  t_f: float, closed_loop: bool = False,
                  nominal_params: DiskParams | None = None,
-                 gains: TrackingGains | None = None) -> None:
+                 gains: TrackingGains | None = None, action_mode: str = "nu",
+                 omega_scale: float = 400.0) -> None:
+        if action_mode not in ("nu", "u", "torque"):
+            raise ValueError(f"PointToPointController supports 'nu', 'u', 'torque'; got "
+                             f"{action_mode!r}")
+        self.action_mode, self.omega_scale = action_mode, float(omega_scale)
         self.dt, self.t_f = float(dt), float(t_f)
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
         self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
@@ -154,14 +161,14 @@ class PointToPointController:
     def for_env(cls, env, **kwargs) -> PointToPointController:
         """Build it for ``gym.make("nonholo/DiskPointToPoint-v0", action_mode="nu")``."""
         base = env.unwrapped
-        if not hasattr(base, "final_velocity") or getattr(base, "action_mode", None) != "nu":
-            raise ValueError("PointToPointController needs nonholo/DiskPointToPoint-v0 in "
-                             "'nu' mode")
+        if not hasattr(base, "final_velocity"):
+            raise ValueError("PointToPointController needs nonholo/DiskPointToPoint-v0")
         if base.target_range is not None:
             raise ValueError("PointToPointController reads the target from the env at "
                              "construction; use target_range=None")
         return cls(base.dt, base.action_scale, base.target, base.final_velocity,
-                   base.final_acceleration, base.t_f, **kwargs)
+                   base.final_acceleration, base.t_f, action_mode=base.action_mode,
+                   omega_scale=base._omega_scale, **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
@@ -173,27 +180,31 @@ class PointToPointController:
         n = obs.shape[0]
         starts = np.ones(n, bool) if state is None else np.asarray(
             episode_start if episode_start is not None else np.zeros(n), bool)
-        st = np.zeros((n, 16)) if state is None else np.array(state, dtype=np.float64)
+        st = np.zeros((n, 17)) if state is None else np.array(state, dtype=np.float64)
         a_c = self.nominal.params.a
         actions = np.empty((n, 3))
         ref = np.empty((4, 2))
         for i in range(n):
             o = obs[i]
-            sp, cp, ph_d, psi_d, u3 = o[2], o[3], o[4], 10.0 * o[5], 10.0 * o[12]
+            sp, cp, ph_d, psi_d = o[2], o[3], o[4], 10.0 * o[5]
+            u3 = 10.0 * o[12] if self.action_mode == "nu" else st[i, 16]
             v_hat = a_c * psi_d * np.array([sp, -cp])
             t = self.t_f * (1.0 - o[19])
             if starts[i]:
                 pos = self.q2[0] - o[13:15]
                 acc = a_c * psi_d * ph_d * np.array([cp, sp])  # u3 = 0 at reset
                 plan = gramian_plan(np.array([pos, v_hat, acc]), self.q2, self.t_f)
-                st[i, 0:2], st[i, 2:4], st[i, 4:16] = pos, v_hat, plan.ravel()
+                st[i, 0:2], st[i, 2:4], st[i, 4:16], st[i, 16] = pos, v_hat, plan.ravel(), 0.0
+                u3 = 0.0
             else:
                 st[i, 0:2] += 0.5 * self.dt * (st[i, 2:4] + v_hat)
                 st[i, 2:4] = v_hat
             polynomial_reference(min(t, self.t_f), st[i, 4:16].reshape(6, 2), ref)
             u1, nu1, nu2 = tracking_law(o[0] + 0.5 * math.pi, o[1], math.atan2(sp, cp), ph_d,
                                         psi_d, u3, st[i, 0], st[i, 1], ref, a_c, self._g)
-            actions[i] = np.clip(np.array([u1, nu1, nu2]) / self.action_scale, -1.0, 1.0)
+            phys, st[i, 16] = mode_action(self.action_mode, u1, nu1, nu2, o, u3, self.dt,
+                                          self.nominal, self.omega_scale)
+            actions[i] = np.clip(phys / self.action_scale, -1.0, 1.0)
         actions = actions.astype(np.float32)
         return (actions[0] if single else actions), st
 

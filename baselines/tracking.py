@@ -253,6 +253,29 @@ def simulate_tracking(
     return TrackingRun(t, states, torques, bool(ok), radius, omega)
 
 
+def mode_action(mode: str, u1: float, nu1: float, nu2: float, o: np.ndarray, u3: float,
+                dt: float, nominal: DiskRodRotors, omega_scale: float):
+    """The physical action of a disk env's mode for the chapter 3/4 auxiliary inputs.
+
+    ``nu``: (u1, nu1, nu2) as is.  ``u``: (u1, u2, u3) with (du3/dt, u2) of (3.8) and the
+    controller's own u3 advanced by one interval.  ``torque``: (3.1) applied to that u at the
+    state read from the observation ``o`` (entries 0-11 of the disk envs' tables), with the
+    controller's parameters.  Returns (action, u3 for the next interval).
+    """
+    if mode == "nu":
+        return np.array([u1, nu1, nu2]), u3
+    sp, cp, ph_d, psi_d = o[2], o[3], o[4], 10.0 * o[5]
+    phi = math.atan2(sp, cp)
+    du3, u2 = idl.disk_nu_layer(nominal.params.a, phi, ph_d, psi_d, u3, [nu1, nu2])
+    uvec = np.array([u1, u2, u3])
+    if mode == "u":
+        return uvec, u3 + dt * du3
+    q = np.array([o[0] + 0.5 * math.pi, phi, 0.0, math.atan2(o[6], o[7]),
+                  math.atan2(o[8], o[9])])
+    qd = np.array([o[1], ph_d, psi_d, o[10] * omega_scale, o[11] * omega_scale])
+    return idl.disk_torques_from_u(nominal, q, qd, uvec), u3 + dt * du3
+
+
 class TrackingController:
     """Chapter 3's controller as a reference policy for ``nonholo/DiskTrack-v0``.
 
@@ -342,21 +365,8 @@ class TrackingController:
             ref = np.array([[0.0, 0.0], o[19:21], o[21:23], o[23:25]])
             u1, nu1, nu2 = tracking_law(lean + 0.5 * math.pi, th_d, math.atan2(sp, cp), ph_d,
                                         psi_d, u3, st[i, 0], st[i, 1], ref, a_c, self._g)
-            if self.action_mode == "nu":
-                phys = np.array([u1, nu1, nu2])
-            else:
-                du3, u2 = idl.disk_nu_layer(a_c, math.atan2(sp, cp), ph_d, psi_d, u3,
-                                            [nu1, nu2])
-                st[i, 4] = u3 + self.dt * du3
-                uvec = np.array([u1, u2, u3])
-                if self.action_mode == "u":
-                    phys = uvec
-                else:
-                    q = np.array([lean + 0.5 * math.pi, math.atan2(sp, cp), 0.0,
-                                  math.atan2(o[6], o[7]), math.atan2(o[8], o[9])])
-                    qd = np.array([th_d, ph_d, psi_d, o[10] * self.omega_scale,
-                                   o[11] * self.omega_scale])
-                    phys = idl.disk_torques_from_u(self.nominal, q, qd, uvec)
+            phys, st[i, 4] = mode_action(self.action_mode, u1, nu1, nu2, o, u3, self.dt,
+                                         self.nominal, self.omega_scale)
             actions[i] = np.clip(phys / self.action_scale, -1.0, 1.0)
         actions = actions.astype(np.float32)
         return (actions[0] if single else actions), st

@@ -67,18 +67,22 @@ def test_tracking_controller_rejects_other_envs():
         ctrl.predict(np.zeros(20))
 
 
-@pytest.mark.parametrize("closed_loop,tol", [(False, 0.2), (True, 1e-3)])
-def test_point_to_point_controller_reaches_p2(closed_loop, tol):
+@pytest.mark.parametrize("mode,closed_loop,tol", [("nu", False, 0.2), ("nu", True, 1e-3),
+                                                  ("u", True, 1e-3), ("torque", True, 0.05)])
+def test_point_to_point_controller_reaches_p2(mode, closed_loop, tol):
     from baselines.point_to_point import PointToPointController
 
-    env = gym.make("nonholo/DiskPointToPoint-v0", action_mode="nu", limits=None)
+    # unbounded actuators; in torque mode the action must also be able to ask for the rotor
+    # torques of the turn (hundreds of N m, as in chapter 3)
+    scale = (400.0, 400.0, 400.0) if mode == "torque" else None
+    env = gym.make("nonholo/DiskPointToPoint-v0", action_mode=mode, limits=None,
+                   action_scale=scale)
     ctrl = PointToPointController.for_env(env, closed_loop=closed_loop)
     for seed in (0, 1):
         info = _episode(env, ctrl, seed)
         assert info["is_success"] and info["final_position_error"] < tol
-    with pytest.raises(ValueError, match="'nu' mode"):
-        PointToPointController.for_env(gym.make("nonholo/DiskPointToPoint-v0",
-                                                action_mode="u"))
+    with pytest.raises(ValueError, match="DiskPointToPoint-v0"):
+        PointToPointController.for_env(gym.make("nonholo/DiskTrack-v0"))
 
 
 @pytest.mark.parametrize("mode", ["delta", "v", "torque"])
