@@ -25,7 +25,7 @@ from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants.disk import model_code
-from nonholo_envs.sim import _substeps
+from nonholo_envs.sim import disk_omega_max, substep_count
 
 
 @dataclass(frozen=True)
@@ -148,8 +148,7 @@ def _simulate(y0, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, t_end, dt_out, h_max
     y = y0.copy()
     t = 0.0
     for i in range(n_out):
-        n = _substeps(dt_out, max(abs(y[5]), abs(y[6]), abs(y[7]), abs(y[8]), abs(y[9])),
-                      h_max, angle_step)
+        n = substep_count(dt_out, disk_omega_max(y), h_max, angle_step)
         hs = dt_out / n
         for sub in range(n):
             ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k1, tau, ws)

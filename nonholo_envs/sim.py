@@ -52,7 +52,7 @@ class SubstepRule:
 
     def substeps(self, dt: float, omega_max: float) -> int:
         """Number of RK4 substeps for an interval ``dt`` starting at angular rate ``omega_max``."""
-        return _substeps(dt, omega_max, self.h_max, self.angle_step)
+        return substep_count(dt, omega_max, self.h_max, self.angle_step)
 
 
 #: Default rule for the disk-rod-rotors system.
@@ -62,7 +62,8 @@ CRANE_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.02)
 
 
 @njit(cache=True)
-def _substeps(dt, omega_max, h_max, angle_step):
+def substep_count(dt, omega_max, h_max, angle_step):
+    """n = ceil(dt / h) with h = min(h_max, angle_step / omega_max): the substep rule."""
     h = h_max
     if omega_max * h > angle_step:
         h = angle_step / omega_max
@@ -152,7 +153,7 @@ def crane_rk4(y, u, p, model, h, n):
 @njit(cache=True)
 def disk_step(y, tau, p, model, dt, h_max, angle_step):
     """One control interval of the disk with the substep rule; returns (y, ok, n_substeps)."""
-    n = _substeps(dt, disk_omega_max(y), h_max, angle_step)
+    n = substep_count(dt, disk_omega_max(y), h_max, angle_step)
     y2, ok = disk_rk4(y, tau, p, model, dt / n, n)
     return y2, ok, n
 
@@ -160,7 +161,7 @@ def disk_step(y, tau, p, model, dt, h_max, angle_step):
 @njit(cache=True)
 def crane_step(y, u, p, model, dt, h_max, angle_step):
     """One control interval of the crane with the substep rule; returns (y, ok, n_substeps)."""
-    n = _substeps(dt, crane_omega_max(y), h_max, angle_step)
+    n = substep_count(dt, crane_omega_max(y), h_max, angle_step)
     y2, ok = crane_rk4(y, u, p, model, dt / n, n)
     return y2, ok, n
 

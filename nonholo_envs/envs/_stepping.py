@@ -16,7 +16,7 @@ from numba import njit
 
 from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.plants import _kernels as k
-from nonholo_envs.sim import _substeps
+from nonholo_envs.sim import crane_omega_max, disk_omega_max, substep_count
 
 DISK_TORQUE, DISK_U, DISK_NU = 0, 1, 2
 CRANE_TORQUE, CRANE_V, CRANE_DELTA = 0, 1, 2
@@ -83,8 +83,7 @@ def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dt,
     Returns (y_new, status, torque applied at the start of the last substep, n_substeps).
     """
     ws = disk_env_workspace()
-    n = _substeps(dt, max(abs(y[5]), abs(y[6]), abs(y[7]), abs(y[8]), abs(y[9])), h_max,
-                  angle_step)
+    n = substep_count(dt, disk_omega_max(y), h_max, angle_step)
     hs = dt / n
     k1 = np.empty(13)
     k2 = np.empty(13)
@@ -178,7 +177,7 @@ def crane_env_workspace():
 def crane_env_step(y, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, angle_step):
     """One control interval of the crane; returns (y_new, status, last torques, n_substeps)."""
     ws_nom, ws_plant = crane_env_workspace()
-    n = _substeps(dt, max(abs(y[4]), abs(y[5])), h_max, angle_step)
+    n = substep_count(dt, crane_omega_max(y), h_max, angle_step)
     hs = dt / n
     k1 = np.empty(8)
     k2 = np.empty(8)
