@@ -85,7 +85,7 @@ def test_gains_and_cli_validation(tmp_path):
     with pytest.raises(ValueError, match="Hurwitz"):
         TrackingGains(gamma=(1.0, 1.0, 5.0))
     with pytest.raises(SystemExit):
-        main(["reproduce", "ch4"])
+        main(["reproduce", "ch7"])
     with pytest.raises(SystemExit):
         main(["reproduce", "ch3", "--seconds", "-2"])
     assert main(["reproduce", "ch3", "--seconds", "1", "--out", str(tmp_path)]) == 0
