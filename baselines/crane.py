@@ -15,6 +15,7 @@ the h2 misprint does not enter them).  :func:`solve_feasible` minimises the pena
 # ruff: noqa: N803, N806
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -353,24 +354,35 @@ class FeasibleCranePolicy:
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
         self.action_mode = action_mode
         self._crane = Crane(controller.params)
-        self._c = None
         self.torque_gains = (4.0, 4.0)
+        self._plans: dict[int, tuple] = {}  # env index -> (controller, plan t, plan eta)
 
     @classmethod
     def for_env(cls, env, **kwargs) -> FeasibleCranePolicy:
-        """Build it for ``gym.make("nonholo/CraneTransport-v0", action_mode=...)``."""
-        base = env.unwrapped
-        mode = getattr(base, "action_mode", None)
-        if mode not in ("delta", "v", "torque") or not hasattr(base, "task"):
+        """Build it for ``gym.make("nonholo/CraneTransport-v0", action_mode=...)`` (through
+        any wrappers) or an SB3 vector env of them."""
+        if hasattr(env, "get_attr"):
+            def get(name):
+                return env.get_attr(name)[0]
+        else:
+            base = env.unwrapped
+
+            def get(name):
+                return getattr(base, name)
+        try:
+            mode, task, nominal = get("action_mode"), get("task"), get("nominal")
+            t_f, beta, dt, scale = get("t_f"), get("beta"), get("dt"), get("action_scale")
+        except AttributeError as err:
+            raise ValueError("FeasibleCranePolicy needs nonholo/CraneTransport-v0") from err
+        if mode not in ("delta", "v", "torque") or not isinstance(task, CraneTask):
             raise ValueError("FeasibleCranePolicy needs nonholo/CraneTransport-v0")
-        task = base.task
         if mode == "torque":  # held torques follow the plan less closely: keep off the bounds
             task = dataclasses.replace(task, gamma1=0.95 * task.gamma1,
                                        gamma2=0.95 * task.gamma2)
-        ctrl = FeasibleCraneController(params=base.nominal.params, task=task, t_f=base.t_f,
-                                       beta=tuple(base.beta), zoh_dt=base.dt,
+        ctrl = FeasibleCraneController(params=nominal.params, task=task, t_f=t_f,
+                                       beta=tuple(beta), zoh_dt=dt,
                                        command_filter=mode == "delta", **kwargs)
-        return cls(ctrl, base.dt, base.action_scale, mode)
+        return cls(ctrl, dt, scale, mode)
 
     def _eta0(self, o: np.ndarray) -> np.ndarray:
         task = self.controller.task
@@ -378,29 +390,48 @@ class FeasibleCranePolicy:
         return np.array([(o[0] + 1.0) * task.x_f, 2.0 * o[1], o[2], o[3], o[4] * task.gamma1,
                          o[5] * task.gamma2, v[0], v[1]])
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """SB3-style: the planned action for one observation (9,) (single env)."""
-        o = np.asarray(observation, dtype=np.float64)
-        if o.shape != (9,):
-            raise ValueError(f"FeasibleCranePolicy takes one CraneTransport-v0 observation of "
-                             f"shape (9,), got {o.shape}")
-        start = state is None if episode_start is None else bool(np.ravel(episode_start)[0])
-        eta = self._eta0(o)
-        if start or self.controller.solution is None:
-            self.controller.solve(eta, c0=self._c)
-            self._c = self.controller.solution.c
-            self._plan_t, self._plan = self.controller.trajectory(eta)
-        # steps start at multiples of dt; the float32 observation only approximates t
-        t = round(self.controller.t_f * (1.0 - o[8]) / self.dt) * self.dt
-        command = self.controller.command(t)
-        if self.action_mode == "torque":
-            # torques are held over the interval, so close the loop on (x, theta) around the
-            # plan (PD, 2 rad/s) before mapping v to torques with (6.20)
-            from nonholo_envs.inverse_dynamics import crane_torques_from_v
+    def _plan_for(self, i: int, eta: np.ndarray) -> tuple:
+        """Solve (6.34) for env ``i`` from ``eta``, warm-started from its previous plan."""
+        old = self._plans.get(i)
+        ctrl = old[0] if old else copy.copy(self.controller)
+        c0 = ctrl.solution.c if ctrl.solution is not None else (
+            self.controller.solution.c if self.controller.solution is not None else None)
+        ctrl.solve(eta, c0=c0)
+        if self.controller.solution is None:
+            self.controller.solution = ctrl.solution
+        plan = (ctrl, *ctrl.trajectory(eta))
+        self._plans[i] = plan
+        return plan
 
-            ref = self._plan[min(int(round(t / self._plan_t[1])), len(self._plan) - 1)]
-            kp, kd = self.torque_gains
-            command = command + kp * (ref[[0, 2]] - eta[[0, 2]]) + kd * (ref[[1, 3]] - eta[[1, 3]])
-            command = crane_torques_from_v(self._crane, eta[[0, 2, 4]], eta[[1, 3, 5]], command)
-        action = np.clip(command / self.action_scale, -1.0, 1.0).astype(np.float32)
-        return action, np.zeros(1)
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3-style: planned actions for one observation (9,) or a batch (N, 9)."""
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        obs = np.atleast_2d(obs)
+        if obs.shape[1] != 9:
+            raise ValueError(f"FeasibleCranePolicy takes CraneTransport-v0 observations of "
+                             f"9 entries, got {obs.shape[1]}")
+        n = obs.shape[0]
+        starts = np.ones(n, bool) if state is None else np.asarray(
+            episode_start if episode_start is not None else np.zeros(n), bool).reshape(n)
+        actions = np.empty((n, 2), dtype=np.float32)
+        for i, o in enumerate(obs):
+            eta = self._eta0(o)
+            ctrl, plan_t, plan = (self._plan_for(i, eta) if starts[i] or i not in self._plans
+                                  else self._plans[i])
+            # steps start at multiples of dt; the float32 observation only approximates t
+            t = round(ctrl.t_f * (1.0 - o[8]) / self.dt) * self.dt
+            command = ctrl.command(t)
+            if self.action_mode == "torque":
+                # torques are held over the interval, so close the loop on (x, theta) around
+                # the plan (PD, 2 rad/s) before mapping v to torques with (6.20)
+                from nonholo_envs.inverse_dynamics import crane_torques_from_v
+
+                ref = plan[min(int(round(t / plan_t[1])), len(plan) - 1)]
+                kp, kd = self.torque_gains
+                command = (command + kp * (ref[[0, 2]] - eta[[0, 2]])
+                           + kd * (ref[[1, 3]] - eta[[1, 3]]))
+                command = crane_torques_from_v(self._crane, eta[[0, 2, 4]], eta[[1, 3, 5]],
+                                               command)
+            actions[i] = np.clip(command / self.action_scale, -1.0, 1.0)
+        return (actions[0] if single else actions), np.zeros(n)

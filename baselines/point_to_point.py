@@ -159,16 +159,29 @@ class PointToPointController:
 
     @classmethod
     def for_env(cls, env, **kwargs) -> PointToPointController:
-        """Build it for ``gym.make("nonholo/DiskPointToPoint-v0", action_mode="nu")``."""
-        base = env.unwrapped
-        if not hasattr(base, "final_velocity"):
-            raise ValueError("PointToPointController needs nonholo/DiskPointToPoint-v0")
-        if base.target_range is not None:
+        """Build it for ``gym.make("nonholo/DiskPointToPoint-v0")`` (through any wrappers) or
+        an SB3 vector env of them."""
+        if hasattr(env, "get_attr"):  # SB3 VecEnv: every env has the same task
+            def get(name):
+                return env.get_attr(name)[0]
+        else:
+            base = env.unwrapped
+
+            def get(name):
+                return getattr(base, name)
+        try:
+            spec = {name: get(name) for name in (
+                "dt", "action_scale", "target", "final_velocity", "final_acceleration", "t_f",
+                "action_mode", "_omega_scale", "target_range")}
+        except AttributeError as err:
+            raise ValueError("PointToPointController needs nonholo/DiskPointToPoint-v0") \
+                from err
+        if spec["target_range"] is not None:
             raise ValueError("PointToPointController reads the target from the env at "
                              "construction; use target_range=None")
-        return cls(base.dt, base.action_scale, base.target, base.final_velocity,
-                   base.final_acceleration, base.t_f, action_mode=base.action_mode,
-                   omega_scale=base._omega_scale, **kwargs)
+        return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
+                   spec["final_acceleration"], spec["t_f"], action_mode=spec["action_mode"],
+                   omega_scale=spec["_omega_scale"], **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""

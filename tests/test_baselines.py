@@ -96,6 +96,30 @@ def test_feasible_crane_policy_succeeds_in_the_environment(mode):
         assert info["is_success"] and info["violations"] == 0 and info["in_terminal_set"]
 
 
+def test_point_to_point_and_crane_policies_on_vector_envs():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from baselines.crane import FeasibleCranePolicy
+    from baselines.point_to_point import PointToPointController
+
+    for env_id, kwargs, make in [
+        ("nonholo/DiskPointToPoint-v0", {"limits": None},
+         lambda v: PointToPointController.for_env(v, closed_loop=True)),
+        ("nonholo/CraneTransport-v0", {"action_mode": "delta"}, FeasibleCranePolicy.for_env),
+    ]:
+        vec = make_vec_env(env_id, n_envs=2, seed=0, env_kwargs=kwargs)
+        policy = make(vec)
+        obs = vec.reset()
+        state, starts, done_infos = None, np.ones(2, bool), {}
+        while len(done_infos) < 2:
+            actions, state = policy.predict(obs, state, starts)
+            obs, _, dones, infos = vec.step(actions)
+            starts = dones
+            for i in np.flatnonzero(dones):
+                done_infos.setdefault(i, infos[i])
+        assert all(info["is_success"] for info in done_infos.values()), env_id
+
+
 def test_feasible_crane_controller_validation():
     from baselines.crane import FeasibleCraneController
 
