@@ -69,34 +69,42 @@ def test_disk_generated_code_equals_kane_derivation(disk_kane, rng):
         assert _rel(plant.bias(q[0], qd[0]), np.ravel(f_h(q[0], qd[0], p))) < 1e-12
 
 
-def _lda_accelerations(sysm, params, q, qd, tau):
-    """Solve the unreduced Lagrange-d'Alembert system for one state."""
-    s = sysm.syms
+def _kkt_accelerations(sysm, input_symbols, params, qf, qdf, inputs):
+    """Solve M qdd - A^T lambda = Q - rest, A qdd = -rate for one unreduced state."""
     if not hasattr(sysm, "_num"):
-        args = [sysm.q_full, sysm.qd_full, s.params]
+        args = [sysm.q_full, sysm.qd_full, sysm.syms.params]
         object.__setattr__(sysm, "_num", (
             sp.lambdify(args, sysm.mass_full, cse=True),
             sp.lambdify(args, sysm.rest, cse=True),
-            sp.lambdify(args, sysm.constraint, cse=True),
             sp.lambdify(args, sysm.constraint_rate, cse=True),
-            sp.lambdify([s.tau], sysm.generalized_force),
+            sp.lambdify([input_symbols], sysm.generalized_force),
         ))
-    f_M, f_r, f_A, f_rate, f_Q = sysm._num
-    n_free = len(sysm.q_full) - len(q)
+    f_M, f_r, f_rate, f_Q = sysm._num
     p = params.as_array()
-    qf = np.concatenate([np.zeros(n_free), q])
-    qf[2] = params.a * np.sin(q[0])  # z of the centre (2.50), integrated
-    A = np.asarray(f_A(qf, np.zeros(8), p), float)
-    v_xyz = -A[:, n_free:] @ qd  # the constraint (2.48)-(2.50) fixes the centre velocity
-    qdf = np.concatenate([v_xyz, qd])
     M = np.asarray(f_M(qf, qdf, p), float)
     r = np.ravel(np.asarray(f_r(qf, qdf, p), float))
     rate = np.ravel(np.asarray(f_rate(qf, qdf, p), float))
-    Q = np.ravel(np.asarray(f_Q(tau), float))
+    Q = np.ravel(np.asarray(f_Q(inputs), float))
+    A = _constraint_matrix(sysm, qf, p)
     n, m = M.shape[0], A.shape[0]
     K = np.block([[M, -A.T], [A, np.zeros((m, m))]])
-    sol = np.linalg.solve(K, np.concatenate([Q - r, -rate]))
-    return sol[n_free:n]
+    return np.linalg.solve(K, np.concatenate([Q - r, -rate]))[:n]
+
+
+def _constraint_matrix(sysm, qf, p):
+    if not hasattr(sysm, "_A"):
+        object.__setattr__(sysm, "_A", sp.lambdify([sysm.q_full, sysm.qd_full, sysm.syms.params],
+                                                   sysm.constraint, cse=True))
+    return np.asarray(sysm._A(qf, np.zeros(len(qf)), p), float)
+
+
+def _lda_accelerations(sysm, params, q, qd, tau):
+    """Disk: the centre (x, y, z) is free; (2.48)-(2.50) fix its velocity."""
+    qf = np.concatenate([np.zeros(3), q])
+    qf[2] = params.a * np.sin(q[0])  # z of the centre (2.50), integrated
+    A = _constraint_matrix(sysm, qf, params.as_array())
+    qdf = np.concatenate([-A[:, 3:] @ qd, qd])  # A[:, :3] is the identity
+    return _kkt_accelerations(sysm, sysm.syms.tau, params, qf, qdf, tau)[3:]
 
 
 def test_disk_kane_equals_lagrange_dalembert(disk_lda, rng):
@@ -170,28 +178,11 @@ def test_crane_lagrangian_is_the_printed_one(crane_lda):
 
 
 def _crane_lda_accelerations(sysm, params, q, qd, u):
-    s = sysm.syms
-    if not hasattr(sysm, "_num"):
-        args = [sysm.q_full, sysm.qd_full, s.params]
-        object.__setattr__(sysm, "_num", (
-            sp.lambdify(args, sysm.mass_full, cse=True),
-            sp.lambdify(args, sysm.rest, cse=True),
-            sp.lambdify(args, sysm.constraint, cse=True),
-            sp.lambdify(args, sysm.constraint_rate, cse=True),
-            sp.lambdify([s.u], sysm.generalized_force),
-        ))
-    f_M, f_r, f_A, f_rate, f_Q = sysm._num
-    p = params.as_array()
+    """Crane: the wheel angles are free; (6.13) fixes their rates."""
     qf = np.concatenate([q, [0.0, 0.0]])
-    A = np.asarray(f_A(qf, np.zeros(5), p), float)
-    psi_d = np.linalg.solve(A[:, 3:], -A[:, :3] @ qd)  # wheel rates from (6.13)
-    qdf = np.concatenate([qd, psi_d])
-    M = np.asarray(f_M(qf, qdf, p), float)
-    r = np.ravel(np.asarray(f_r(qf, qdf, p), float))
-    rate = np.ravel(np.asarray(f_rate(qf, qdf, p), float))
-    Q = np.ravel(np.asarray(f_Q(u), float))
-    K = np.block([[M, -A.T], [A, np.zeros((2, 2))]])
-    return np.linalg.solve(K, np.concatenate([Q - r, -rate]))[:3]
+    A = _constraint_matrix(sysm, qf, params.as_array())
+    qdf = np.concatenate([qd, np.linalg.solve(A[:, 3:], -A[:, :3] @ qd)])
+    return _kkt_accelerations(sysm, sysm.syms.u, params, qf, qdf, u)[:3]
 
 
 def test_crane_kane_equals_lagrange_dalembert(crane_lda, rng):
