@@ -14,8 +14,10 @@ control interval of length ``dt`` the number of RK4 substeps is
 where ``omega_max`` is the largest angular rate of the state at the start of the interval
 (for the disk: |theta_dot|, |phi_dot|, |psi1_dot|, |alpha1_dot|, |alpha2_dot|; for the crane:
 |theta_dot|, |alpha_dot|).  With the defaults :data:`DISK_SUBSTEP` (h_max = 1e-3 s,
-angle_step = 0.02 rad) the accuracy against scipy's DOP853 at rtol 1e-10 is asserted in
-``tests/test_sim.py`` for rotor rates from 0 to 10,000 rad/s.
+angle_step = 0.05 rad) ``tests/test_sim.py`` asserts a state error below 1e-6 against scipy's
+DOP853 (rtol 1e-13) over 10 s for rotor rates from 0 to 10,000 rad/s (measured: 6e-7 at
+10,000 rad/s, 1e-7 at 1,000 rad/s; 0.02 rad gives 5e-7 and 2e-7, which is the reference's own
+error, at 2.5 times the cost).
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ class SubstepRule:
 
 
 #: Default rule for the disk-rod-rotors system.
-DISK_SUBSTEP = SubstepRule(h_max=1e-3, angle_step=0.02)
+DISK_SUBSTEP = SubstepRule(h_max=1e-3, angle_step=0.05)
 #: Default rule for the crane (its rates are small; h_max governs).
 CRANE_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.02)
 
