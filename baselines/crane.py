@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
+from baselines._env_access import env_attribute_getter
 from nonholo_envs.envs.crane import CraneTask
 from nonholo_envs.plants import CraneParams
 
@@ -361,14 +362,7 @@ class FeasibleCranePolicy:
     def for_env(cls, env, **kwargs) -> FeasibleCranePolicy:
         """Build it for ``gym.make("nonholo/CraneTransport-v0", action_mode=...)`` (through
         any wrappers) or an SB3 vector env of them."""
-        if hasattr(env, "get_attr"):
-            def get(name):
-                return env.get_attr(name)[0]
-        else:
-            base = env.unwrapped
-
-            def get(name):
-                return getattr(base, name)
+        get = env_attribute_getter(env)
         try:
             mode, task, nominal = get("action_mode"), get("task"), get("nominal")
             t_f, beta, dt, scale = get("t_f"), get("beta"), get("dt"), get("action_scale")

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from baselines._env_access import env_attribute_getter
 from baselines.tracking import (
     TrackingGains,
     _simulate,
@@ -161,14 +162,7 @@ class PointToPointController:
     def for_env(cls, env, **kwargs) -> PointToPointController:
         """Build it for ``gym.make("nonholo/DiskPointToPoint-v0")`` (through any wrappers) or
         an SB3 vector env of them."""
-        if hasattr(env, "get_attr"):  # SB3 VecEnv: every env has the same task
-            def get(name):
-                return env.get_attr(name)[0]
-        else:
-            base = env.unwrapped
-
-            def get(name):
-                return getattr(base, name)
+        get = env_attribute_getter(env)
         try:
             spec = {name: get(name) for name in (
                 "dt", "action_scale", "target", "final_velocity", "final_acceleration", "t_f",

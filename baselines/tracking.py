@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from baselines._env_access import env_attribute_getter
 from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 from nonholo_envs.plants import _kernels as k
@@ -317,11 +318,7 @@ class TrackingController:
     def for_env(cls, env, **kwargs) -> TrackingController:
         """Build the controller for an env made with ``gym.make("nonholo/DiskTrack-v0")``
         (through any wrappers) or an SB3 / Gymnasium vector env of them."""
-        if hasattr(env, "get_attr"):  # SB3 VecEnv
-            get = lambda name: env.get_attr(name)[0]  # noqa: E731
-        else:
-            base = env.unwrapped
-            get = lambda name: getattr(base, name)  # noqa: E731
+        get = env_attribute_getter(env)
         try:
             obs_dim = get("observation_space").shape[0]
             spec = (get("dt"), get("action_scale"), get("action_mode"), get("_omega_scale"))
