@@ -97,9 +97,20 @@ class CraneTransportEnv(gym.Env):
     torques are clipped to ``limits`` (``None`` for unbounded).
 
     ## Observation space
-    ``Box(-100, 100, (9,), float32)`` (clipped): (x - x_f)/x_f, x'/2 (m/s), theta (rad),
-    theta' (rad/s), alpha/gamma1, alpha'/gamma2, v1/scale1, v2/scale2 (the filter state (6.23)
-    in delta mode, the held v in v mode, 0 in torque mode), (t_f - t)/t_f.
+    ``Box(-100, 100, (9,), float32)`` (entries clipped to [-100, 100]):
+
+    | idx | observation                                                          | unit   |
+    |-----|----------------------------------------------------------------------|--------|
+    | 0   | (x - x_f) / x_f                                                       |        |
+    | 1   | x' / 2                                                                | 2 m/s  |
+    | 2   | theta                                                                 | rad    |
+    | 3   | theta'                                                                | rad/s  |
+    | 4   | alpha / gamma1 (|.| > 1 violates (6.24))                              |        |
+    | 5   | alpha' / gamma2                                                       |        |
+    | 6,7 | v1, v2 / action scale (see below)                                     |        |
+    | 8   | (t_f - t) / t_f                                                       |        |
+
+    v is the filter state (6.23) in delta mode, the held v in v mode, and 0 in torque mode.
 
     ## Rewards
     Per step ``(dt/t_f) max(0, 1 - |x - x_f|/x_f)``, times 0.1 while a path constraint (6.24) is

@@ -450,9 +450,15 @@ class DiskPointToPointEnv(_DiskEnv):
     drawn uniformly in the square of half-side r around ``target`` at each reset).
 
     ## Observation space
-    ``Box(-100, 100, (20,), float32)`` (clipped): entries 0-12 as in :class:`DiskTrackEnv`, then
-    P2 - r_c (m, 2), final velocity - contact velocity (m/s, 2), final acceleration - contact
-    acceleration (m/s^2, 2), and (t_f - t) / t_f.
+    ``Box(-100, 100, (20,), float32)`` (entries clipped to [-100, 100]):
+
+    | idx   | observation                                                  | unit   |
+    |-------|--------------------------------------------------------------|--------|
+    | 0-12  | as in :class:`DiskTrackEnv` (lean, rates, angles, u3)         |        |
+    | 13,14 | P2 - r_c                                                     | m      |
+    | 15,16 | final velocity - contact velocity                             | m/s    |
+    | 17,18 | final acceleration - contact acceleration (last torque)       | m/s^2  |
+    | 19    | (t_f - t) / t_f                                              |        |
 
     ## Rewards
     Per step ``0.5 dt/t_f [exp(-|P2 - r_c| / |P2 - P1|) + exp(-((theta - pi/2)/0.2)^2)]
