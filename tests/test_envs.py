@@ -71,15 +71,20 @@ def test_seeded_determinism(env_id, mode):
     assert not np.array_equal(other, runs[0][0])
 
 
-def test_u_mode_is_exactly_the_double_integrator():
-    env = gym.make("nonholo/DiskTrack-v0", action_mode="u", limits=None).unwrapped
+def _u_mode_run(**kwargs):
+    """50 steps of a constant u action, unbounded; returns (start state, end state, u)."""
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="u", limits=None, **kwargs).unwrapped
     env.reset(seed=0)
     s0 = env.physical_state()
     a = np.array([0.02, -0.01, 0.03], dtype=np.float32)
     u = a.astype(float) * env.action_scale
     for _ in range(50):
         env.step(a)
-    s = env.physical_state()
+    return s0, env.physical_state(), u
+
+
+def test_u_mode_is_exactly_the_double_integrator():
+    s0, s, u = _u_mode_run()
     t = s["t"]
     expect = s0["q"][:3] + s0["qd"][:3] * t + 0.5 * u * t**2
     np.testing.assert_allclose(s["q"][:3], expect, rtol=0, atol=1e-9)
@@ -106,16 +111,7 @@ def test_nu_mode_gives_the_contact_jerk_exactly():
 
 
 def test_mismatched_nominal_model_breaks_exactness():
-    nominal = DiskParams(a=0.44)  # 10% radius error, Table 5.1 case 5
-    env = gym.make("nonholo/DiskTrack-v0", action_mode="u", limits=None,
-                   nominal_params=nominal).unwrapped
-    env.reset(seed=0)
-    s0 = env.physical_state()
-    a = np.array([0.02, -0.01, 0.03], dtype=np.float32)
-    u = a.astype(float) * env.action_scale
-    for _ in range(50):
-        env.step(a)
-    s = env.physical_state()
+    s0, s, u = _u_mode_run(nominal_params=DiskParams(a=0.44))  # layer: 10% larger disk
     expect = s0["q"][:3] + s0["qd"][:3] * s["t"] + 0.5 * u * s["t"] ** 2
     assert np.max(np.abs(s["q"][:3] - expect)) > 1e-3
 

@@ -129,3 +129,42 @@ class Figure:
     def close(self) -> None:
         if self.human:
             self.plt.close(self.fig)
+
+
+class RenderedEnvMixin:
+    """Render plumbing shared by the environments: ``render()`` draws the two panels of
+    :meth:`_draw` on a reusable :class:`Figure` and returns an RGB array ("rgb_array") or shows
+    it ("human"); ``close()`` frees the figure; pickling leaves the figure out."""
+
+    _fig: Figure | None = None
+
+    def _draw(self, left, right) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def render(self):
+        if self.render_mode is None:
+            import gymnasium as gym
+
+            gym.logger.warn("render() called without a render_mode; pass render_mode="
+                            "'rgb_array' or 'human' to gym.make")
+            return None
+        if self._fig is None:
+            self._fig = Figure(2, human=self.render_mode == "human")
+        left, right = self._fig.axes
+        left.clear()
+        right.clear()
+        self._draw(left, right)
+        if self.render_mode == "human":
+            self._fig.show()
+            return None
+        return self._fig.rgb()
+
+    def close(self):
+        if self._fig is not None:
+            self._fig.close()
+            self._fig = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_fig"] = None
+        return state

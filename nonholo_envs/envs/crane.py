@@ -13,7 +13,7 @@ from gymnasium import spaces
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     OBS_BOUND,
-    Figure,
+    RenderedEnvMixin,
     check_action,
     check_choice,
     check_positive,
@@ -77,7 +77,7 @@ class CraneTask:
                 and abs(y[4]) <= self.eps4)
 
 
-class CraneTransportEnv(gym.Env):
+class CraneTransportEnv(RenderedEnvMixin, gym.Env):
     """Chapter 6's task: carry the crane from x = 0 to x_f = 20 m within t_f under the path
     constraints (6.24) and into the terminal set (6.29), parameters of section 6.7.
 
@@ -285,16 +285,8 @@ class CraneTransportEnv(gym.Env):
         ])
         return np.clip(np.nan_to_num(obs, nan=0.0), -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode="
-                            "'rgb_array' or 'human' to gym.make")
-            return None
-        if self._fig is None:
-            self._fig = Figure(2, human=self.render_mode == "human")
-        side, trace = self._fig.axes
-        side.clear()
-        trace.clear()
+    def _draw(self, side, trace) -> None:
+        """Side view of the crane and the x, alpha traces."""
         p = self.plant.params
         x, th, al = self._y[0], self._y[1], self._y[2]
         s2, c2 = math.sin(th / 2), math.cos(th / 2)
@@ -315,17 +307,3 @@ class CraneTransportEnv(gym.Env):
         trace.plot(tr[:, 0], np.degrees(tr[:, 2]), label="alpha [deg]")
         trace.set(xlim=(0, self.t_f), xlabel="t [s]")
         trace.legend(fontsize=7)
-        if self.render_mode == "human":
-            self._fig.show()
-            return None
-        return self._fig.rgb()
-
-    def close(self):
-        if self._fig is not None:
-            self._fig.close()
-            self._fig = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_fig"] = None
-        return state

@@ -14,7 +14,7 @@ from gymnasium import spaces
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     OBS_BOUND,
-    Figure,
+    RenderedEnvMixin,
     check_action,
     check_choice,
     check_positive,
@@ -65,7 +65,7 @@ class DiskLimits:
                     raise ValueError(f"DiskLimits.{name} bounds must be > 0, got {vals!r}")
 
 
-class _DiskEnv(gym.Env):
+class _DiskEnv(RenderedEnvMixin, gym.Env):
     """Shared machinery of the disk tasks (see the concrete classes for the documentation)."""
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
@@ -256,16 +256,8 @@ class _DiskEnv(gym.Env):
         return math.exp(-(((self._y[0] - math.pi / 2) / 0.2) ** 2))
 
     # ------------------------------------------------------------------------------------
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode="
-                            "'rgb_array' or 'human' to gym.make")
-            return None
-        if self._fig is None:
-            self._fig = Figure(2, human=self.render_mode == "human")
-        top, side = self._fig.axes
-        top.clear()
-        side.clear()
+    def _draw(self, top, side) -> None:
+        """Top view (task-specific) and the disk seen from behind (lean, rod, rotors)."""
         self._draw_top(top)
         lean = self._y[0] - math.pi / 2
         p = self.plant.params
@@ -279,20 +271,6 @@ class _DiskEnv(gym.Env):
         side.axhline(0, color="gray")
         side.set(xlim=(-1.5, 1.5), ylim=(-0.1, 1.8), aspect="equal",
                  title=f"lean {math.degrees(lean):+.1f} deg, t = {self._t:.2f} s")
-        if self.render_mode == "human":
-            self._fig.show()
-            return None
-        return self._fig.rgb()
-
-    def close(self):
-        if self._fig is not None:
-            self._fig.close()
-            self._fig = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_fig"] = None
-        return state
 
     # hooks ------------------------------------------------------------------------------
     def _task_reset(self, options):  # pragma: no cover - overridden
