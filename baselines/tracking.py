@@ -270,10 +270,20 @@ def mode_action(mode: str, u1: float, nu1: float, nu2: float, o: np.ndarray, u3:
     uvec = np.array([u1, u2, u3])
     if mode == "u":
         return uvec, u3 + dt * du3
-    q = np.array([o[0] + 0.5 * math.pi, phi, 0.0, math.atan2(o[6], o[7]),
-                  math.atan2(o[8], o[9])])
-    qd = np.array([o[1], ph_d, psi_d, o[10] * omega_scale, o[11] * omega_scale])
+    q, qd = observed_disk_state(o, omega_scale)
     return idl.disk_torques_from_u(nominal, q, qd, uvec), u3 + dt * du3
+
+
+def observed_disk_state(o: np.ndarray, omega_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """q, qd of (2.60) from entries 0-11 of a disk env's observation.
+
+    psi1 is not observed (nothing depends on it) and is returned as 0; the rotor rates are
+    un-scaled by ``omega_scale`` (the env's rotor-speed limit, or 1000 without limits).
+    """
+    q = np.array([o[0] + 0.5 * math.pi, math.atan2(o[2], o[3]), 0.0, math.atan2(o[6], o[7]),
+                  math.atan2(o[8], o[9])])
+    qd = np.array([o[1], o[4], 10.0 * o[5], o[10] * omega_scale, o[11] * omega_scale])
+    return q, qd
 
 
 class TrackingController:

@@ -7,6 +7,7 @@ Disk-rod-rotors (chapter 3)
                                 (theta'', phi'', psi1'') = (u1, u2, u3), (3.2).
     :func:`auxiliary_nu`        (du3/dt, u2) of (3.8) from nu = (nu1, nu2), so that the contact
                                 point obeys (x_c''', y_c''') = nu, (3.9).
+    :func:`contact_jerk`        its inverse: the nu of given (du3/dt, u2), (3.6)-(3.7).
 Crane (chapter 6)
     :func:`inverse_dynamics_v`  u = E^{-1} (N v + f), (6.20), so that (x'', theta'') = v, (6.21).
     :func:`command_filter`      dv/dt = (delta - v) / beta, (6.23).
@@ -80,6 +81,20 @@ def auxiliary_nu(a, phi, phi_d, psi1_d, u3, nu1, nu2):
     du3 = (sp * r1 - cp * r2) / a
     u2 = (cp * r1 + sp * r2) / (a * psi1_d)
     return du3, u2
+
+
+@njit(cache=True, inline="always")
+def contact_jerk(a, phi, phi_d, psi1_d, u3, du3, u2):
+    """(x_c''', y_c''') = a g_c + a Lambda (du3/dt, u2) of (3.6)-(3.7): the inverse of (3.8).
+
+    The nu for which :func:`auxiliary_nu` returns (``du3``, ``u2``).
+    """
+    sp = sin(phi)
+    cp = cos(phi)
+    g1 = 2.0 * u3 * phi_d * cp - psi1_d * phi_d * phi_d * sp
+    g2 = 2.0 * u3 * phi_d * sp + psi1_d * phi_d * phi_d * cp
+    return (a * (g1 + sp * du3 + cp * psi1_d * u2),
+            a * (g2 - cp * du3 + sp * psi1_d * u2))
 
 
 @njit(cache=True, inline="always")

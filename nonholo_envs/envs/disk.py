@@ -158,14 +158,18 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         return np.concatenate([y, [0.0]]) if y.shape == (12,) else y.copy()
 
     def _start_moving(self, pos, vel, acc, y):
-        """Fill y with a near-upright state at ``pos`` rolling with velocity ``vel``."""
+        """Fill y with the steady turn at ``pos`` rolling with velocity ``vel``, plus noise."""
         rng = self.np_random
         speed = float(np.hypot(*vel))
-        y[0] = math.pi / 2 + rng.normal(0, 0.02)
-        y[5] = rng.normal(0, 0.02)
         y[1] = math.atan2(vel[0], -vel[1]) + rng.normal(0, 0.05)  # (2.73): v ~ (sin, -cos)
         y[6] = (vel[0] * acc[1] - vel[1] * acc[0]) / max(speed**2, 1e-9)
         y[7] = speed / self.plant.params.a * (1 + rng.normal(0, 0.02))
+        try:  # the steady turn of this curvature and speed
+            lean0 = self.plant.balance_lean(y[6], y[7])
+        except ValueError:
+            lean0 = math.pi / 2
+        y[0] = lean0 + rng.normal(0, 0.02)
+        y[5] = rng.normal(0, 0.02)
         y[10:12] = np.asarray(pos) + rng.normal(0, 0.1, 2)
         return y
 
@@ -343,7 +347,12 @@ class DiskTrackEnv(_DiskEnv):
     ## Starting state
     ``"near_reference"`` (default): contact point within N(0, 0.1 m) of the reference at t = 0,
     heading and rolling speed matched to the reference velocity (noise 0.05 rad, 2%), turn rate
-    matched to its curvature, lean N(0, 0.02 rad), rotors at rest.
+    matched to its curvature, rotors at rest, and the lean of that steady turn
+    (:meth:`~nonholo_envs.plants.DiskRodRotors.balance_lean`: 23.3 deg into the default
+    circle, upright on a line) plus N(0, 0.02 rad).  An upright start on a curve is not a
+    steady motion: torque-free, the disk wobbles and on average stops turning; held upright
+    at the reference's turn rate, rotor 1 must supply the theta row of h (23.5 N m on the
+    default circle, against its 5 N m bound).
     ``options={"initial_state": "thesis"}``: section 3.3 (theta = 60 deg, phi = pi/2,
     psi1_dot = 4 rad/s, at the origin) - use with ``limits=None`` for the dissertation's setting.
     An array of 12 or 13 physical states is accepted too.

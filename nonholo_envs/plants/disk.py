@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from scipy.optimize import brentq
 
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants._validation import (
@@ -277,6 +278,58 @@ class DiskRodRotors:
         qdd = self.accelerations(Y[:, :5], Y[:, 5:10], T)
         out = np.concatenate([Y[:, 5:10], qdd, self.contact_velocity(Y[:, :5], Y[:, 5:10])], 1)
         return out[0] if single else out
+
+    def balance_lean(self, turn_rate: float, psi1_rate: float, alpha=(0.0, 0.0)) -> float:
+        """theta of the steady turn: the root of the theta row of h in (2.60) nearest upright.
+
+        A steady turn (theta_dot = 0, constant phi_dot and psi1_dot, rotors at rest) needs no
+        torque on theta when h_theta(theta, phi_dot, psi1_dot) = 0.  This is the lean at which
+        rotor 1 needs no steady torque: the disk rolls like a coin on a circle of radius
+        a |psi1_rate / turn_rate|.
+        (The phi, psi1 and alpha2 rows vanish there; the alpha1 row leaves a small gyroscopic
+        torque, 5e-4 N m on the default circle of (3.12).)
+
+        Parameters
+        ----------
+        turn_rate, psi1_rate : float
+            phi_dot and psi1_dot of the turn (rad/s).
+        alpha : (float, float)
+            Rotor angles (they enter M(q) and so h).
+
+        Returns
+        -------
+        float
+            theta in (pi/2 - 1.4, pi/2 + 1.4); pi/2 for ``turn_rate = 0``.
+
+        Raises
+        ------
+        ValueError
+            If the rates are not finite or no balancing lean exists within 80 deg of upright.
+        """
+        w, s = float(turn_rate), float(psi1_rate)
+        if not (np.isfinite(w) and np.isfinite(s)):
+            raise ValueError(f"turn_rate and psi1_rate must be finite, got {w!r}, {s!r}")
+        a1, a2 = (float(x) for x in alpha)
+
+        def h_theta(theta):
+            th = np.atleast_1d(np.asarray(theta, dtype=np.float64))
+            Q = np.zeros((th.size, 5))
+            Q[:, 0], Q[:, 3], Q[:, 4] = th, a1, a2
+            QD = np.zeros((th.size, 5))
+            QD[:, 1], QD[:, 2] = w, s
+            return self._mass_bias(Q, QD)[1][:, 0]
+
+        if w == 0.0:
+            return 0.5 * np.pi
+        grid = 0.5 * np.pi + np.linspace(-1.4, 1.4, 113)
+        vals = h_theta(grid)
+        change = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
+        if change.size == 0:
+            raise ValueError(f"no steady turn balances the lean within 80 deg of upright at "
+                             f"turn_rate={w} rad/s, psi1_rate={s} rad/s")
+        i = change[np.argmin(np.abs(grid[change] + grid[change + 1] - np.pi))]
+        return float(brentq(lambda th: float(h_theta(th)[0]), grid[i], grid[i + 1],
+                            xtol=1e-13))
 
     @staticmethod
     def state(q, qd, contact=(0.0, 0.0)) -> np.ndarray:

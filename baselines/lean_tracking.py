@@ -1,0 +1,291 @@
+"""Beyond the dissertation: a tracking controller that leans into the turn.
+
+Chapter 3's law holds the disk vertical, theta = pi/2, through a turn.  There the theta row of
+h in (2.60) does not vanish, so rotor 1 must supply it without end (23.5 N m on the circle
+(3.12)) and winds up without bound.  A rolling disk can instead turn like a coin: at the lean
+:meth:`~nonholo_envs.plants.DiskRodRotors.balance_lean` of the reference's curvature and speed
+the theta row balances and the steady turn needs no torque at all.
+
+:class:`LeanAwareTrackingController` schedules that steady turn from the reference's curvature
+kappa and speed V (read from the DiskTrack-v0 observation) and stabilises it with a discrete
+LQR designed on the linearisation of (2.60), (2.73) about it, in the frame moving with the
+reference (Bryson's rule: each weight is the inverse square of an acceptable deviation, see
+:class:`LeanTrackingWeights`).  The linearisation shows why the lean must be *steered*: rotor 1
+moves theta'' by only 0.3 rad/s^2 per N m, while phi'' (from rotor 2 and from the wheel torque
+Gamma_psi1) moves the lean through the gyroscopic and centrifugal terms, so the LQR tracks the
+scheduled lean mostly through the heading, as a rider does.  The rotor rates are states of the
+design, which keeps them well inside the default 400 rad/s bound.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.linalg import expm, solve_discrete_are
+
+from baselines._env_access import env_attribute_getter
+from baselines.tracking import observed_disk_state
+from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs.plants import DiskParams, DiskRodRotors
+
+_LEAK = 0.01  # 1/s, see design_steady_turn
+_N_Z = 9  # lean, lean rate, heading, turn rate, spin rate, 2 rotor rates, along, lateral
+
+
+@dataclass(frozen=True)
+class LeanTrackingWeights:
+    """Acceptable deviations for the LQR (Bryson's rule: weight = 1 / deviation^2).
+
+    Attributes
+    ----------
+    lean, lean_rate : float
+        theta - theta* (rad) and theta_dot (rad/s).
+    heading, turn_rate : float
+        Heading error against the reference tangent (rad) and phi_dot - Omega_ref (rad/s).
+    spin_rate : float
+        psi1_dot - V / a (rad/s).
+    rotor_speed : float
+        alpha1_dot, alpha2_dot (rad/s); keeps the rotors inside their speed bound.
+    position : float
+        Along- and cross-track error of the contact point (m).
+    torque : (float, float, float)
+        Gamma_psi1, Gamma_alpha1, Gamma_alpha2 (N m).
+    """
+
+    lean: float = 0.1
+    lean_rate: float = 1.0
+    heading: float = 0.1
+    turn_rate: float = 0.5
+    spin_rate: float = 2.0
+    rotor_speed: float = 150.0
+    position: float = 0.1
+    torque: tuple[float, float, float] = (20.0, 5.0, 5.0)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            vals = np.atleast_1d(np.asarray(getattr(self, f.name), dtype=np.float64))
+            if f.name == "torque" and vals.shape != (3,):
+                raise ValueError("LeanTrackingWeights.torque needs 3 entries")
+            if not np.all(np.isfinite(vals)) or not np.all(vals > 0):
+                raise ValueError(f"LeanTrackingWeights.{f.name} must be finite and > 0, got "
+                                 f"{getattr(self, f.name)!r}")
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """Q (9x9) and R (3x3) of the discrete LQR."""
+        dev = [self.lean, self.lean_rate, self.heading, self.turn_rate, self.spin_rate,
+               self.rotor_speed, self.rotor_speed, self.position, self.position]
+        return np.diag(1.0 / np.square(dev)), np.diag(1.0 / np.square(self.torque))
+
+
+@dataclass(frozen=True)
+class SteadyTurnDesign:
+    """The scheduled steady turn and its LQR gain for one action mode.
+
+    ``theta``: balance lean; ``turn_rate`` Omega = kappa V; ``spin_rate`` V / a;
+    ``torque``: the torque that holds the turn (h rows 3-5, about 0); ``gain`` K of
+    v = -K x, where v is the mode's input deviation (torque: tau - torque; u: (u1, u2, u3);
+    nu: (u1, u2, du3/dt)) and x the error state (z, plus u3 in nu mode); ``A``, ``B``: the
+    continuous linearisation.
+    """
+
+    mode: str
+    theta: float
+    turn_rate: float
+    spin_rate: float
+    speed: float
+    torque: np.ndarray
+    gain: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+
+
+def _error_rates(plant: DiskRodRotors, mode: str, x, v, turn):
+    """(dx/dt, tau) in the frame moving along the steady turn ``turn`` = (theta*, Omega,
+    psi1_dot*, V, tau*), for the mode's input deviation ``v`` held by the layer."""
+    theta, turn_rate, spin_rate, speed, tau0 = turn
+    q = np.array([theta + x[0], 0.0, 0.0, 0.0, 0.0])
+    qd = np.array([x[1], turn_rate + x[3], spin_rate + x[4], x[5], x[6]])
+    if mode == "torque":
+        tau = tau0 + v
+    else:  # (3.1) with u = (u1, u2, u3); in nu mode u3 is the state x[9], v[2] = du3/dt
+        u = np.array([v[0], v[1], x[9] if mode == "nu" else v[2]])
+        tau = idl.disk_torques_from_u(plant, q, qd, u)
+    qdd = plant.accelerations(q, qd, tau)
+    a = plant.params.a
+    along, cross, heading = x[7], x[8], x[2]
+    rates = [x[1], qdd[0], x[3], qdd[1], qdd[2], qdd[3], qdd[4],
+             a * qd[2] * math.cos(heading) - speed + turn_rate * cross,
+             a * qd[2] * math.sin(heading) - turn_rate * along]
+    if mode == "nu":
+        rates.append(v[2])
+    return np.array(rates), tau
+
+
+def design_steady_turn(plant: DiskRodRotors, curvature: float, speed: float, dt: float,
+                       weights: LeanTrackingWeights | None = None,
+                       mode: str = "torque") -> SteadyTurnDesign:
+    """Linearise (2.60), (2.73) about the steady turn of ``curvature`` (1/m) at ``speed`` (m/s)
+    and design the discrete LQR for the input of action ``mode`` held over ``dt``.
+
+    The error state is z = (theta - theta*, theta_dot, heading error, phi_dot - Omega,
+    psi1_dot - V/a, alpha1_dot, alpha2_dot, along-track, cross-track error), and u3 in
+    ``nu`` mode.  The cost is the same in every mode: z' Q z + tau' R tau with the torque
+    tau that the mode's layer ((3.1), and (3.8) in nu mode) produces, plus (nu mode) du3/dt
+    against the jerk a du3/dt = 50 m/s^3.
+    """
+    if not (speed > 0 and math.isfinite(speed) and math.isfinite(curvature)):
+        raise ValueError(f"the steady turn needs a finite speed > 0 and a finite curvature, "
+                         f"got speed={speed!r}, curvature={curvature!r}")
+    if mode not in ("torque", "u", "nu"):
+        raise ValueError(f"mode must be 'torque', 'u' or 'nu', got {mode!r}")
+    w = weights or LeanTrackingWeights()
+    a = plant.params.a
+    turn_rate, spin_rate = curvature * speed, speed / a
+    theta = plant.balance_lean(turn_rate, spin_rate)
+    h = plant.bias(np.array([theta, 0, 0, 0, 0.0]), np.array([0, turn_rate, spin_rate, 0, 0.0]))
+    turn = (theta, turn_rate, spin_rate, speed, h[2:5].copy())
+    n = _N_Z + (mode == "nu")
+    x0, v0 = np.zeros(n), np.zeros(3)  # in the u and nu modes u = 0 gives tau* too
+    _, tau_star = _error_rates(plant, mode, x0, v0, turn)
+    A, C = np.empty((n, n)), np.empty((3, n))
+    B, D = np.empty((n, 3)), np.empty((3, 3))
+    for i in range(n):
+        e = np.zeros(n)
+        e[i] = 1e-6
+        (fp, tp), (fm, tm) = (_error_rates(plant, mode, x0 + e, v0, turn),
+                              _error_rates(plant, mode, x0 - e, v0, turn))
+        A[:, i], C[:, i] = (fp - fm) / 2e-6, (tp - tm) / 2e-6
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = 1e-6
+        (fp, tp), (fm, tm) = (_error_rates(plant, mode, x0, v0 + e, turn),
+                              _error_rates(plant, mode, x0, v0 - e, turn))
+        B[:, i], D[:, i] = (fp - fm) / 2e-6, (tp - tm) / 2e-6
+    big = np.zeros((n + 3, n + 3))
+    big[:n, :n], big[:n, n:] = A, B
+    Phi = expm(big * dt)
+    # design for e^{-0.01 dt} Ad: on a straight line the upright disk has a neutral mode
+    # that no input moves to first order (a lean/yaw-momentum combination of (2.60)), which
+    # the Riccati equation cannot accept on the unit circle; every other mode is unaffected
+    Ad, Bd = Phi[:n, :n] * math.exp(-_LEAK * dt), Phi[:n, n:]
+    Qz, R = w.matrices()
+    Q = np.zeros((n, n))
+    Q[:_N_Z, :_N_Z] = Qz
+    Rv = np.zeros((3, 3))
+    if mode == "nu":
+        Rv[2, 2] = (a / 50.0) ** 2
+    Qx, Rx, Nx = Q + C.T @ R @ C, D.T @ R @ D + Rv, C.T @ R @ D
+    P = solve_discrete_are(Ad, Bd, Qx, Rx, s=Nx)
+    K = np.linalg.solve(Rx + Bd.T @ P @ Bd, Bd.T @ P @ Ad + Nx.T)
+    return SteadyTurnDesign(mode, theta, turn_rate, spin_rate, speed, tau_star, K, A, B)
+
+
+class LeanAwareTrackingController:
+    """Tracking with the lean scheduled from the reference, for ``nonholo/DiskTrack-v0``.
+
+    At each step it reads the reference's velocity and acceleration (observation 19-22), takes
+    the steady turn of that curvature and speed (:func:`design_steady_turn`, designs cached on
+    a grid of 0.002 1/m and 0.02 m/s), and applies tau = tau* - K z with z built from the
+    observation (lean, rates, heading against the reference tangent, contact-point error in
+    the reference's frame).  ``torque`` mode sends tau; ``u`` mode the accelerations
+    (theta'', phi'', psi1'') that tau produces in the controller's own model, which (3.1)
+    turns back into tau; ``nu`` mode additionally the contact jerk of (3.6)-(3.7)
+    (:func:`nonholo_envs.inverse_dynamics.contact_jerk`) that makes the env's u3 reach that
+    psi1'' over one interval.  It is stateless: ``predict`` passes ``state`` through.
+
+    Parameters
+    ----------
+    dt, action_scale, action_mode, omega_scale
+        The env's control interval, action scale, action mode and rotor-rate observation scale.
+    torque_limits : (float, float, float) or None
+        The env's torque bounds (tau is clipped to them before the u / nu conversion).
+    nominal_params : DiskParams, optional
+        The controller's own parameters (default :class:`DiskParams()`).
+    weights : LeanTrackingWeights, optional
+        LQR weights.
+    model : str
+        The controller's model ("exact" or "thesis").
+    """
+
+    modes = ("torque", "u", "nu")
+
+    def __init__(self, dt: float, action_scale, action_mode: str = "torque",
+                 omega_scale: float = 400.0, torque_limits=(20.0, 5.0, 5.0),
+                 nominal_params: DiskParams | None = None,
+                 weights: LeanTrackingWeights | None = None, model: str = "exact") -> None:
+        if action_mode not in self.modes:
+            raise ValueError(f"LeanAwareTrackingController supports action modes {self.modes}, "
+                             f"got {action_mode!r}")
+        self.dt = float(dt)
+        self.action_scale = np.asarray(action_scale, dtype=np.float64)
+        self.action_mode = action_mode
+        self.omega_scale = float(omega_scale)
+        self.torque_limits = (np.full(3, np.inf) if torque_limits is None
+                              else np.asarray(torque_limits, dtype=np.float64))
+        self.nominal = DiskRodRotors(nominal_params or DiskParams(), model=model)
+        self.weights = weights or LeanTrackingWeights()
+        self._designs: dict[tuple[int, int], SteadyTurnDesign] = {}
+
+    @classmethod
+    def for_env(cls, env, **kwargs) -> LeanAwareTrackingController:
+        """Build it for ``gym.make("nonholo/DiskTrack-v0")`` (through any wrappers) or an SB3 /
+        Gymnasium vector env of them."""
+        get = env_attribute_getter(env)
+        try:
+            obs_dim = get("observation_space").shape[0]
+            spec = (get("dt"), get("action_scale"), get("action_mode"), get("_omega_scale"))
+            limits = get("limits")
+        except AttributeError as err:
+            raise ValueError("LeanAwareTrackingController needs a nonholo/DiskTrack-v0 "
+                             "environment") from err
+        if obs_dim != 25:
+            raise ValueError(f"LeanAwareTrackingController needs the DiskTrack-v0 observation "
+                             f"(25 entries), got {obs_dim}")
+        return cls(*spec, torque_limits=None if limits is None else limits.torque, **kwargs)
+
+    def design(self, curvature: float, speed: float) -> SteadyTurnDesign:
+        """The (cached) steady-turn design nearest to ``curvature``, ``speed``."""
+        key = (round(curvature / 0.002), round(speed / 0.02))
+        if key not in self._designs:
+            self._designs[key] = design_steady_turn(self.nominal, key[0] * 0.002,
+                                                    max(key[1] * 0.02, 0.02), self.dt,
+                                                    self.weights, self.action_mode)
+        return self._designs[key]
+
+    def physical_action(self, o: np.ndarray) -> np.ndarray:
+        """The action in physical units for one DiskTrack-v0 observation ``o``."""
+        vr, ar = o[19:21], o[21:23]
+        speed = max(float(np.hypot(*vr)), 0.02)
+        curvature = float(vr[0] * ar[1] - vr[1] * ar[0]) / speed**3
+        d = self.design(curvature, speed)
+        tangent = vr / speed
+        normal = np.array([-tangent[1], tangent[0]])
+        e = o[13:15]
+        q, qd = observed_disk_state(o, self.omega_scale)
+        heading = math.remainder(q[1] - 0.5 * math.pi - math.atan2(vr[1], vr[0]), 2 * math.pi)
+        x = [q[0] - d.theta, qd[0], heading, qd[1] - curvature * speed,
+             qd[2] - speed / self.nominal.params.a, qd[3], qd[4], e @ tangent, e @ normal]
+        u3 = 10.0 * o[12]
+        if self.action_mode == "nu":
+            x.append(u3)
+        v = -d.gain @ np.array(x)
+        if self.action_mode == "torque":
+            return np.clip(d.torque + v, -self.torque_limits, self.torque_limits)
+        if self.action_mode == "u":
+            return v
+        nu = idl.contact_jerk(self.nominal.params.a, q[1], qd[1], qd[2], u3, v[2], v[1])
+        return np.array([v[0], nu[0], nu[1]])
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3-style: actions in [-1, 1] for one observation (25,) or a batch (N, 25)."""
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        obs = np.atleast_2d(obs)
+        if obs.shape[1] != 25:
+            raise ValueError(f"observation must have 25 entries (DiskTrack-v0), got "
+                             f"{obs.shape[1]}")
+        actions = np.clip(np.array([self.physical_action(o) for o in obs]) / self.action_scale,
+                          -1.0, 1.0).astype(np.float32)
+        return (actions[0] if single else actions), state

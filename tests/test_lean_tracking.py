@@ -1,0 +1,158 @@
+"""The lean-aware tracking controller, the steady turn it schedules, and the layer it uses."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nonholo_envs  # noqa: F401
+from baselines.lean_tracking import (
+    LeanAwareTrackingController,
+    LeanTrackingWeights,
+    design_steady_turn,
+)
+from baselines.tracking import TrackingController
+from nonholo_envs.inverse_dynamics import contact_jerk, disk_nu_layer
+from nonholo_envs.plants import DiskParams, DiskRodRotors
+from nonholo_envs.sim import rollout
+
+CIRCLE_RATE = math.pi / 5  # (3.12): R = 8 m, w = pi/5 rad/s
+CIRCLE_SPIN = 8 * CIRCLE_RATE / 0.4
+
+
+def test_balance_lean_is_a_torque_free_steady_turn():
+    """Rolled from the balance lean with no torque, the disk keeps its lean and turn rate and
+    its contact point runs on the circle of radius a psi1_dot / phi_dot (an independent check
+    of the root: the full dynamics, not the theta row alone)."""
+    disk = DiskRodRotors()
+    theta = disk.balance_lean(CIRCLE_RATE, CIRCLE_SPIN)
+    assert math.degrees(theta - math.pi / 2) == pytest.approx(23.31, abs=0.01)
+    y0 = disk.state([theta, 0, 0, 0, 0], [0, CIRCLE_RATE, CIRCLE_SPIN, 0, 0], [8.0, 0.0])
+    ys, _ = rollout(disk, y0, np.zeros((100, 3)), 0.02)
+    # (drift 1e-4 rad in 2 s: the steady turn is only marginally stable, and the alpha1 row
+    # of h leaves 5e-4 N m unbalanced)
+    assert np.max(np.abs(ys[:, 0] - theta)) < 2e-4
+    assert np.max(np.abs(ys[:, 6] - CIRCLE_RATE)) < 2e-4
+    radius = disk.params.a * CIRCLE_SPIN / CIRCLE_RATE  # 8 m
+    centre = np.array([8.0, 0.0]) + radius * np.array([1.0, 0.0])  # phi = 0: v along -y
+    np.testing.assert_allclose(np.hypot(*(ys[:, 10:12] - centre).T), radius, atol=1e-3)
+    # upright is not: from theta = pi/2 at the same rates the disk wobbles and on average
+    # stops turning
+    y0[0] = math.pi / 2
+    ys, _ = rollout(disk, y0, np.zeros((100, 3)), 0.02)
+    assert abs(np.mean(ys[:, 6])) < 0.1 * CIRCLE_RATE and np.min(ys[:, 0]) < math.pi / 2 - 0.04
+
+
+def test_balance_lean_symmetry_and_errors():
+    disk = DiskRodRotors()
+    th = disk.balance_lean(CIRCLE_RATE, CIRCLE_SPIN)
+    assert disk.balance_lean(-CIRCLE_RATE, CIRCLE_SPIN) == pytest.approx(math.pi - th, abs=1e-9)
+    assert disk.balance_lean(0.0, 5.0) == math.pi / 2
+    with pytest.raises(ValueError, match="no steady turn"):
+        disk.balance_lean(3.0, 60.0)  # a 1.2 m circle at 24 m/s
+    with pytest.raises(ValueError, match="finite"):
+        disk.balance_lean(float("nan"), 1.0)
+
+
+def test_contact_jerk_inverts_the_nu_layer(rng):
+    a = 0.4
+    for _ in range(50):
+        phi, phi_d, psi_d, u3 = (rng.uniform(-3, 3), rng.uniform(-2, 2), rng.uniform(1, 10),
+                                 rng.uniform(-5, 5))
+        du3, u2 = rng.uniform(-20, 20, 2)
+        nu = contact_jerk(a, phi, phi_d, psi_d, u3, du3, u2)
+        np.testing.assert_allclose(disk_nu_layer(a, phi, phi_d, psi_d, u3, nu), [du3, u2],
+                                   rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.parametrize("mode", ["torque", "u", "nu"])
+def test_design_stabilises_the_linearised_turn(mode):
+    from scipy.linalg import expm
+
+    d = design_steady_turn(DiskRodRotors(), 1 / 8, 8 * CIRCLE_RATE, 0.02, mode=mode)
+    n = d.A.shape[0]
+    big = np.zeros((n + 3, n + 3))
+    big[:n, :n], big[:n, n:] = d.A, d.B
+    phi = expm(big * 0.02)
+    closed = phi[:n, :n] - phi[:n, n:] @ d.gain
+    assert np.max(np.abs(np.linalg.eigvals(closed))) < 1.0
+    # the open loop is not asymptotically stable (neutral and oscillating modes)
+    assert np.max(np.abs(np.linalg.eigvals(phi[:n, :n]))) > 1.0 - 1e-6
+    assert np.max(np.abs(d.torque)) < 1e-3  # the steady turn needs (almost) no torque
+
+
+def _episode(env, policy, seed):
+    obs, _ = env.reset(seed=seed)
+    state, start, peak = None, np.array([True]), 0.0
+    while True:
+        action, state = policy.predict(obs, state, start)
+        start = np.array([False])
+        obs, _, term, trunc, info = env.step(action)
+        peak = max(peak, float(np.max(np.abs(env.unwrapped.physical_state()["qd"][3:5]))))
+        if term or trunc:
+            return info, peak
+
+
+@pytest.mark.parametrize("mode", ["torque", "u", "nu"])
+def test_lean_aware_tracks_the_circle_where_tracking_controller_saturates(mode):
+    env = gym.make("nonholo/DiskTrack-v0", action_mode=mode)  # default circle and limits
+    lean = LeanAwareTrackingController.for_env(env)
+    for seed in (0, 1, 2):
+        info, peak = _episode(env, lean, seed)
+        assert "termination" not in info and info["is_success"], info
+        assert info["tracking_error"] < 0.1
+        assert peak < 0.9 * 400.0  # never at the rotor-speed bound
+    if mode == "nu":  # the chapter 3 controller on the same episodes
+        ch3 = TrackingController.for_env(env)
+        for seed in (0, 1, 2):
+            info, peak = _episode(env, ch3, seed)
+            assert info["termination"] == "fallen" and peak >= 400.0
+
+
+@pytest.mark.parametrize("reference", ["line", "figure8"])
+def test_lean_aware_on_other_references(reference):
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="torque", reference=reference,
+                   episode_seconds=10.0)
+    info, peak = _episode(env, LeanAwareTrackingController.for_env(env), 0)
+    assert info["is_success"] and peak < 400.0
+
+
+def test_lean_aware_with_its_own_parameters_and_a_vector_env():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    vec = make_vec_env("nonholo/DiskTrack-v0", n_envs=2, seed=0,
+                       env_kwargs={"action_mode": "u", "episode_seconds": 4.0})
+    ctrl = LeanAwareTrackingController.for_env(vec, nominal_params=DiskParams(m_D=11.0))
+    obs = vec.reset()
+    for _ in range(150):
+        actions, state = ctrl.predict(obs)
+        obs, _, dones, infos = vec.step(actions)
+    assert actions.shape == (2, 3) and actions.dtype == np.float32 and state is None
+    assert all(info["tracking_error"] < 0.25 for info in infos)
+
+
+def test_lean_aware_errors():
+    with pytest.raises(ValueError, match="DiskTrack-v0"):
+        LeanAwareTrackingController.for_env(gym.make("nonholo/DiskPointToPoint-v0"))
+    with pytest.raises(ValueError, match="supports action modes"):
+        LeanAwareTrackingController(0.02, (1, 1, 1), action_mode="v")
+    ctrl = LeanAwareTrackingController.for_env(gym.make("nonholo/DiskTrack-v0"))
+    with pytest.raises(ValueError, match="observation must have 25 entries"):
+        ctrl.predict(np.zeros(13))
+    with pytest.raises(ValueError, match="position must be finite and > 0"):
+        LeanTrackingWeights(position=0.0)
+    with pytest.raises(ValueError, match="speed > 0"):
+        design_steady_turn(DiskRodRotors(), 0.1, 0.0, 0.02)
+
+
+def test_env_starts_in_the_steady_turn_of_its_reference():
+    disk = DiskRodRotors()
+    env = gym.make("nonholo/DiskTrack-v0")
+    leans = [env.reset(seed=s)[0][0] for s in range(20)]
+    expected = disk.balance_lean(CIRCLE_RATE, CIRCLE_SPIN) - math.pi / 2
+    assert abs(np.mean(leans) - expected) < 0.015 and 0.005 < np.std(leans) < 0.05
+    env = gym.make("nonholo/DiskTrack-v0", reference="line")
+    assert abs(np.mean([env.reset(seed=s)[0][0] for s in range(20)])) < 0.015
