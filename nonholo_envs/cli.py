@@ -5,6 +5,8 @@ Subcommands
 demo       simulate both plants (exact and printed models) and write a figure
 reproduce  the dissertation's numerical studies (chapters 3-6): figures and JSON
 bench      print the plant benchmark (compiled vs plain numpy)
+train      train an SB3 agent (PPO or SAC) with rl-zoo3-format hyperparameters
+compare    run analytic and learned policies on the same seeded episodes
 """
 
 from __future__ import annotations
@@ -57,6 +59,41 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from agents.train import parse_key_values, train
+
+    out = args.out or f"runs/{args.env.split('/')[-1]}-{args.algo}-seed{args.seed}"
+    path = train(args.env, args.algo, out, action_mode=args.action_mode,
+                 timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
+                 env_kwargs=parse_key_values(args.env_kwargs), conf=args.conf,
+                 hyperparams=parse_key_values(args.hyperparams),
+                 residual=args.residual, residual_scale=args.residual_scale,
+                 resume=args.resume, eval_freq=args.eval_freq,
+                 eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
+                 progress_bar=not args.no_progress,
+                 command="nonholo " + " ".join(sys.argv[1:]) if argv_is_cli() else None)
+    print(f"wrote {path / 'model.zip'} and {path / 'run.json'}")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from agents.compare import compare
+    from agents.train import parse_key_values
+
+    policies = [p for p in args.policies.split(",") if p]
+    rows, table = compare(args.env, policies, episodes=args.episodes, seed=args.seed,
+                          scenario=args.scenario, out=args.out,
+                          env_kwargs=parse_key_values(args.env_kwargs))
+    print(table)
+    print(f"wrote {Path(args.out) / 'report.md'}, report.json and figures")
+    return 0
+
+
+def argv_is_cli() -> bool:
+    """True when running as the ``nonholo`` command (sys.argv holds its arguments)."""
+    return Path(sys.argv[0]).name in ("nonholo", "cli.py", "__main__.py")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nonholo``."""
     parser = argparse.ArgumentParser(prog="nonholo", description=__doc__.splitlines()[0])
@@ -79,6 +116,42 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=_reproduce)
     bench = sub.add_parser("bench", help="benchmark the compiled plants against plain numpy")
     bench.set_defaults(func=_bench)
+    tr = sub.add_parser("train", help="train a PPO or SAC agent (Stable-Baselines3)")
+    tr.add_argument("env", help="registered id, e.g. nonholo/DiskTrack-v0")
+    tr.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
+    tr.add_argument("--action-mode", default=None,
+                    help="action mode (default: the hyperparameter file's env_kwargs)")
+    tr.add_argument("--timesteps", type=int, default=None,
+                    help="total timesteps (default: n_timesteps of the hyperparameters)")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--n-envs", type=int, default=None)
+    tr.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE",
+                    help="extra env kwargs, rl-zoo3 style, e.g. reference:line")
+    tr.add_argument("-conf", "--conf-file", dest="conf", default=None,
+                    help="rl-zoo3 YAML file (default agents/hyperparams/ALGO.yml)")
+    tr.add_argument("--hyperparams", nargs="*", default=None, metavar="KEY:VALUE",
+                    help="override entries of the YAML file, e.g. n_steps:512")
+    tr.add_argument("--residual", choices=["thesis", "lean"], default=None,
+                    help="learn a residual on top of this analytic controller")
+    tr.add_argument("--residual-scale", type=float, default=0.3)
+    tr.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
+    tr.add_argument("--eval-freq", type=int, default=20_000)
+    tr.add_argument("--eval-episodes", type=int, default=5)
+    tr.add_argument("--checkpoint-freq", type=int, default=50_000)
+    tr.add_argument("--out", default=None, help="run directory (default runs/ENV-ALGO-seedS)")
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.set_defaults(func=_train)
+    cmp_ = sub.add_parser("compare", help="analytic and learned policies on the same episodes")
+    cmp_.add_argument("env", help="registered id, e.g. nonholo/DiskTrack-v0")
+    cmp_.add_argument("--policies", default="thesis,lean",
+                      help="comma-separated: thesis, lean, zoo:NAME, path/to/model.zip")
+    cmp_.add_argument("--episodes", type=int, default=10)
+    cmp_.add_argument("--seed", type=int, default=0, help="first episode seed")
+    cmp_.add_argument("--scenario", default="nominal",
+                      help="nominal, table5.1-case1..6, rotor-limits or disturbed")
+    cmp_.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
+    cmp_.add_argument("--out", default="out/compare", help="output directory")
+    cmp_.set_defaults(func=_compare)
     return parser
 
 

@@ -146,7 +146,7 @@ def test_disk_episode_matches_dop853_reference(mode, kwargs, amp):
     def derivative(z, act):
         dy, _, status = st.disk_env_derivative(
             z, env._mode, act, env.plant._p, env.plant._model, env.nominal._p,
-            env.nominal._model, env._tau_max, env._omega_max, env.psi_min)
+            env.nominal._model, env._tau_max, env._omega_max, env.psi_min, np.zeros(3))
         assert status == st.OK
         return dy
 

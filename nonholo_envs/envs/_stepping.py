@@ -39,8 +39,12 @@ def _limit(tau, tau_max, omega_max, qd):
 
 
 @njit(cache=True, inline="always")
-def disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dy, tau, ws):
-    """d/dt of the augmented disk state under the action mode; returns a status code."""
+def disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dy, tau, ws):
+    """d/dt of the augmented disk state under the action mode; returns a status code.
+
+    ``tau`` receives the actuator torque (layer output after the limits); the plant is driven
+    by ``tau + dist`` (``dist``: an external torque disturbance, zeros for none).
+    """
     M, h, Om, F, qdd, uvec = ws
     q = y[0:5]
     qd = y[5:10]
@@ -62,7 +66,9 @@ def disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dy, 
         if not idl.inverse_dynamics_u(mn, q, qd, uvec, pn, tau, M, h, Om, F):
             return SINGULAR_LAYER
     _limit(tau, tau_max, omega_max, qd)
-    if not k.disk_rhs(y[0:12], tau, pp, mp, dy[0:12], M, h, qdd):
+    for i in range(3):
+        uvec[i] = tau[i] + dist[i]
+    if not k.disk_rhs(y[0:12], uvec, pp, mp, dy[0:12], M, h, qdd):
         return FAILED
     dy[12] = du3
     return OK
@@ -76,7 +82,7 @@ def disk_env_workspace():
 
 
 @njit(cache=True)
-def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dt, h_max,
+def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dt, h_max,
                   angle_step):
     """One control interval (RK4, substep rule of :mod:`nonholo_envs.sim`).
 
@@ -94,24 +100,28 @@ def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dt,
     tau_last = np.zeros(3)
     y = y.copy()
     for _ in range(n):
-        st = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, k1, tau, ws)
+        st = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k1,
+                          tau, ws)
         if st != OK:
             return y, st, tau_last, n
         for i in range(3):
             tau_last[i] = tau[i]
         for i in range(13):
             yt[i] = y[i] + 0.5 * hs * k1[i]
-        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, k2, tau, ws)
+        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k2,
+                          tau, ws)
         if st != OK:
             return y, st, tau_last, n
         for i in range(13):
             yt[i] = y[i] + 0.5 * hs * k2[i]
-        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, k3, tau, ws)
+        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k3,
+                          tau, ws)
         if st != OK:
             return y, st, tau_last, n
         for i in range(13):
             yt[i] = y[i] + hs * k3[i]
-        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, k4, tau, ws)
+        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k4,
+                          tau, ws)
         if st != OK:
             return y, st, tau_last, n
         for i in range(13):
@@ -122,11 +132,11 @@ def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dt,
 
 
 @njit(cache=True)
-def disk_env_derivative(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min):
+def disk_env_derivative(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist):
     """(d y/dt, torque, status) of the augmented disk state, for reference integrators."""
     dy = np.empty(13)
     tau = np.empty(3)
-    st = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dy, tau,
+    st = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dy, tau,
                       disk_env_workspace())
     return dy, tau, st
 

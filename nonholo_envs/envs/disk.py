@@ -84,6 +84,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         randomize: dict[str, float] | None = None,
         action_scale: tuple[float, float, float] | None = None,
         episode_seconds: float = 20.0,
+        torque_disturbance: tuple[float, float, float] | None = None,
         render_mode: str | None = None,
         **unknown,
     ) -> None:
@@ -119,6 +120,13 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         if scale.shape != (3,) or not np.all(np.isfinite(scale)) or not np.all(scale > 0):
             raise ValueError("action_scale must be 3 finite numbers > 0")
         self.action_scale = scale
+        dist = np.zeros(3) if torque_disturbance is None else np.asarray(torque_disturbance,
+                                                                          dtype=np.float64)
+        if dist.shape != (3,) or not np.all(np.isfinite(dist)) or np.any(dist < 0):
+            raise ValueError("torque_disturbance must be None or 3 finite standard deviations "
+                             ">= 0 (N m)")
+        self.torque_disturbance = dist
+        self._dist = np.zeros(3)
         if render_mode is not None:
             check_choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
         self.render_mode = render_mode
@@ -193,10 +201,12 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
     def step(self, action):
         a = check_action(action, 3)
         phys = a * self.action_scale
+        if np.any(self.torque_disturbance > 0):
+            self._dist = self.np_random.normal(0.0, 1.0, 3) * self.torque_disturbance
         y, status, torque, n_sub = st.disk_env_step(
             self._y, self._mode, phys, self.plant._p, self.plant._model, self.nominal._p,
-            self.nominal._model, self._tau_max, self._omega_max, self.psi_min, self.dt,
-            DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step,
+            self.nominal._model, self._tau_max, self._omega_max, self.psi_min, self._dist,
+            self.dt, DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step,
         )
         termination = None
         if status == st.OK:
@@ -340,9 +350,16 @@ class DiskTrackEnv(_DiskEnv):
     | 19-24 | reference velocity, acceleration and jerk (feed-forward)| m/s^k     |
 
     ## Rewards
-    ``r = (0.7 exp(-(|e|/0.5 m)^2) + 0.3 exp(-((theta - pi/2)/0.2)^2)) (1 - 0.1 mean(a^2))``,
-    in [0, 1], so ending early never pays.  ``info`` holds ``reward_track``, ``reward_lean``,
-    ``effort_factor`` and ``tracking_error`` (m).
+    ``r = (0.7 r_track + 0.3 r_lean) (1 - 0.1 mean(a^2))`` in [0, 1], so ending early never
+    pays, with ``r_track = 0.5 exp(-(|e|/0.5 m)^2) + 0.5 exp(-|e|/5 m)`` (sharp near the
+    reference, still informative far from it) and ``r_lean = exp(-((theta - theta_t)/0.2)^2)``.
+    The lean target theta_t is, by default (``lean_target="steady_turn"``), the lean of the
+    steady turn of the reference's current curvature and speed
+    (:meth:`~nonholo_envs.plants.DiskRodRotors.balance_lean`: 23.3 deg on the default circle,
+    upright on a line); ``lean_target="upright"`` asks for theta = pi/2 as chapter 3 does,
+    which the default actuator limits cannot hold through a turn.  ``info`` holds
+    ``reward_track``, ``reward_lean``, ``effort_factor``, ``tracking_error`` (m) and
+    ``lean_target`` (rad, theta_t - pi/2).
 
     ## Starting state
     ``"near_reference"`` (default): contact point within N(0, 0.1 m) of the reference at t = 0,
@@ -368,10 +385,15 @@ class DiskTrackEnv(_DiskEnv):
     ``gym.make("nonholo/DiskTrack-v0", action_mode="nu", reference="circle", params=None,
     nominal_params=None, model="exact", nominal_model=None, limits=DiskLimits(), dt=0.02,
     lean_limit=pi/4, randomize=None, action_scale=None, episode_seconds=20.0,
-    render_mode=None)``.  ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``,
-    ``"random"`` (seeded per reset) or a callable ``t -> array (4, 2)`` (position, velocity,
-    acceleration, jerk).  ``randomize``: ``{field: r}`` scales DiskParams fields by
-    U(1 - r, 1 + r) at each reset (Table 5.1 uses +-20%).
+    torque_disturbance=None, lean_target="steady_turn", render_mode=None)``.
+
+    ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``, ``"random"`` (seeded per
+    reset) or a callable ``t -> array (4, 2)`` (position, velocity, acceleration, jerk).
+    ``randomize``: ``{field: r}`` scales DiskParams fields by U(1 - r, 1 + r) at each reset
+    (Table 5.1 uses +-20%).  ``torque_disturbance``: standard deviations (N m) of a random
+    torque on (psi1, alpha1, alpha2), drawn from ``np_random`` each step and held over it,
+    added to the actuator torque (after the limits) to drive the plant; ``info["torque"]``
+    stays the actuator's.
 
     ## Version History
     * v0: initial release.
@@ -379,11 +401,23 @@ class DiskTrackEnv(_DiskEnv):
 
     n_task_obs = 12
 
-    def __init__(self, reference="circle", **kwargs) -> None:
+    def __init__(self, reference="circle", lean_target: str = "steady_turn", **kwargs) -> None:
         super().__init__(**kwargs)
         make_reference(reference, np.random.default_rng(0))  # validate now
         self.reference_spec = reference
         self.reference = None
+        self.lean_target = check_choice("lean_target", lean_target, ("steady_turn", "upright"))
+
+    def _lean_target(self, ref: np.ndarray) -> float:
+        """theta_t: the steady-turn lean of the reference's curvature and speed (or pi/2)."""
+        speed = float(np.hypot(*ref[1]))
+        if self.lean_target == "upright" or speed < 1e-6:
+            return math.pi / 2
+        turn_rate = float(ref[1, 0] * ref[2, 1] - ref[1, 1] * ref[2, 0]) / speed**2
+        try:
+            return self.plant.balance_lean(turn_rate, speed / self.plant.params.a)
+        except ValueError:
+            return math.pi / 2
 
     def _task_reset(self, options):
         self.reference = make_reference(self.reference_spec, self.np_random)
@@ -402,14 +436,16 @@ class DiskTrackEnv(_DiskEnv):
         return np.concatenate([ep, ev, ea, ref[1], ref[2], ref[3]])
 
     def _reward(self, a, terminated):
-        err = float(np.hypot(*self._errors()[0]))
-        track = math.exp(-((err / 0.5) ** 2))
-        lean = self._lean_term()
+        ep, _, _, ref = self._errors()
+        err = float(np.hypot(*ep))
+        track = 0.5 * math.exp(-((err / 0.5) ** 2)) + 0.5 * math.exp(-err / 5.0)
+        target = self._lean_target(ref)
+        lean = math.exp(-(((self._y[0] - target) / 0.2) ** 2))
         eff = self._effort_factor(a)
         self._last_error = err
         return (0.7 * track + 0.3 * lean) * eff, {
             "reward_track": track, "reward_lean": lean, "effort_factor": eff,
-            "tracking_error": err,
+            "tracking_error": err, "lean_target": target - math.pi / 2,
         }
 
     def _success(self, terminated, truncated):

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.optimize import brentq
 
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants._validation import (
@@ -150,6 +149,50 @@ def _accel_batch(model, Q, QD, TAU, p, out):  # noqa: N803
 def _energy_batch(model, Q, QD, p, out):  # noqa: N803
     for i in range(Q.shape[0]):
         out[i] = k.disk_energy(model, Q[i], QD[i], p)
+
+
+@njit(cache=True)
+def _balance_lean(model, p, turn_rate, psi1_rate, alpha1, alpha2):
+    """Root of h_theta nearest pi/2 within +-1.4 rad (grid of 0.025 rad, then bisection to
+    1e-14 rad); NaN if there is none.  See :meth:`DiskRodRotors.balance_lean`."""
+    if turn_rate == 0.0:
+        return 0.5 * np.pi
+    q = np.zeros(5)
+    qd = np.zeros(5)
+    q[3], q[4] = alpha1, alpha2
+    qd[1], qd[2] = turn_rate, psi1_rate
+    M = np.empty((5, 5))
+    h = np.empty(5)
+
+    def h_theta(theta):
+        q[0] = theta
+        k.disk_mass_bias(model, q, qd, p, M, h)
+        return h[0]
+
+    step = 1.4 / 56
+    h_mid = h_theta(0.5 * np.pi)
+    if h_mid == 0.0:
+        return 0.5 * np.pi
+    prev = (h_mid, h_mid)
+    for i in range(1, 57):
+        for side in range(2):
+            th = 0.5 * np.pi + (i if side == 0 else -i) * step
+            val = h_theta(th)
+            if val * prev[side] <= 0.0:  # bracketed between th and its inner neighbour
+                lo, hi = th, th - step if side == 0 else th + step
+                f_lo = val
+                for _ in range(200):
+                    mid = 0.5 * (lo + hi)
+                    f_mid = h_theta(mid)
+                    if f_mid * f_lo <= 0.0:
+                        hi = mid
+                    else:
+                        lo, f_lo = mid, f_mid
+                    if abs(hi - lo) < 1e-14:
+                        break
+                return 0.5 * (lo + hi)
+            prev = (val, prev[1]) if side == 0 else (prev[0], val)
+    return np.nan
 
 
 class DiskRodRotors:
@@ -299,7 +342,7 @@ class DiskRodRotors:
         Returns
         -------
         float
-            theta in (pi/2 - 1.4, pi/2 + 1.4); pi/2 for ``turn_rate = 0``.
+            theta in (pi/2 - 1.4, pi/2 + 1.4), to 1e-14 rad; pi/2 for ``turn_rate = 0``.
 
         Raises
         ------
@@ -310,26 +353,11 @@ class DiskRodRotors:
         if not (np.isfinite(w) and np.isfinite(s)):
             raise ValueError(f"turn_rate and psi1_rate must be finite, got {w!r}, {s!r}")
         a1, a2 = (float(x) for x in alpha)
-
-        def h_theta(theta):
-            th = np.atleast_1d(np.asarray(theta, dtype=np.float64))
-            Q = np.zeros((th.size, 5))
-            Q[:, 0], Q[:, 3], Q[:, 4] = th, a1, a2
-            QD = np.zeros((th.size, 5))
-            QD[:, 1], QD[:, 2] = w, s
-            return self._mass_bias(Q, QD)[1][:, 0]
-
-        if w == 0.0:
-            return 0.5 * np.pi
-        grid = 0.5 * np.pi + np.linspace(-1.4, 1.4, 113)
-        vals = h_theta(grid)
-        change = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
-        if change.size == 0:
+        theta = _balance_lean(self._model, self._p, w, s, a1, a2)
+        if not np.isfinite(theta):
             raise ValueError(f"no steady turn balances the lean within 80 deg of upright at "
                              f"turn_rate={w} rad/s, psi1_rate={s} rad/s")
-        i = change[np.argmin(np.abs(grid[change] + grid[change + 1] - np.pi))]
-        return float(brentq(lambda th: float(h_theta(th)[0]), grid[i], grid[i + 1],
-                            xtol=1e-13))
+        return float(theta)
 
     @staticmethod
     def state(q, qd, contact=(0.0, 0.0)) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""SB3 agents on the nonholo environments: training, shipped agents, comparison."""

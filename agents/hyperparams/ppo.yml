@@ -1,0 +1,55 @@
+# PPO hyperparameters in rl-zoo3's format, keyed by env id.  Used by `nonholo train` and by
+#   python -m rl_zoo3.train --algo ppo --env nonholo/DiskTrack-v0 --gym-packages nonholo_envs \
+#       -conf agents/hyperparams/ppo.yml
+# env_kwargs hold each task's natural action mode; override with --action-mode (nonholo) or
+# --env-kwargs action_mode:"'torque'" (rl-zoo3).
+nonholo/DiskTrack-v0:
+  env_kwargs:
+    action_mode: nu
+  n_envs: 8
+  n_timesteps: !!float 1e6
+  policy: MlpPolicy
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  n_steps: 256
+  batch_size: 256
+  gamma: 0.98
+  gae_lambda: 0.95
+  n_epochs: 10
+  ent_coef: 0.0
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  policy_kwargs: "dict(log_std_init=-1.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+
+nonholo/DiskPointToPoint-v0:
+  env_kwargs:
+    action_mode: nu
+  n_envs: 8
+  n_timesteps: !!float 1e6
+  policy: MlpPolicy
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  n_steps: 256
+  batch_size: 256
+  gamma: 0.995
+  gae_lambda: 0.95
+  n_epochs: 10
+  ent_coef: 0.0
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  policy_kwargs: "dict(log_std_init=-1.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+
+nonholo/CraneTransport-v0:
+  env_kwargs:
+    action_mode: delta
+  n_envs: 8
+  n_timesteps: !!float 5e5
+  policy: MlpPolicy
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  n_steps: 200
+  batch_size: 200
+  gamma: 0.99
+  gae_lambda: 0.95
+  n_epochs: 10
+  ent_coef: 0.0
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  policy_kwargs: "dict(log_std_init=-1.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"

@@ -1,0 +1,148 @@
+"""Every policy behind one SB3-style ``predict``: analytic controllers and learned agents.
+
+Policy specs (``nonholo compare --policies``):
+
+``thesis``       the dissertation's controller of the env's task (chapter 3 TrackingController,
+                 chapter 4 PointToPointController, chapter 6 FeasibleCranePolicy)
+``lean``         LeanAwareTrackingController (DiskTrack-v0)
+``zoo:NAME``     the shipped agent ``agents/zoo/NAME`` (model.zip, vecnormalize.pkl)
+``PATH.zip``     an SB3 model file (statistics from ``vecnormalize.pkl`` beside it, if any)
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+
+ZOO_DIR = Path(__file__).resolve().parent / "zoo"
+
+
+def env_id_of(env) -> str:
+    """The registered id behind ``env`` (a gym env through wrappers, or an SB3 VecEnv)."""
+    spec = env.get_attr("spec")[0] if hasattr(env, "get_attr") else env.unwrapped.spec
+    if spec is None:
+        raise ValueError("the env was not made with gym.make: its id is unknown")
+    return spec.id
+
+
+def analytic_policy(name: str, env):
+    """The analytic controller ``name`` ("thesis" or "lean") for ``env``'s task."""
+    env_id = env_id_of(env)
+    if name == "lean":
+        if env_id != "nonholo/DiskTrack-v0":
+            raise ValueError(f"'lean' (LeanAwareTrackingController) is for "
+                             f"nonholo/DiskTrack-v0, not {env_id}")
+        from baselines.lean_tracking import LeanAwareTrackingController
+
+        return LeanAwareTrackingController.for_env(env)
+    if name != "thesis":
+        raise ValueError(f"unknown analytic policy {name!r}; allowed: 'thesis', 'lean'")
+    if env_id == "nonholo/DiskTrack-v0":
+        from baselines.tracking import TrackingController
+
+        return TrackingController.for_env(env)
+    if env_id == "nonholo/DiskPointToPoint-v0":
+        from baselines.point_to_point import PointToPointController
+
+        return PointToPointController.for_env(env)
+    if env_id == "nonholo/CraneTransport-v0":
+        from baselines.crane import FeasibleCranePolicy
+
+        return FeasibleCranePolicy.for_env(env)
+    raise ValueError(f"no analytic policy for {env_id}")
+
+
+class LearnedPolicy:
+    """An SB3 model (PPO or SAC) with its VecNormalize observation statistics.
+
+    Parameters
+    ----------
+    path : str or Path
+        The model ``.zip``; ``vecnormalize.pkl`` beside it (if present) normalises the
+        observations as in training, and ``run.json`` (if present) names the algorithm and the
+        env kwargs it was trained with.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        from stable_baselines3 import PPO, SAC
+
+        self.path = Path(path)
+        if not self.path.exists():
+            raise ValueError(f"no model file at {self.path}")
+        run = self.path.with_name("run.json")
+        self.run = json.loads(run.read_text()) if run.exists() else {}
+        algo = self.run.get("algo")
+        classes = {"ppo": PPO, "sac": SAC}
+        order = [classes[algo]] if algo in classes else [PPO, SAC]
+        err = None
+        for cls in order:
+            try:
+                self.model = cls.load(str(self.path), device="cpu")
+                break
+            except Exception as e:  # noqa: BLE001 - try the next algorithm
+                err = e
+        else:
+            raise ValueError(f"{self.path} is not a PPO or SAC model: {err}")
+        stats = self.path.with_name("vecnormalize.pkl")
+        self._norm = None
+        if stats.exists():
+            with open(stats, "rb") as f:
+                vn = pickle.load(f)
+            self._norm = (vn.obs_rms.mean, np.sqrt(vn.obs_rms.var + vn.epsilon), vn.clip_obs)
+
+    @property
+    def env_kwargs(self) -> dict:
+        """The env kwargs recorded at training (``run.json``), e.g. the action mode."""
+        return dict(self.run.get("env_kwargs") or {})
+
+    def check_env(self, env) -> None:
+        """ValueError unless ``env``'s observation and action spaces are the model's."""
+        get = env.get_attr if hasattr(env, "get_attr") else None
+        obs_space = get("observation_space")[0] if get else env.observation_space
+        act_space = get("action_space")[0] if get else env.action_space
+        mine = (self.model.observation_space, self.model.action_space)
+        if obs_space.shape != mine[0].shape or act_space.shape != mine[1].shape:
+            raise ValueError(f"{self.path} was trained on observations {mine[0].shape} and "
+                             f"actions {mine[1].shape}; this env has {obs_space.shape} and "
+                             f"{act_space.shape}")
+        mode = self.env_kwargs.get("action_mode")
+        if mode is not None:
+            env_mode = get("action_mode")[0] if get else env.unwrapped.action_mode
+            if env_mode != mode:
+                raise ValueError(f"{self.path} was trained in action mode {mode!r}; this env "
+                                 f"uses {env_mode!r}")
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3-style, on raw (un-normalised) observations."""
+        obs = np.asarray(observation, dtype=np.float32)
+        if self._norm is not None:
+            mean, std, clip = self._norm
+            obs = np.clip((obs - mean) / std, -clip, clip).astype(np.float32)
+        return self.model.predict(obs, state, episode_start, deterministic)
+
+
+def zoo_path(name: str) -> Path:
+    """``agents/zoo/NAME/model.zip``; ValueError naming the shipped agents if absent."""
+    path = ZOO_DIR / name / "model.zip"
+    if not path.exists():
+        have = sorted(p.parent.name for p in ZOO_DIR.glob("*/model.zip"))
+        raise ValueError(f"no shipped agent {name!r}; shipped: {', '.join(have) or 'none'}")
+    return path
+
+
+def load_policy(spec: str, env):
+    """The policy named by ``spec`` (see the module doc), checked against ``env``."""
+    if spec in ("thesis", "lean"):
+        return analytic_policy(spec, env)
+    if spec.startswith("zoo:"):
+        policy = LearnedPolicy(zoo_path(spec[4:]))
+    elif spec.endswith(".zip"):
+        policy = LearnedPolicy(spec)
+    else:
+        raise ValueError(f"unknown policy {spec!r}; allowed: 'thesis', 'lean', 'zoo:NAME' or "
+                         f"a path to a model .zip")
+    policy.check_env(env)
+    return policy

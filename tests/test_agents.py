@@ -1,0 +1,159 @@
+"""SB3 training, resume, rl-zoo3 compatibility, residual learning and `nonholo compare`."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nonholo_envs  # noqa: F401
+from agents.compare import compare, scenario_kwargs
+from agents.policies import LearnedPolicy, load_policy
+from agents.residual import ResidualAction
+from agents.train import load_hyperparams, parse_key_values, train
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL_PPO = {"n_envs": 2, "n_steps": 128, "batch_size": 64, "n_epochs": 2}
+
+
+@pytest.fixture(scope="module")
+def ppo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ppo")
+    train("nonholo/DiskTrack-v0", "ppo", out, timesteps=512, hyperparams=SMALL_PPO,
+          eval_freq=256, eval_episodes=1, checkpoint_freq=256, progress_bar=False,
+          env_kwargs={"episode_seconds": 2.0})
+    return out
+
+
+def test_ppo_smoke_run_writes_model_statistics_and_record(ppo_run):
+    for name in ("model.zip", "vecnormalize.pkl", "run.json", "checkpoints", "tb"):
+        assert (ppo_run / name).exists(), name
+    record = json.loads((ppo_run / "run.json").read_text())
+    assert record["timesteps"] == 512 and record["seed"] == 0 and record["algo"] == "ppo"
+    assert record["env_kwargs"]["action_mode"] == "nu"  # from agents/hyperparams/ppo.yml
+    assert {"torch", "stable_baselines3", "gymnasium"} <= set(record["versions"])
+    assert record["wall_time_s"] > 0 and record["command"]
+    assert sorted(p.name for p in (ppo_run / "checkpoints").iterdir()) == [
+        "model_256_steps.zip", "model_512_steps.zip", "model_vecnormalize_256_steps.pkl",
+        "model_vecnormalize_512_steps.pkl"]
+
+
+def test_resume_continues_the_step_count(ppo_run, tmp_path):
+    train("nonholo/DiskTrack-v0", "ppo", tmp_path, timesteps=256, hyperparams=SMALL_PPO,
+          resume=ppo_run / "checkpoints" / "model_256_steps.zip", eval_freq=10_000,
+          checkpoint_freq=10_000, progress_bar=False, env_kwargs={"episode_seconds": 2.0})
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert record["timesteps"] == 512 and record["timesteps_this_run"] == 256
+
+
+def test_sac_smoke_run(tmp_path):
+    train("nonholo/CraneTransport-v0", "sac", tmp_path, timesteps=300,
+          hyperparams={"learning_starts": 100, "batch_size": 32, "buffer_size": 1000},
+          eval_freq=10_000, progress_bar=False)
+    policy = LearnedPolicy(tmp_path / "model.zip")
+    env = gym.make("nonholo/CraneTransport-v0", action_mode="delta")
+    policy.check_env(env)
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs)
+    assert action.shape == (2,) and env.action_space.contains(action)
+
+
+def test_ctrl_c_saves_the_model(tmp_path, monkeypatch):
+    from stable_baselines3.common.callbacks import CheckpointCallback
+
+    def interrupt(self):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(CheckpointCallback, "_on_step", interrupt)
+    train("nonholo/DiskTrack-v0", "ppo", tmp_path, timesteps=10_000, hyperparams=SMALL_PPO,
+          progress_bar=False)
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert record["interrupted"] and (tmp_path / "model.zip").exists()
+    assert record["timesteps"] < 10_000
+
+
+def test_model_on_a_mismatched_env_or_mode_is_refused(ppo_run):
+    with pytest.raises(ValueError, match="trained on observations"):
+        load_policy(str(ppo_run / "model.zip"), gym.make("nonholo/CraneTransport-v0"))
+    with pytest.raises(ValueError, match="trained in action mode 'nu'"):
+        load_policy(str(ppo_run / "model.zip"),
+                    gym.make("nonholo/DiskTrack-v0", action_mode="torque"))
+    with pytest.raises(ValueError, match="no shipped agent 'nope'"):
+        load_policy("zoo:nope", gym.make("nonholo/DiskTrack-v0"))
+    with pytest.raises(ValueError, match="unknown policy"):
+        load_policy("pid", gym.make("nonholo/DiskTrack-v0"))
+
+
+def test_hyperparameter_files_and_arguments():
+    for algo in ("ppo", "sac"):
+        for env_id in nonholo_envs.ENV_IDS:
+            hp = load_hyperparams(algo, env_id)
+            assert "n_timesteps" in hp and "policy" in hp
+    with pytest.raises(ValueError, match="no ppo hyperparameters"):
+        load_hyperparams("ppo", "Pendulum-v1")
+    with pytest.raises(ValueError, match="unknown algo"):
+        load_hyperparams("dqn", "nonholo/DiskTrack-v0")
+    assert parse_key_values(["action_mode:torque", "dt:0.01", "randomize:{'m_D': 0.2}"]) == {
+        "action_mode": "torque", "dt": 0.01, "randomize": {"m_D": 0.2}}
+    with pytest.raises(ValueError, match="key:value"):
+        parse_key_values(["action_mode"])
+
+
+def test_rl_zoo3_trains_from_our_hyperparameter_file(tmp_path):
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env",
+           "nonholo/DiskTrack-v0", "--gym-packages", "nonholo_envs", "-conf",
+           str(ROOT / "agents" / "hyperparams" / "ppo.yml"), "-n", "256", "-f",
+           str(tmp_path), "--eval-freq", "-1", "--hyperparams", "n_envs:1", "n_steps:128",
+           "batch_size:64", "n_epochs:1", "--env-kwargs", "episode_seconds:2.0"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert res.returncode == 0, res.stderr[-2000:]
+    models = list(tmp_path.rglob("nonholo-DiskTrack-v0.zip"))
+    assert models, list(tmp_path.rglob("*"))
+
+
+def test_residual_with_zero_action_is_the_controller():
+    env = ResidualAction(gym.make("nonholo/DiskTrack-v0", action_mode="torque"), "lean")
+    ref = gym.make("nonholo/DiskTrack-v0", action_mode="torque")
+    ctrl = load_policy("lean", ref)
+    obs, _ = env.reset(seed=3)
+    obs_ref, _ = ref.reset(seed=3)
+    for _ in range(50):
+        obs, *_ = env.step(np.zeros(3, np.float32))
+        obs_ref, *_ = ref.step(ctrl.predict(obs_ref)[0])
+    np.testing.assert_array_equal(obs, obs_ref)
+    with pytest.raises(ValueError, match="residual scale"):
+        ResidualAction(gym.make("nonholo/DiskTrack-v0"), "lean", scale=0.0)
+
+
+def test_compare_writes_the_table_and_figures(ppo_run, tmp_path):
+    rows, table = compare("nonholo/DiskTrack-v0", ["thesis", "lean", str(ppo_run / "model.zip")],
+                          episodes=2, seed=0, out=tmp_path)
+    assert [r["policy"] for r in rows] == ["thesis", "lean", str(ppo_run / "model.zip")]
+    by = {r["policy"]: r for r in rows}
+    assert by["lean"]["success_rate"] == 1.0 and by["thesis"]["success_rate"] == 0.0
+    assert by["thesis"]["terminations"] == {"fallen": 2}
+    assert by["lean"]["peak_rotor_speed"] < 400 and by["lean"]["tracking_rmse"] < 0.1
+    for name in ("report.md", "report.json", "paths.png", "time_series.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert "| lean | torque |" in (tmp_path / "report.md").read_text()
+    data = json.loads((tmp_path / "report.json").read_text())
+    assert data["seeds"] == [0, 1] and len(data["episodes"]["lean"]) == 2
+
+
+def test_compare_scenarios():
+    kw = scenario_kwargs("nonholo/DiskTrack-v0", "table5.1-case5")
+    assert kw["params"].a == pytest.approx(0.36) and kw["nominal_params"].a == 0.4
+    assert scenario_kwargs("nonholo/DiskTrack-v0", "rotor-limits")["limits"].rotor_speed == (
+        200.0, 200.0)
+    with pytest.raises(ValueError, match="allowed: nominal"):
+        scenario_kwargs("nonholo/DiskTrack-v0", "windy")
+    with pytest.raises(ValueError, match="'nominal' only"):
+        scenario_kwargs("nonholo/CraneTransport-v0", "disturbed")
+    rows, _ = compare("nonholo/DiskTrack-v0", ["lean"], episodes=1, scenario="disturbed",
+                      env_kwargs={"episode_seconds": 4.0})
+    assert rows[0]["success_rate"] == 1.0
