@@ -61,9 +61,9 @@ class LearnedPolicy:
     Parameters
     ----------
     path : str or Path
-        The model ``.zip``; ``vecnormalize.pkl`` beside it (if present) normalises the
-        observations as in training, and ``run.json`` (if present) names the algorithm and the
-        env kwargs it was trained with.
+        The model ``.zip``; the VecNormalize statistics saved with it (:func:`stats_path`, if
+        present) normalise the observations as in training, and ``run.json`` (if present)
+        names the algorithm and the env kwargs it was trained with.
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -86,7 +86,7 @@ class LearnedPolicy:
                 err = e
         else:
             raise ValueError(f"{self.path} is not a PPO or SAC model: {err}")
-        stats = self.path.with_name("vecnormalize.pkl")
+        stats = stats_path(self.path)
         self._norm = None
         if stats.exists():
             with open(stats, "rb") as f:
@@ -122,6 +122,16 @@ class LearnedPolicy:
             mean, std, clip = self._norm
             obs = np.clip((obs - mean) / std, -clip, clip).astype(np.float32)
         return self.model.predict(obs, state, episode_start, deterministic)
+
+
+def stats_path(model: Path) -> Path:
+    """The VecNormalize statistics saved with ``model``: ``vecnormalize.pkl`` beside a final
+    model, ``model_vecnormalize_<N>_steps.pkl`` beside a checkpoint ``model_<N>_steps.zip``."""
+    model = Path(model)
+    parts = model.stem.rsplit("_", 2)
+    if len(parts) == 3 and parts[2] == "steps" and parts[1].isdigit():
+        return model.with_name(f"{parts[0]}_vecnormalize_{parts[1]}_steps.pkl")
+    return model.with_name("vecnormalize.pkl")
 
 
 def zoo_path(name: str) -> Path:

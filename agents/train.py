@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.policies import stats_path
+
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac")
 
@@ -75,14 +77,25 @@ def _algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any],
-                 wrapper_kwargs: dict[str, Any] | None = None):
-    """An SB3 ``DummyVecEnv`` of ``n_envs`` envs seeded ``seed, seed + 1, ...`` (Monitor'd),
-    each wrapped in :class:`agents.residual.ResidualAction` if ``wrapper_kwargs`` is given."""
+                 wrapper_kwargs: dict[str, Any] | None = None, vec_env: str = "batched"):
+    """The training VecEnv: ``n_envs`` envs seeded ``seed, seed + 1, ...``, monitored.
+
+    ``vec_env="batched"`` (default): :class:`nonholo_envs.envs.sb3_vec_env.SB3VecEnv`, all envs
+    stepped in one compiled call; ``"dummy"``: SB3's ``DummyVecEnv`` of ``gym.make`` envs.
+    Residual learning (``wrapper_kwargs``: each env wrapped in
+    :class:`agents.residual.ResidualAction`) uses ``"dummy"``.
+    """
     import gymnasium as gym
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 
     import nonholo_envs  # noqa: F401
 
+    if vec_env not in ("batched", "dummy"):
+        raise ValueError(f"vec_env must be 'batched' or 'dummy', got {vec_env!r}")
+    if vec_env == "batched" and not wrapper_kwargs:
+        from nonholo_envs.envs.sb3_vec_env import make_sb3_vec_env
+
+        return make_sb3_vec_env(env_id, n_envs, seed, env_kwargs)
     wrapper = None
     if wrapper_kwargs:
         from agents.residual import ResidualAction
@@ -114,7 +127,8 @@ def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
           residual: str | None = None,
           residual_scale: float = 0.3, resume: str | Path | None = None,
           eval_freq: int = 20_000, eval_episodes: int = 5, checkpoint_freq: int = 50_000,
-          progress_bar: bool = True, command: str | None = None, verbose: int = 0) -> Path:
+          progress_bar: bool = True, command: str | None = None, verbose: int = 0,
+          vec_env: str = "batched") -> Path:
     """Train ``algo`` on ``env_id`` and write the run directory ``out`` (see the module doc).
 
     ``conf`` is the rl-zoo3 YAML file (default ``agents/hyperparams/ALGO.yml``) and
@@ -122,7 +136,8 @@ def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
     ``action_mode`` and ``env_kwargs`` override the YAML's ``env_kwargs``; ``residual`` names
     an analytic controller ("thesis" or "lean") whose action the agent's is added to
     (:class:`agents.residual.ResidualAction`); ``resume`` is a checkpoint ``.zip`` whose step
-    count the run continues.  Returns the run directory.
+    count the run continues; ``vec_env`` is "batched" (default) or "dummy"
+    (:func:`make_vec_env`).  Returns the run directory.
     """
     import torch
     from stable_baselines3 import PPO, SAC
@@ -148,14 +163,14 @@ def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
 
-    venv = make_vec_env(env_id, n_envs, seed, kwargs, wrapper_kwargs)
-    eval_venv = make_vec_env(env_id, 1, seed + 10_000, kwargs, wrapper_kwargs)
+    venv = make_vec_env(env_id, n_envs, seed, kwargs, wrapper_kwargs, vec_env)
+    eval_venv = make_vec_env(env_id, 1, seed + 10_000, kwargs, wrapper_kwargs, vec_env)
     normalize = hp.get("normalize", False)
     norm_kwargs = eval(normalize, {"dict": dict}) if isinstance(normalize, str) else {}
     cls = {"ppo": PPO, "sac": SAC}[algo]
     if resume is not None:
         resume = Path(resume)
-        stats = _stats_path(resume)
+        stats = stats_path(resume)
         if normalize:
             venv = VecNormalize.load(str(stats), venv)
             eval_venv = VecNormalize.load(str(stats), eval_venv)
@@ -193,7 +208,8 @@ def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
     record = {
         "command": command or " ".join(shlex.quote(a) for a in sys.argv),
         "env_id": env_id, "algo": algo, "env_kwargs": _jsonable(kwargs), "seed": seed,
-        "n_envs": n_envs, "timesteps": int(model.num_timesteps),
+        "n_envs": n_envs, "vec_env": "dummy" if wrapper_kwargs else vec_env,
+        "timesteps": int(model.num_timesteps),
         "timesteps_this_run": int(model.num_timesteps - start_steps),
         "wall_time_s": round(wall, 1), "interrupted": interrupted,
         "residual": wrapper_kwargs, "resumed_from": str(resume) if resume else None,
@@ -203,14 +219,6 @@ def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
     venv.close()
     eval_venv.close()
     return out
-
-
-def _stats_path(checkpoint: Path) -> Path:
-    """vecnormalize statistics saved beside ``checkpoint`` (final model or checkpoint)."""
-    if checkpoint.name == "model.zip":
-        return checkpoint.with_name("vecnormalize.pkl")
-    steps = checkpoint.stem.rsplit("_", 2)[-2]  # model_<steps>_steps
-    return checkpoint.with_name(f"model_vecnormalize_{steps}_steps.pkl")
 
 
 def _jsonable(obj):

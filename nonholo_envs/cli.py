@@ -70,7 +70,7 @@ def _train(args: argparse.Namespace) -> int:
                  residual=args.residual, residual_scale=args.residual_scale,
                  resume=args.resume, eval_freq=args.eval_freq,
                  eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-                 progress_bar=not args.no_progress,
+                 progress_bar=not args.no_progress, vec_env=args.vec_env,
                  command="nonholo " + " ".join(sys.argv[1:]) if argv_is_cli() else None)
     print(f"wrote {path / 'model.zip'} and {path / 'run.json'}")
     return 0
@@ -140,6 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--checkpoint-freq", type=int, default=50_000)
     tr.add_argument("--out", default=None, help="run directory (default runs/ENV-ALGO-seedS)")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.add_argument("--vec-env", choices=["batched", "dummy"], default="batched",
+                    help="batched: all envs in one compiled call (default); dummy: SB3's "
+                         "DummyVecEnv of gym.make envs")
     tr.set_defaults(func=_train)
     cmp_ = sub.add_parser("compare", help="analytic and learned policies on the same episodes")
     cmp_.add_argument("env", help="registered id, e.g. nonholo/DiskTrack-v0")

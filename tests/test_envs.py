@@ -28,7 +28,7 @@ ENV_MODES = [
     ("nonholo/CraneTransport-v0", "delta"),
 ]
 TERMINATIONS = {"fallen", "singular_lean", "singular_rolling", "integration_failure",
-                "out_of_range", "singular"}
+                "out_of_range", "singular", "lost_reference"}
 
 
 @pytest.mark.parametrize("env_id,mode", ENV_MODES)
@@ -273,7 +273,8 @@ def test_envs_pickle_and_run_in_subprocesses():
 @pytest.mark.parametrize(
     "kwargs,match",
     [
-        ({"foo": 1}, "unknown argument.*'foo'.*allowed: reference, action_mode"),
+        ({"foo": 1}, "unknown argument.*'foo'.*allowed: reference, lean_target, "
+                     "max_tracking_error, action_mode"),
         ({"action_mode": "v"}, "unknown action_mode 'v'; allowed: 'torque', 'u', 'nu'"),
         ({"reference": "spiral"}, "unknown reference 'spiral'; allowed: 'circle'"),
         ({"params": CraneParams()}, "params must be a DiskParams"),

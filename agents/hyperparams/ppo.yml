@@ -6,6 +6,7 @@
 nonholo/DiskTrack-v0:
   env_kwargs:
     action_mode: nu
+    max_tracking_error: 5.0
   n_envs: 8
   n_timesteps: !!float 1e6
   policy: MlpPolicy
@@ -18,7 +19,7 @@ nonholo/DiskTrack-v0:
   ent_coef: 0.0
   learning_rate: !!float 3e-4
   clip_range: 0.2
-  policy_kwargs: "dict(log_std_init=-1.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  policy_kwargs: "dict(log_std_init=-2.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 
 nonholo/DiskPointToPoint-v0:
   env_kwargs:
@@ -35,7 +36,7 @@ nonholo/DiskPointToPoint-v0:
   ent_coef: 0.0
   learning_rate: !!float 3e-4
   clip_range: 0.2
-  policy_kwargs: "dict(log_std_init=-1.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  policy_kwargs: "dict(log_std_init=-2.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 
 nonholo/CraneTransport-v0:
   env_kwargs:
@@ -52,4 +53,4 @@ nonholo/CraneTransport-v0:
   ent_coef: 0.0
   learning_rate: !!float 3e-4
   clip_range: 0.2
-  policy_kwargs: "dict(log_std_init=-1.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  policy_kwargs: "dict(log_std_init=-2.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"

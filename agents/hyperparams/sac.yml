@@ -2,6 +2,7 @@
 nonholo/DiskTrack-v0:
   env_kwargs:
     action_mode: nu
+    max_tracking_error: 5.0
   n_envs: 1
   n_timesteps: !!float 3e5
   policy: MlpPolicy

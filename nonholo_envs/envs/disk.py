@@ -222,6 +222,8 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
             termination = "fallen"
         if termination is None and self._mode == st.DISK_NU and abs(self._y[7]) < self.psi_min:
             termination = "singular_rolling"
+        if termination is None:
+            termination = self._task_termination()
         self._trace.append(self._y[10:12].copy())
         terminated = termination is not None
         obs = self._observation()
@@ -305,6 +307,9 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
     def _episode_stats_reset(self) -> None:
         pass
 
+    def _task_termination(self) -> str | None:
+        return None
+
     def _draw_top(self, ax) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
@@ -377,7 +382,9 @@ class DiskTrackEnv(_DiskEnv):
     ## Episode end
     Terminated when |theta - pi/2| > ``lean_limit`` (45 deg; ``"fallen"``), when the layer is
     singular (``"singular_lean"``; in nu mode |psi1_dot| < 0.05 rad/s, ``"singular_rolling"``),
-    or if integration fails; ``info["termination"]`` names the reason.  Truncated after
+    or if integration fails, and, if ``max_tracking_error`` is set (m; default None, the
+    training hyperparameters use 5 m), when the tracking error exceeds it
+    (``"lost_reference"``); ``info["termination"]`` names the reason.  Truncated after
     ``episode_seconds`` (20 s = 1000 steps).  ``info["is_success"]``: not terminated and
     tracking error < 0.25 m.
 
@@ -385,7 +392,8 @@ class DiskTrackEnv(_DiskEnv):
     ``gym.make("nonholo/DiskTrack-v0", action_mode="nu", reference="circle", params=None,
     nominal_params=None, model="exact", nominal_model=None, limits=DiskLimits(), dt=0.02,
     lean_limit=pi/4, randomize=None, action_scale=None, episode_seconds=20.0,
-    torque_disturbance=None, lean_target="steady_turn", render_mode=None)``.
+    torque_disturbance=None, lean_target="steady_turn", max_tracking_error=None,
+    render_mode=None)``.
 
     ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``, ``"random"`` (seeded per
     reset) or a callable ``t -> array (4, 2)`` (position, velocity, acceleration, jerk).
@@ -401,12 +409,21 @@ class DiskTrackEnv(_DiskEnv):
 
     n_task_obs = 12
 
-    def __init__(self, reference="circle", lean_target: str = "steady_turn", **kwargs) -> None:
+    def __init__(self, reference="circle", lean_target: str = "steady_turn",
+                 max_tracking_error: float | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
+        self.max_tracking_error = (None if max_tracking_error is None
+                                   else check_positive("max_tracking_error", max_tracking_error))
         make_reference(reference, np.random.default_rng(0))  # validate now
         self.reference_spec = reference
         self.reference = None
         self.lean_target = check_choice("lean_target", lean_target, ("steady_turn", "upright"))
+
+    def _task_termination(self) -> str | None:
+        if self.max_tracking_error is None:
+            return None
+        err = float(np.hypot(*(self._y[10:12] - self.reference(self._t)[0])))
+        return "lost_reference" if err > self.max_tracking_error else None
 
     def _lean_target(self, ref: np.ndarray) -> float:
         """theta_t: the steady-turn lean of the reference's curvature and speed (or pi/2)."""

@@ -24,14 +24,22 @@ class Circle:
         self.radius, self.omega, self.center = float(radius), float(omega), tuple(center)
 
     def __call__(self, t: float) -> np.ndarray:
+        return self.batch(np.array([t], dtype=np.float64))[0]
+
+    def batch(self, ts: np.ndarray) -> np.ndarray:
+        """The reference at each of the times ``ts`` (N,): shape (N, 4, 2)."""
         R, w = self.radius, self.omega
-        c, s = math.cos(w * t), math.sin(w * t)
-        return np.array([
-            [self.center[0] + R * c, self.center[1] + R * s],
-            [-R * w * s, R * w * c],
-            [-R * w**2 * c, -R * w**2 * s],
-            [R * w**3 * s, -R * w**3 * c],
-        ])
+        c, s = np.cos(w * ts), np.sin(w * ts)
+        return np.stack([
+            np.stack([self.center[0] + R * c, self.center[1] + R * s], -1),
+            np.stack([-R * w * s, R * w * c], -1),
+            np.stack([-R * w**2 * c, -R * w**2 * s], -1),
+            np.stack([R * w**3 * s, -R * w**3 * c], -1),
+        ], 1)
+
+    def same_as(self, other) -> bool:
+        return type(other) is Circle and (self.radius, self.omega, self.center) == (
+            other.radius, other.omega, other.center)
 
 
 class Line:
@@ -44,11 +52,19 @@ class Line:
         self.speed, self.heading, self.start = float(speed), float(heading), tuple(start)
 
     def __call__(self, t: float) -> np.ndarray:
+        return self.batch(np.array([t], dtype=np.float64))[0]
+
+    def batch(self, ts: np.ndarray) -> np.ndarray:
+        """The reference at each of the times ``ts`` (N,): shape (N, 4, 2)."""
         d = np.array([math.cos(self.heading), math.sin(self.heading)])
-        out = np.zeros((4, 2))
-        out[0] = np.asarray(self.start) + self.speed * t * d
-        out[1] = self.speed * d
+        out = np.zeros((ts.shape[0], 4, 2))
+        out[:, 0] = np.asarray(self.start) + self.speed * ts[:, None] * d
+        out[:, 1] = self.speed * d
         return out
+
+    def same_as(self, other) -> bool:
+        return type(other) is Line and (self.speed, self.heading, self.start) == (
+            other.speed, other.heading, other.start)
 
 
 class Figure8:
@@ -60,16 +76,23 @@ class Figure8:
         self.size, self.omega = float(size), float(omega)
 
     def __call__(self, t: float) -> np.ndarray:
+        return self.batch(np.array([t], dtype=np.float64))[0]
+
+    def batch(self, ts: np.ndarray) -> np.ndarray:
+        """The reference at each of the times ``ts`` (N,): shape (N, 4, 2)."""
         A, w = self.size, self.omega
-        s1, c1 = math.sin(w * t), math.cos(w * t)
-        s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
+        s1, c1 = np.sin(w * ts), np.cos(w * ts)
+        s2, c2 = np.sin(2 * w * ts), np.cos(2 * w * ts)
         B, w2 = A / 2, 2 * w
-        return np.array([
-            [A * s1, B * s2],
-            [A * w * c1, B * w2 * c2],
-            [-A * w**2 * s1, -B * w2**2 * s2],
-            [-A * w**3 * c1, -B * w2**3 * c2],
-        ])
+        return np.stack([
+            np.stack([A * s1, B * s2], -1),
+            np.stack([A * w * c1, B * w2 * c2], -1),
+            np.stack([-A * w**2 * s1, -B * w2**2 * s2], -1),
+            np.stack([-A * w**3 * c1, -B * w2**3 * c2], -1),
+        ], 1)
+
+    def same_as(self, other) -> bool:
+        return type(other) is Figure8 and (self.size, self.omega) == (other.size, other.omega)
 
 
 class RandomSmooth:
@@ -89,16 +112,35 @@ class RandomSmooth:
         self._offset = -self.amp * np.sin(self.phase)  # start at the origin
 
     def __call__(self, t: float) -> np.ndarray:
-        d = np.array([math.cos(self.heading), math.sin(self.heading)])
-        arg = self.omega * t + self.phase
-        s, c = np.sin(arg), np.cos(arg)
-        A, w = self.amp, self.omega
-        out = np.empty((4, 2))
-        out[0] = self.speed * t * d + np.sum(A * s + self._offset, axis=0)
-        out[1] = self.speed * d + np.sum(A * w * c, axis=0)
-        out[2] = np.sum(-A * w**2 * s, axis=0)
-        out[3] = np.sum(-A * w**3 * c, axis=0)
-        return out
+        return random_smooth_batch([self], np.array([t], dtype=np.float64))[0]
+
+
+def random_smooth_batch(refs: list[RandomSmooth], ts: np.ndarray) -> np.ndarray:
+    """Each RandomSmooth ``refs[i]`` at its time ``ts[i]``: shape (N, 4, 2)."""
+    speed = np.array([r.speed for r in refs])[:, None]
+    heading = np.array([r.heading for r in refs])
+    d = np.stack([np.cos(heading), np.sin(heading)], -1)
+    w = np.stack([r.omega for r in refs])
+    A = np.stack([r.amp for r in refs])
+    offset = np.stack([r._offset for r in refs])
+    arg = w * ts[:, None, None] + np.stack([r.phase for r in refs])
+    s, c = np.sin(arg), np.cos(arg)
+    out = np.empty((ts.shape[0], 4, 2))
+    out[:, 0] = speed * ts[:, None] * d + np.sum(A * s + offset, axis=1)
+    out[:, 1] = speed * d + np.sum(A * w * c, axis=1)
+    out[:, 2] = np.sum(-A * w**2 * s, axis=1)
+    out[:, 3] = np.sum(-A * w**3 * c, axis=1)
+    return out
+
+
+def evaluate_references(refs: list, ts: np.ndarray) -> np.ndarray:
+    """``refs[i](ts[i])`` for every i, shape (N, 4, 2), vectorised where the kinds allow."""
+    first = refs[0]
+    if hasattr(first, "same_as") and all(first.same_as(r) for r in refs):
+        return first.batch(ts)
+    if all(type(r) is RandomSmooth for r in refs):
+        return random_smooth_batch(refs, ts)
+    return np.stack([r(float(t)) for r, t in zip(refs, ts)])
 
 
 class _Checked:

@@ -153,8 +153,9 @@ def _energy_batch(model, Q, QD, p, out):  # noqa: N803
 
 @njit(cache=True)
 def _balance_lean(model, p, turn_rate, psi1_rate, alpha1, alpha2):
-    """Root of h_theta nearest pi/2 within +-1.4 rad (grid of 0.025 rad, then bisection to
-    1e-14 rad); NaN if there is none.  See :meth:`DiskRodRotors.balance_lean`."""
+    """Root of h_theta nearest pi/2 within +-1.4 rad (bracketed on a 0.1 rad grid, then the
+    Illinois method to 1e-14 rad); NaN if there is none.  See
+    :meth:`DiskRodRotors.balance_lean`."""
     if turn_rate == 0.0:
         return 0.5 * np.pi
     q = np.zeros(5)
@@ -169,29 +170,34 @@ def _balance_lean(model, p, turn_rate, psi1_rate, alpha1, alpha2):
         k.disk_mass_bias(model, q, qd, p, M, h)
         return h[0]
 
-    step = 1.4 / 56
+    step = 0.1
     h_mid = h_theta(0.5 * np.pi)
     if h_mid == 0.0:
         return 0.5 * np.pi
-    prev = (h_mid, h_mid)
-    for i in range(1, 57):
+    inner = np.array([h_mid, h_mid])
+    for i in range(1, 15):
         for side in range(2):
-            th = 0.5 * np.pi + (i if side == 0 else -i) * step
-            val = h_theta(th)
-            if val * prev[side] <= 0.0:  # bracketed between th and its inner neighbour
-                lo, hi = th, th - step if side == 0 else th + step
-                f_lo = val
-                for _ in range(200):
-                    mid = 0.5 * (lo + hi)
-                    f_mid = h_theta(mid)
-                    if f_mid * f_lo <= 0.0:
-                        hi = mid
+            b = 0.5 * np.pi + (i if side == 0 else -i) * step
+            fb = h_theta(b)
+            if fb * inner[side] <= 0.0:
+                a = b - step if side == 0 else b + step
+                fa = inner[side]
+                last = 0
+                for _ in range(100):  # Illinois: regula falsi that halves a stale end
+                    c = b - fb * (b - a) / (fb - fa)
+                    fc = h_theta(c)
+                    if fc * fb < 0.0:
+                        a, fa = b, fb
+                        last = 0
                     else:
-                        lo, f_lo = mid, f_mid
-                    if abs(hi - lo) < 1e-14:
+                        if last == 1:
+                            fa *= 0.5
+                        last = 1
+                    b, fb = c, fc
+                    if abs(b - a) < 1e-14 or fc == 0.0:
                         break
-                return 0.5 * (lo + hi)
-            prev = (val, prev[1]) if side == 0 else (prev[0], val)
+                return b
+            inner[side] = fb
     return np.nan
 
 

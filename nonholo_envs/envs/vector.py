@@ -1,0 +1,497 @@
+"""Batched environments: N copies of a task stepped in one compiled, parallel call.
+
+``gym.make_vec("nonholo/DiskTrack-v0", num_envs=1024, vectorization_mode="vector_entry_point",
+**kwargs)`` returns a :class:`DiskTrackVectorEnv` (likewise for the other two ids) that takes
+the same kwargs as ``gym.make`` and reproduces N single envs step for step.  Its design:
+
+* **reset** runs the single env's own ``reset`` on a per-env template (so parameter
+  randomisation, references and initial states come from that env's seeded ``np_random``
+  exactly as in ``gym.make``), then copies the state into the batch arrays;
+* **step** advances every env in one numba ``prange`` call of the *same* compiled control
+  interval the single env uses (:func:`nonholo_envs.envs._stepping.disk_env_step`: substep
+  rule, layer at every RK4 stage, limits), each env with its own plant parameters, and then
+  computes observations, rewards, terminations and infos vectorised over the batch.
+
+``metadata["autoreset_mode"]`` is ``NEXT_STEP`` by default (Gymnasium's default) or
+``SAME_STEP`` (``autoreset_mode=`` argument), with ``final_obs`` / ``final_info`` in the infos.
+:class:`SB3VecEnv` exposes the same core to Stable-Baselines3.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+from numba import njit, prange
+
+from nonholo_envs.envs import _stepping as st
+from nonholo_envs.envs._common import OBS_BOUND
+from nonholo_envs.envs.crane import CraneTransportEnv
+from nonholo_envs.envs.disk import DiskPointToPointEnv, DiskTrackEnv
+from nonholo_envs.envs.references import evaluate_references
+from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants.disk import _balance_lean
+from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
+
+
+# ------------------------------------------------------------------------------------------
+# compiled batch kernels
+# ------------------------------------------------------------------------------------------
+@njit(cache=True, parallel=True)
+def _disk_step_batch(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, DIST, dt,
+                     h_max, angle_step, active, Y_out, status, torque, nsub):
+    for i in prange(Y.shape[0]):
+        if active[i]:
+            y, s, tq, n = st.disk_env_step(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, tau_max,
+                                           omega_max, psi_min, DIST[i], dt, h_max, angle_step)
+            Y_out[i] = y
+            status[i] = s
+            torque[i] = tq
+            nsub[i] = n
+
+
+@njit(cache=True, parallel=True)
+def _crane_step_batch(Y, mode, ACT, P, mp, PN, mn, u_max, beta, dt, h_max, angle_step, active,
+                      Y_out, status, torque, nsub):
+    for i in prange(Y.shape[0]):
+        if active[i]:
+            y, s, tq, n = st.crane_env_step(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, u_max,
+                                            beta, dt, h_max, angle_step)
+            Y_out[i] = y
+            status[i] = s
+            torque[i] = tq
+            nsub[i] = n
+
+
+@njit(cache=True, parallel=True)
+def _disk_psi_dd_batch(model, Y, TAU, P, out, ok):
+    """psi1'' of each plant under its last torque (what the single env's contact acceleration
+    uses, :meth:`DiskRodRotors.accelerations`)."""
+    for i in prange(Y.shape[0]):
+        M = np.empty((5, 5))
+        h = np.empty(5)
+        qdd = np.empty(5)
+        ok[i] = k.disk_accelerations(model, Y[i, 0:5], Y[i, 5:10], TAU[i], P[i], qdd, M, h)
+        out[i] = qdd[2]
+
+
+@njit(cache=True, parallel=True)
+def _balance_lean_batch(model, P, W, S, out):
+    for i in prange(P.shape[0]):
+        out[i] = _balance_lean(model, P[i], W[i], S[i], 0.0, 0.0)
+
+
+# ------------------------------------------------------------------------------------------
+class _BatchedVectorEnv(gym.vector.VectorEnv):
+    """Shared machinery: templates, seeding, autoreset, info batching."""
+
+    env_class: type = gym.Env
+    n_state = 0
+
+    def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode =
+                 AutoresetMode.NEXT_STEP, max_episode_steps: int | None = None,
+                 render_mode: str | None = None, **kwargs: Any) -> None:
+        if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError as err:
+            raise ValueError(f"autoreset_mode must be 'NextStep' or 'SameStep', got "
+                             f"{autoreset_mode!r}") from err
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
+        if render_mode is not None:
+            raise ValueError("the batched envs do not render; use gym.make for rendering")
+        if max_episode_steps is not None and not (int(max_episode_steps) >= 1):
+            raise ValueError("max_episode_steps must be >= 1 or None")
+        self.num_envs = int(num_envs)
+        self.envs = [self.env_class(**kwargs) for _ in range(self.num_envs)]
+        e0 = self.envs[0]
+        self.autoreset_mode = mode
+        self.metadata = {**e0.metadata, "autoreset_mode": mode}
+        self.render_mode = None
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.single_observation_space = e0.observation_space
+        self.single_action_space = e0.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.action_mode = e0.action_mode
+        self.action_scale = e0.action_scale
+        self.dt = e0.dt
+        n = self.num_envs
+        self._Y = np.zeros((n, self.n_state))
+        self._t = np.zeros(n)
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._P = np.zeros((n, e0.plant._p.shape[0]))
+        self._PN = np.tile(e0.nominal._p, (n, 1))
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=np.float32)
+
+    # -- subclass hooks ------------------------------------------------------------------
+    def _load(self, i: int) -> None:
+        """Copy template i's state (after its reset) into the batch arrays."""
+        env = self.envs[i]
+        self._Y[i] = env._y
+        self._t[i] = env._t
+        self._P[i] = env.plant._p
+        self._elapsed[i] = 0
+
+    def _advance(self, active: np.ndarray, phys: np.ndarray) -> dict[str, Any]:
+        raise NotImplementedError
+
+    # -- Gymnasium API --------------------------------------------------------------------
+    def reset(self, *, seed: int | list | None = None, options: dict | None = None):
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"reset got {len(seeds)} seeds for {self.num_envs} envs")
+        infos: dict[str, Any] = {}
+        for i, s in enumerate(seeds):
+            self._obs[i], info = self.envs[i].reset(seed=s, options=options)
+            self._load(i)
+            infos = self._add_info(infos, info, i)
+        self._autoreset[:] = False
+        return self._obs.copy(), infos
+
+    def _check_actions(self, actions) -> np.ndarray:
+        a = np.asarray(actions, dtype=np.float64)
+        shape = (self.num_envs, *self.single_action_space.shape)
+        if a.shape != shape:
+            raise ValueError(f"actions must have shape {shape} (num_envs, action dim) with "
+                             f"entries in [-1, 1]; got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = np.nonzero(~np.all(np.isfinite(a), axis=1))[0]
+            raise ValueError(f"actions must be finite; envs {bad.tolist()} got NaN or inf")
+        return np.clip(a, -1.0, 1.0)
+
+    def step(self, actions):
+        a = self._check_actions(actions)
+        n = self.num_envs
+        rewards = np.zeros(n)
+        terms = np.zeros(n, dtype=bool)
+        truncs = np.zeros(n, dtype=bool)
+        infos: dict[str, Any] = {}
+        resetting = self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP \
+            else np.zeros(n, dtype=bool)
+        active = ~resetting
+        if np.any(active):
+            out = self._advance(active, a)
+            rewards[active] = out["reward"][active]
+            terms[active] = out["terminated"][active]
+            self._elapsed[active] += 1
+            truncs[active] = out["truncated"][active]
+            if self.max_episode_steps is not None:
+                truncs[active] |= self._elapsed[active] >= self.max_episode_steps
+            for key, (vals, mask) in out["info"].items():
+                infos[key] = vals
+                infos["_" + key] = mask & active
+        for i in np.nonzero(resetting)[0]:
+            self._obs[i], info = self.envs[i].reset()
+            self._load(i)
+            infos = self._add_info(infos, info, i)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            for i in np.nonzero(terms | truncs)[0]:
+                final = {key: vals[i] for key, vals in infos.items()
+                         if not key.startswith("_") and key not in ("final_obs", "final_info")
+                         and infos["_" + key][i]}
+                for key in final:  # the top level holds the reset's info, as in SyncVectorEnv
+                    infos["_" + key] = infos["_" + key].copy()
+                    infos["_" + key][i] = False
+                infos = self._add_info(infos, {"final_obs": self._obs[i].copy(),
+                                               "final_info": final}, i)
+                self._obs[i], info = self.envs[i].reset()
+                self._load(i)
+                infos = self._add_info(infos, info, i)
+        self._autoreset = terms | truncs
+        return self._obs.copy(), rewards, terms, truncs, infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for env in self.envs:
+            env.close()
+
+    # -- shared post-processing -----------------------------------------------------------
+    @staticmethod
+    def _terminations(n: int) -> np.ndarray:
+        return np.full(n, None, dtype=object)
+
+    @staticmethod
+    def _obs_clip(obs: np.ndarray) -> np.ndarray:
+        return np.clip(np.nan_to_num(obs, nan=0.0), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+
+# ------------------------------------------------------------------------------------------
+class _DiskVectorEnv(_BatchedVectorEnv):
+    n_state = 13
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        super().__init__(num_envs, **kwargs)
+        e0 = self.envs[0]
+        self._mode = e0._mode
+        self._model = e0.plant._model
+        self._nominal_model = e0.nominal._model
+        self._torque = np.zeros((self.num_envs, 3))
+        self._disturbed = bool(np.any(e0.torque_disturbance > 0))
+
+    def _load(self, i: int) -> None:
+        super()._load(i)
+        self._torque[i] = self.envs[i]._torque
+
+    def _physics(self, active: np.ndarray, phys: np.ndarray):
+        """One control interval of every active env; returns the termination reasons."""
+        e0 = self.envs[0]
+        n = self.num_envs
+        dist = np.zeros((n, 3))
+        if self._disturbed:
+            for i in np.nonzero(active)[0]:
+                env = self.envs[i]
+                dist[i] = env.np_random.normal(0.0, 1.0, 3) * env.torque_disturbance
+        Y_out = self._Y.copy()
+        status = np.zeros(n, dtype=np.int64)
+        torque = self._torque.copy()
+        nsub = np.zeros(n, dtype=np.int64)
+        _disk_step_batch(self._Y, self._mode, phys, self._P, self._model, self._PN,
+                         self._nominal_model, e0._tau_max, e0._omega_max, e0.psi_min, dist,
+                         e0.dt, DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step, active, Y_out,
+                         status, torque, nsub)
+        ok = active & (status == st.OK)
+        self._Y[ok] = Y_out[ok]
+        self._t[ok] += e0.dt
+        self._torque[ok] = torque[ok]
+        reason = self._terminations(n)
+        psi_d = np.abs(self._Y[:, 7])
+        nu = self._mode == st.DISK_NU
+        sing = active & (status == st.SINGULAR_LAYER)
+        reason[sing & nu & (psi_d < e0.psi_min)] = "singular_rolling"
+        reason[sing & ~(nu & (psi_d < e0.psi_min))] = "singular_lean"
+        reason[active & (status == st.FAILED)] = "integration_failure"
+        free = active & (reason == None)  # noqa: E711 - object array comparison
+        reason[free & (np.abs(self._Y[:, 0] - math.pi / 2) > e0.lean_limit)] = "fallen"
+        if nu:
+            free = active & (reason == None)  # noqa: E711
+            reason[free & (psi_d < e0.psi_min)] = "singular_rolling"
+        return reason, nsub
+
+    def _contact_kinematics(self):
+        """Positions, velocities (2.73) and accelerations under the last torques, (N, 2) each."""
+        y = self._Y
+        a = self._P[:, 0]
+        sp, cp = np.sin(y[:, 1]), np.cos(y[:, 1])
+        vel = np.stack([a * y[:, 7] * sp, -a * y[:, 7] * cp], -1)
+        psi_dd = np.empty(self.num_envs)
+        ok = np.empty(self.num_envs, dtype=np.bool_)
+        _disk_psi_dd_batch(self._model, y, self._torque, self._P, psi_dd, ok)
+        psi_dd[~ok] = 0.0
+        acc = np.stack([a * (psi_dd * sp + y[:, 7] * y[:, 6] * cp),
+                        a * (-psi_dd * cp + y[:, 7] * y[:, 6] * sp)], -1)
+        return y[:, 10:12].copy(), vel, acc
+
+    def _physical_obs(self) -> np.ndarray:
+        y = self._Y
+        w = self.envs[0]._omega_scale
+        return np.stack([
+            y[:, 0] - math.pi / 2, y[:, 5], np.sin(y[:, 1]), np.cos(y[:, 1]), y[:, 6],
+            y[:, 7] / 10.0, np.sin(y[:, 3]), np.cos(y[:, 3]), np.sin(y[:, 4]), np.cos(y[:, 4]),
+            y[:, 8] / w, y[:, 9] / w, y[:, 12] / 10.0,
+        ], -1)
+
+    @staticmethod
+    def _effort(a: np.ndarray) -> np.ndarray:
+        return 1.0 - 0.1 * np.mean(a**2, axis=1)
+
+    def _common_info(self, active, reason, nsub) -> dict[str, tuple]:
+        info = {"time": (self._t.copy(), active.copy()),
+                "torque": (self._torque.copy(), active.copy()),
+                "substeps": (nsub, active.copy())}
+        done = reason != None  # noqa: E711
+        if np.any(done):
+            info["termination"] = (reason, done & active)
+        return info
+
+
+class DiskTrackVectorEnv(_DiskVectorEnv):
+    """N :class:`~nonholo_envs.envs.DiskTrackEnv` batched (``vector_entry_point`` of
+    ``nonholo/DiskTrack-v0``); same kwargs and semantics, see the module doc."""
+
+    env_class = DiskTrackEnv
+
+    def _advance(self, active, a):
+        e0 = self.envs[0]
+        reason, nsub = self._physics(active, a * self.action_scale)
+        if e0.max_tracking_error is not None:
+            refs_pos = evaluate_references([e.reference for e in self.envs], self._t)[:, 0]
+            err = np.hypot(*(self._Y[:, 10:12] - refs_pos).T)
+            free = active & (reason == None)  # noqa: E711
+            reason[free & (err > e0.max_tracking_error)] = "lost_reference"
+        terminated = reason != None  # noqa: E711
+        pos, vel, acc = self._contact_kinematics()
+        ref = evaluate_references([e.reference for e in self.envs], self._t)
+        ep, ev, ea = pos - ref[:, 0], vel - ref[:, 1], acc - ref[:, 2]
+        obs = np.concatenate([self._physical_obs(), ep, ev, ea, ref[:, 1], ref[:, 2],
+                              ref[:, 3]], axis=1)
+        self._obs[active] = self._obs_clip(obs)[active]
+        err = np.hypot(ep[:, 0], ep[:, 1])
+        track = 0.5 * np.exp(-((err / 0.5) ** 2)) + 0.5 * np.exp(-err / 5.0)
+        target = np.full(self.num_envs, math.pi / 2)
+        speed = np.hypot(ref[:, 1, 0], ref[:, 1, 1])
+        if e0.lean_target == "steady_turn":
+            moving = active & (speed >= 1e-6)
+            turn = np.zeros(self.num_envs)
+            turn[moving] = (ref[moving, 1, 0] * ref[moving, 2, 1]
+                            - ref[moving, 1, 1] * ref[moving, 2, 0]) / speed[moving] ** 2
+            spin = np.where(moving, speed / self._P[:, 0], 0.0)
+            lean = np.empty(self.num_envs)
+            _balance_lean_batch(self._model, self._P, turn, spin, lean)
+            target = np.where(moving & np.isfinite(lean), lean, math.pi / 2)
+        lean_r = np.exp(-(((self._Y[:, 0] - target) / 0.2) ** 2))
+        eff = self._effort(a)
+        reward = (0.7 * track + 0.3 * lean_r) * eff
+        truncated = ~terminated & (self._t >= e0.episode_seconds - 1e-9)
+        info = self._common_info(active, reason, nsub)
+        for key, val in (("reward_track", track), ("reward_lean", lean_r),
+                         ("effort_factor", eff), ("tracking_error", err),
+                         ("lean_target", target - math.pi / 2),
+                         ("is_success", ~terminated & (err < 0.25))):
+            info[key] = (val, active.copy())
+        return {"reward": reward, "terminated": terminated, "truncated": truncated,
+                "info": info}
+
+
+class DiskPointToPointVectorEnv(_DiskVectorEnv):
+    """N :class:`~nonholo_envs.envs.DiskPointToPointEnv` batched (``vector_entry_point`` of
+    ``nonholo/DiskPointToPoint-v0``); same kwargs and semantics, see the module doc."""
+
+    env_class = DiskPointToPointEnv
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        super().__init__(num_envs, **kwargs)
+        self._target = np.zeros((self.num_envs, 2))
+        self._start = np.zeros((self.num_envs, 2))
+
+    def _load(self, i: int) -> None:
+        super()._load(i)
+        self._target[i] = self.envs[i].target
+        self._start[i] = self.envs[i].start
+
+    def _advance(self, active, a):
+        e0 = self.envs[0]
+        reason, nsub = self._physics(active, a * self.action_scale)
+        terminated = reason != None  # noqa: E711
+        pos, vel, acc = self._contact_kinematics()
+        obs = np.concatenate([self._physical_obs(), self._target - pos,
+                              e0.final_velocity - vel, e0.final_acceleration - acc,
+                              ((e0.t_f - self._t) / e0.t_f)[:, None]], axis=1)
+        self._obs[active] = self._obs_clip(obs)[active]
+        dist = np.hypot(*(self._target - pos).T)
+        span = np.maximum(np.hypot(*(self._target - self._start).T), 1.0)
+        progress = np.exp(-dist / span)
+        lean = np.exp(-(((self._Y[:, 0] - math.pi / 2) / 0.2) ** 2))
+        eff = self._effort(a)
+        reward = 0.5 * e0.dt / e0.t_f * (progress + lean) * eff
+        final = active & ~terminated & (self._t >= e0.t_f - 1e-9)
+        ev = np.hypot(*(e0.final_velocity - vel).T)
+        reward = reward + np.where(final, 10 * np.exp(-((dist / 0.5) ** 2))
+                                   + 5 * np.exp(-((ev / 0.5) ** 2)), 0.0)
+        truncated = ~terminated & (self._t >= e0.episode_seconds - 1e-9)
+        info = self._common_info(active, reason, nsub)
+        for key, val in (("reward_progress", progress), ("reward_lean", lean),
+                         ("effort_factor", eff), ("distance", dist)):
+            info[key] = (val, active.copy())
+        if np.any(final):
+            info["final_position_error"] = (dist, final)
+            info["final_velocity_error"] = (ev, final)
+        info["is_success"] = (final & (dist < 0.2) & (ev < 0.3), active.copy())
+        return {"reward": reward, "terminated": terminated, "truncated": truncated,
+                "info": info}
+
+
+class CraneTransportVectorEnv(_BatchedVectorEnv):
+    """N :class:`~nonholo_envs.envs.CraneTransportEnv` batched (``vector_entry_point`` of
+    ``nonholo/CraneTransport-v0``); same kwargs and semantics, see the module doc."""
+
+    env_class = CraneTransportEnv
+    n_state = 8
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        super().__init__(num_envs, **kwargs)
+        e0 = self.envs[0]
+        self._mode = e0._mode
+        self._model = e0.plant._model
+        self._nominal_model = e0.nominal._model
+        self._torque = np.zeros((self.num_envs, 2))
+        self._v_held = np.zeros((self.num_envs, 2))
+        self._violations = np.zeros(self.num_envs, dtype=np.int64)
+        self._theta_range = np.zeros((self.num_envs, 2))
+
+    def _load(self, i: int) -> None:
+        super()._load(i)
+        env = self.envs[i]
+        self._torque[i] = env._torque
+        self._v_held[i] = env._v_held
+        self._violations[i] = env._violations
+        self._theta_range[i] = (env.plant.params.theta_s, env.plant.params.theta_o)
+
+    def _advance(self, active, a):
+        e0 = self.envs[0]
+        task = e0.task
+        n = self.num_envs
+        phys = a * self.action_scale
+        Y_out = self._Y.copy()
+        status = np.zeros(n, dtype=np.int64)
+        torque = self._torque.copy()
+        nsub = np.zeros(n, dtype=np.int64)
+        _crane_step_batch(self._Y, self._mode, phys, self._P, self._model, self._PN,
+                          self._nominal_model, e0._u_max, e0.beta, e0.dt, CRANE_SUBSTEP.h_max,
+                          CRANE_SUBSTEP.angle_step, active, Y_out, status, torque, nsub)
+        ok = active & (status == st.OK)
+        self._Y[ok] = Y_out[ok]
+        self._torque[ok] = torque[ok]
+        self._t[ok] += e0.dt
+        if self._mode == st.CRANE_V:
+            self._v_held[ok] = phys[ok]
+        reason = self._terminations(n)
+        reason[active & (status == st.SINGULAR_LAYER)] = "singular"
+        reason[active & (status == st.FAILED)] = "integration_failure"
+        y = self._Y
+        th, al, dal = y[:, 1], y[:, 2], y[:, 5]
+        free = active & (reason == None)  # noqa: E711
+        out_of_range = (th < self._theta_range[:, 0]) | (th > self._theta_range[:, 1])
+        reason[free & out_of_range] = "out_of_range"
+        terminated = reason != None  # noqa: E711
+        cost = (np.maximum(task.theta_min - th, 0.0) + np.maximum(th - task.theta_max, 0.0)
+                + np.maximum(np.abs(al) - task.gamma1, 0.0)
+                + np.maximum(np.abs(dal) - task.gamma2, 0.0))
+        self._violations[active] += (cost[active] > 0).astype(np.int64)
+        truncated = ~terminated & (self._t >= e0.t_f - 1e-9)
+        closeness = np.maximum(0.0, 1.0 - np.abs(y[:, 0] - task.x_f) / task.x_f)
+        reward = e0.dt / e0.t_f * closeness * np.where(cost > 0, 0.1, 1.0)
+        in_af = ((np.abs(y[:, 0] - task.x_f) <= task.eps1) & (np.abs(y[:, 3]) <= task.eps2)
+                 & (np.abs(y[:, 4]) <= task.eps4))
+        bonus = np.where(truncated, 10.0 * in_af
+                         + 5.0 * np.exp(-((np.abs(y[:, 0] - task.x_f) / 0.5) ** 2)), 0.0)
+        reward = reward + bonus
+        v = y[:, 6:8] if self._mode == st.CRANE_DELTA else self._v_held
+        obs = np.stack([(y[:, 0] - task.x_f) / task.x_f, y[:, 3] / 2.0, y[:, 1], y[:, 4],
+                        y[:, 2] / task.gamma1, y[:, 5] / task.gamma2,
+                        v[:, 0] / self.action_scale[0], v[:, 1] / self.action_scale[1],
+                        (e0.t_f - self._t) / e0.t_f], -1)
+        self._obs[active] = self._obs_clip(obs)[active]
+        info = {"time": (self._t.copy(), active.copy()),
+                "torque": (self._torque.copy(), active.copy()),
+                "substeps": (nsub, active.copy()), "cost": (cost, active.copy()),
+                "violations": (self._violations.copy(), active.copy()),
+                "reward_closeness": (closeness, active.copy()),
+                "reward_terminal": (bonus, active.copy()),
+                "in_terminal_set": (in_af, active.copy()),
+                "is_success": (truncated & in_af & (self._violations == 0), active.copy())}
+        if np.any(terminated):
+            info["termination"] = (reason, terminated & active)
+        return {"reward": reward, "terminated": terminated, "truncated": truncated,
+                "info": info}

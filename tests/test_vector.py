@@ -1,0 +1,150 @@
+"""Batched vector envs: step-for-step equal to N single envs, Gymnasium and SB3 contracts."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import nonholo_envs  # noqa: F401
+from nonholo_envs.envs.vector import DiskTrackVectorEnv
+
+CASES = [
+    ("nonholo/DiskTrack-v0", {"action_mode": "nu", "episode_seconds": 1.0}),
+    ("nonholo/DiskTrack-v0", {"action_mode": "torque", "reference": "random",
+                              "randomize": {"m_D": 0.2, "a": 0.1}, "episode_seconds": 1.5}),
+    ("nonholo/DiskTrack-v0", {"action_mode": "u", "max_tracking_error": 1.0,
+                              "torque_disturbance": (1.0, 0.5, 0.5)}),
+    ("nonholo/DiskPointToPoint-v0", {"action_mode": "nu", "t_f": 1.0}),
+    ("nonholo/CraneTransport-v0", {"action_mode": "delta", "t_f": 2.0}),
+    ("nonholo/CraneTransport-v0", {"action_mode": "torque", "randomize": {"m": 0.2}}),
+]
+
+
+def _compare_infos(ib, is_):
+    for key in is_:
+        if key.startswith("_") or key in ("final_obs", "final_info", "params"):
+            continue
+        assert key in ib, key
+        mask = is_["_" + key]
+        np.testing.assert_array_equal(ib["_" + key], mask, err_msg=key)
+        if is_[key].dtype == object:
+            assert list(ib[key][mask]) == list(is_[key][mask]), key
+        else:
+            np.testing.assert_allclose(np.asarray(ib[key][mask], float),
+                                       np.asarray(is_[key][mask], float), rtol=0, atol=1e-12,
+                                       err_msg=key)
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize("env_id,kwargs", CASES)
+def test_batched_env_reproduces_single_envs_through_autoresets(env_id, kwargs, mode):
+    n = 3
+    batched = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                           autoreset_mode=mode, **kwargs)
+    sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": mode}, **kwargs)
+    assert batched.metadata["autoreset_mode"] == mode
+    ob, _ = batched.reset(seed=7)
+    os_, _ = sync.reset(seed=7)
+    np.testing.assert_array_equal(ob, os_)
+    rng = np.random.default_rng(0)
+    ended = 0
+    for _ in range(120):
+        a = rng.uniform(-1, 1, batched.action_space.shape).astype(np.float32)
+        rb, rs = batched.step(a), sync.step(a)
+        np.testing.assert_allclose(rb[0], rs[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rb[1], rs[1], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(rb[2], rs[2])
+        np.testing.assert_array_equal(rb[3], rs[3])
+        _compare_infos(rb[4], rs[4])
+        if mode == AutoresetMode.SAME_STEP and "final_obs" in rs[4]:
+            for i in np.nonzero(rs[4]["_final_obs"])[0]:
+                np.testing.assert_allclose(rb[4]["final_obs"][i], rs[4]["final_obs"][i],
+                                           atol=1e-12)
+                _compare_infos(rb[4]["final_info"], rs[4]["final_info"])
+        ended += int(np.sum(rs[2] | rs[3]))
+    assert ended >= 2  # the autoreset path ran
+
+
+def test_make_vec_defaults_to_the_batched_env_and_its_spaces():
+    envs = gym.make_vec("nonholo/DiskTrack-v0", num_envs=4)
+    assert isinstance(envs.unwrapped, DiskTrackVectorEnv)
+    assert envs.observation_space.shape == (4, 25) and envs.action_space.shape == (4, 3)
+    assert envs.single_observation_space == gym.make("nonholo/DiskTrack-v0").observation_space
+    obs, info = envs.reset(seed=[1, 2, 3, 4])
+    assert obs.dtype == np.float32 and envs.observation_space.contains(obs)
+    assert {"time", "torque", "params"} <= set(info)
+    obs, rew, term, trunc, info = envs.step(envs.action_space.sample())
+    assert rew.shape == (4,) and term.dtype == bool and trunc.dtype == bool
+    assert envs.observation_space.contains(obs)
+    # per-env seeds give per-env starts; the same seeds give the same starts
+    again, _ = envs.reset(seed=[1, 2, 3, 4])
+    first, _ = envs.reset(seed=[1, 2, 3, 4])
+    np.testing.assert_array_equal(again, first)
+    assert len({tuple(row) for row in first[:, :2]}) == 4
+    envs.close()
+
+
+def test_per_env_randomised_plants():
+    envs = gym.make_vec("nonholo/DiskTrack-v0", num_envs=5, randomize={"m_D": 0.2})
+    envs.reset(seed=0)
+    masses = envs.unwrapped._P[:, 2]
+    assert len(set(masses)) == 5 and np.all(np.abs(masses / 10.0 - 1) <= 0.2)
+    assert np.all(envs.unwrapped._PN[:, 2] == 10.0)  # the layer keeps the nominal model
+
+
+def test_bad_input_is_refused_clearly():
+    envs = gym.make_vec("nonholo/DiskTrack-v0", num_envs=3)
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions must have shape \(3, 3\)"):
+        envs.step(np.zeros((2, 3)))
+    a = np.zeros((3, 3))
+    a[1, 0] = np.nan
+    with pytest.raises(ValueError, match=r"finite; envs \[1\]"):
+        envs.step(a)
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
+        gym.make_vec("nonholo/DiskTrack-v0", num_envs=0, vectorization_mode="vector_entry_point")
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        gym.make_vec("nonholo/DiskTrack-v0", num_envs=2, autoreset_mode="Whenever")
+    with pytest.raises(ValueError, match="unknown action_mode 'v'"):
+        gym.make_vec("nonholo/DiskTrack-v0", num_envs=2, action_mode="v")
+    with pytest.raises(ValueError, match="reset got 2 seeds for 3 envs"):
+        envs.reset(seed=[1, 2])
+
+
+def test_sb3_vec_env_matches_dummy_vec_env_and_trains():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from nonholo_envs.envs.sb3_vec_env import make_sb3_vec_env
+
+    kw = {"action_mode": "torque", "episode_seconds": 1.0}
+    ours = make_sb3_vec_env("nonholo/DiskTrack-v0", 3, seed=5, env_kwargs=kw)
+    ref = make_vec_env("nonholo/DiskTrack-v0", n_envs=3, seed=5, env_kwargs=kw)
+    np.testing.assert_array_equal(ours.reset(), ref.reset())
+    rng = np.random.default_rng(1)
+    dones_seen = 0
+    for _ in range(110):
+        a = rng.uniform(-1, 1, (3, 3)).astype(np.float32)
+        (ob, rb, db, ib), (os_, rs, ds, is_) = ours.step(a), ref.step(a)
+        np.testing.assert_allclose(ob, os_, atol=1e-12)
+        np.testing.assert_allclose(rb, rs, atol=1e-6)
+        np.testing.assert_array_equal(db, ds)
+        for x, y in zip(ib, is_):
+            assert x["TimeLimit.truncated"] == y["TimeLimit.truncated"]
+            assert x["is_success"] == y["is_success"]
+            if "terminal_observation" in y:
+                dones_seen += 1
+                np.testing.assert_allclose(x["terminal_observation"],
+                                           y["terminal_observation"], atol=1e-12)
+                assert x["episode"]["l"] == y["episode"]["l"]
+    assert dones_seen == 6
+    assert ours.get_attr("dt") == [0.02] * 3 and ours.get_attr("spec")[0].id.endswith("v0")
+    ours.set_attr("lean_target", "upright", indices=[0])
+    assert ours.get_attr("lean_target") == ["upright", "steady_turn", "steady_turn"]
+    assert ours.env_method("physical_state", indices=1)[0]["q"].shape == (5,)
+    model = PPO("MlpPolicy", ours, n_steps=64, batch_size=64, n_epochs=1, seed=0)
+    model.learn(256)
+    assert model.num_timesteps >= 256
