@@ -30,8 +30,10 @@ test-fast: setup
 	$(BIN)/python -m pytest -n 2 -m "not slow"
 
 bench: setup
+	$(BIN)/pip install -e ".[bench]"
 	$(BIN)/python benchmarks/bench_plants.py
 	$(BIN)/python benchmarks/bench_crane_solve.py
+	$(BIN)/python benchmarks/bench_vector.py
 
 # regenerate nonholo_envs/plants/_*_generated.py from the sympy derivations
 derive: setup

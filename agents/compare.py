@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from nonholo_envs.envs.references import Circle
+
 #: Table 5.1 cases 1-6 (the plant's values; every policy keeps its nominal DiskParams())
 SCENARIOS = ("nominal", *(f"table5.1-case{k}" for k in range(1, 7)), "rotor-limits",
              "disturbed")
@@ -88,7 +90,11 @@ def _metrics(env_id: str, infos: list[dict], rotor: list[float]) -> dict[str, fl
 
 
 def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeRecord]:
-    """Run ``policy`` (SB3-style ``predict``) on ``env`` for the episodes ``seeds``."""
+    """Run ``policy`` (SB3-style ``predict``) on ``env`` for the episodes ``seeds``.
+
+    On a circle reference the metrics include ``radius_error``: |mean distance of the contact
+    point from the centre over the second half of the episode - R|, chapter 5's measure.
+    """
     env_id = env.unwrapped.spec.id
     disk = env_id in DISK_IDS
     records = []
@@ -120,9 +126,14 @@ def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeReco
                     traces["lean"].append(float(phys["q"][2]))  # load swing alpha
             if terminated or truncated:
                 break
+        metrics = _metrics(env_id, infos, rotor)
+        ref = getattr(env.unwrapped, "reference", None)
+        if isinstance(ref, Circle) and record_traces:  # chapter 5's measure: the circle radius
+            c = np.array(traces["contact"])[len(traces["contact"]) // 2:]
+            radius = float(np.mean(np.hypot(*(c - np.asarray(ref.center)).T)))
+            metrics["radius_error"] = abs(radius - ref.radius)
         records.append(EpisodeRecord(int(seed), ret, bool(info.get("is_success", False)),
-                                     len(infos), info.get("termination"),
-                                     _metrics(env_id, infos, rotor),
+                                     len(infos), info.get("termination"), metrics,
                                      traces if record_traces else {}))
     return records
 
@@ -144,7 +155,9 @@ def _summary(name: str, mode: str, recs: list[EpisodeRecord]) -> dict[str, Any]:
 
 
 _COLUMNS = [("success_rate", "success", "{:.0%}"), ("tracking_rmse", "RMSE [m]", "{:.3g}"),
-            ("final_error", "final error", "{:.3g}"), ("violations", "violations", "{:.1f}"),
+            ("final_error", "final error", "{:.3g}"),
+            ("radius_error", "radius error [m]", "{:.3g}"),
+            ("violations", "violations", "{:.1f}"),
             ("peak_rotor_speed", "peak rotor [rad/s]", "{:.0f}"),
             ("effort_rms", "effort RMS [N m]", "{:.3g}")]
 
@@ -160,7 +173,9 @@ def format_table(rows: list[dict[str, Any]]) -> str:
             v = r.get(key, math.nan)
             cells.append("-" if v is None or (isinstance(v, float) and math.isnan(v))
                          else fmt.format(v))
-        ends = ", ".join(f"{k} x{v}" for k, v in r["terminations"].items()) or "time limit"
+        limit = r["episodes"] - sum(r["terminations"].values())
+        ends = ", ".join([f"{k} x{v}" for k, v in r["terminations"].items()]
+                         + ([f"time limit x{limit}"] if limit else []))
         cells.append(ends)
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

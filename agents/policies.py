@@ -124,6 +124,22 @@ class LearnedPolicy:
         return self.model.predict(obs, state, episode_start, deterministic)
 
 
+class ResidualPolicy:
+    """A residual agent (trained with :class:`agents.residual.ResidualAction`) on top of its
+    analytic controller: action = clip(controller + scale * agent, -1, 1)."""
+
+    def __init__(self, learned: LearnedPolicy, base, scale: float) -> None:
+        self.learned, self.base, self.scale = learned, base, float(scale)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        base_state, own_state = state if state is not None else (None, None)
+        base, base_state = self.base.predict(observation, base_state, episode_start)
+        res, own_state = self.learned.predict(observation, own_state, episode_start,
+                                              deterministic)
+        action = np.clip(base + self.scale * res, -1.0, 1.0).astype(np.float32)
+        return action, (base_state, own_state)
+
+
 def stats_path(model: Path) -> Path:
     """The VecNormalize statistics saved with ``model``: ``vecnormalize.pkl`` beside a final
     model, ``model_vecnormalize_<N>_steps.pkl`` beside a checkpoint ``model_<N>_steps.zip``."""
@@ -155,4 +171,8 @@ def load_policy(spec: str, env):
         raise ValueError(f"unknown policy {spec!r}; allowed: 'thesis', 'lean', 'zoo:NAME' or "
                          f"a path to a model .zip")
     policy.check_env(env)
+    residual = policy.run.get("residual")
+    if residual:
+        return ResidualPolicy(policy, analytic_policy(residual["controller"], env),
+                              residual["scale"])
     return policy

@@ -4,15 +4,18 @@ Subcommands
 -----------
 demo       simulate both plants (exact and printed models) and write a figure
 reproduce  the dissertation's numerical studies (chapters 3-6): figures and JSON
-bench      print the plant benchmark (compiled vs plain numpy)
+bench      steps/s of the envs against Gymnasium peers, single and batched
 train      train an SB3 agent (PPO or SAC) with rl-zoo3-format hyperparameters
 compare    run analytic and learned policies on the same seeded episodes
+ship       copy a training run into agents/zoo/NAME and write its card
+card       re-measure a shipped agent's card (evaluation on stated seeds)
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 
@@ -48,14 +51,23 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    bench = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_plants.py"
-    if not bench.exists():
-        print(f"benchmark script not found at {bench} (run from a source checkout)",
+    root = Path(__file__).resolve().parents[1] / "benchmarks"
+    scripts = {"plants": ["bench_plants.py"], "vector": ["bench_vector.py"],
+               "all": ["bench_plants.py", "bench_vector.py"]}[args.which]
+    if not (root / scripts[0]).exists():
+        print(f"benchmark scripts not found in {root} (run from a source checkout)",
               file=sys.stderr)
         return 2
     import runpy
 
-    runpy.run_path(str(bench), run_name="__main__")
+    for script in scripts:
+        saved = sys.argv
+        sys.argv = [script] + (["--quick"] if args.quick and script == "bench_vector.py"
+                               else [])
+        try:
+            runpy.run_path(str(root / script), run_name="__main__")
+        finally:
+            sys.argv = saved
     return 0
 
 
@@ -71,7 +83,7 @@ def _train(args: argparse.Namespace) -> int:
                  resume=args.resume, eval_freq=args.eval_freq,
                  eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
                  progress_bar=not args.no_progress, vec_env=args.vec_env,
-                 command="nonholo " + " ".join(sys.argv[1:]) if argv_is_cli() else None)
+                 command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
     print(f"wrote {path / 'model.zip'} and {path / 'run.json'}")
     return 0
 
@@ -86,6 +98,24 @@ def _compare(args: argparse.Namespace) -> int:
                           env_kwargs=parse_key_values(args.env_kwargs))
     print(table)
     print(f"wrote {Path(args.out) / 'report.md'}, report.json and figures")
+    return 0
+
+
+def _ship(args: argparse.Namespace) -> int:
+    from agents.zoo import ship
+
+    path = ship(args.run, args.name, episodes=args.episodes, seed=args.seed,
+                scenarios=tuple(args.scenarios.split(",")), notes=args.notes)
+    print(path.read_text())
+    return 0
+
+
+def _card(args: argparse.Namespace) -> int:
+    from agents.zoo import write_card
+
+    path = write_card(args.name, episodes=args.episodes, seed=args.seed,
+                      scenarios=tuple(args.scenarios.split(",")))
+    print(path.read_text())
     return 0
 
 
@@ -114,7 +144,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--angle-step", type=float, default=None,
                      help="substep rule angle bound in rad (default 0.2)")
     rep.set_defaults(func=_reproduce)
-    bench = sub.add_parser("bench", help="benchmark the compiled plants against plain numpy")
+    bench = sub.add_parser("bench", help="steps/s against Gymnasium peers, single and batched; "
+                                         "compiled plants against plain numpy")
+    bench.add_argument("which", nargs="?", choices=["vector", "plants", "all"], default="vector",
+                       help="vector: envs vs Pendulum-v1 / InvertedDoublePendulum-v5, "
+                            "SyncVectorEnv and batched (default); plants: RHS vs numpy")
+    bench.add_argument("--quick", action="store_true", help="shorter timings, N <= 1024")
     bench.set_defaults(func=_bench)
     tr = sub.add_parser("train", help="train a PPO or SAC agent (Stable-Baselines3)")
     tr.add_argument("env", help="registered id, e.g. nonholo/DiskTrack-v0")
@@ -155,6 +190,20 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
     cmp_.add_argument("--out", default="out/compare", help="output directory")
     cmp_.set_defaults(func=_compare)
+    for name, func, helptext in (("ship", _ship, "copy a training run into agents/zoo/NAME "
+                                  "and write its card"),
+                                 ("card", _card, "re-measure a shipped agent's card")):
+        p = sub.add_parser(name, help=helptext)
+        if name == "ship":
+            p.add_argument("run", help="run directory of `nonholo train`")
+        p.add_argument("name", help="agent name in agents/zoo")
+        p.add_argument("--episodes", type=int, default=100)
+        p.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
+        p.add_argument("--scenarios", default="nominal",
+                       help="comma-separated scenarios (see nonholo compare)")
+        if name == "ship":
+            p.add_argument("--notes", default="", help="text for the card's Notes section")
+        p.set_defaults(func=func)
     return parser
 
 

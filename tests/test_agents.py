@@ -157,3 +157,16 @@ def test_compare_scenarios():
     rows, _ = compare("nonholo/DiskTrack-v0", ["lean"], episodes=1, scenario="disturbed",
                       env_kwargs={"episode_seconds": 4.0})
     assert rows[0]["success_rate"] == 1.0
+
+
+SHIPPED = sorted(p.parent.name for p in (ROOT / "agents" / "zoo").glob("*/model.zip"))
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_agent_loads_and_reaches_its_card(name):
+    card = json.loads((ROOT / "agents" / "zoo" / name / "card.json").read_text())
+    nominal = next(r for r in card if r["scenario"] == "nominal")
+    claimed = next(r for r in nominal["rows"] if r["policy"] == f"zoo:{name}")
+    rows, _ = compare(nominal["env_id"], [f"zoo:{name}"], episodes=4, seed=nominal["seed"])
+    assert rows[0]["success_rate"] >= claimed["success_rate"] - 0.25
+    assert (ROOT / "agents" / "zoo" / name / "card.md").read_text().count("nonholo train") == 1

@@ -1,0 +1,156 @@
+"""Steps per second of the nonholo tasks next to Gymnasium peers, single and batched.
+
+Prints, on this machine and in one process: Gymnasium's Pendulum-v1 and MuJoCo's
+InvertedDoublePendulum-v5 (if mujoco is installed: ``pip install -e ".[bench]"``) via gym.make;
+each nonholo task via gym.make (torque mode, default limits), a Gymnasium SyncVectorEnv of 64
+of them, and the batched env (``gym.make_vec``, vector_entry_point) for N = 64, 1024, 8192; and
+the compiled limit: the right-hand-side evaluations alone (the same states and substep counts,
+4 per RK4 substep, one parallel numba loop).  The substep rule is the plant issue's: the
+accuracy is unchanged, only the bookkeeping around it differs.
+
+    python benchmarks/bench_vector.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+from numba import njit, prange
+
+import nonholo_envs  # noqa: F401
+from nonholo_envs.envs import _stepping as st
+
+
+def single_rate(env_id: str, seconds: float, **kwargs) -> float:
+    env = gym.make(env_id, **kwargs)
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    acts = [env.action_space.sample() * 0.0 for _ in range(1)]
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        _, _, term, trunc, _ = env.step(acts[0] if kwargs else env.action_space.sample())
+        n += 1
+        if term or trunc:
+            env.reset(seed=int(rng.integers(1 << 30)))
+    return n / (time.perf_counter() - t0)
+
+
+def vector_rate(envs, seconds: float) -> float:
+    envs.reset(seed=0)
+    a = np.zeros(envs.action_space.shape, dtype=np.float32)
+    envs.step(a)  # compile / warm up
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds or n == 0:
+        envs.step(a)
+        n += 1
+    return n * envs.num_envs / (time.perf_counter() - t0)
+
+
+@njit(cache=True, parallel=True)
+def _disk_rhs_only(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, nsub, out):
+    for i in prange(Y.shape[0]):
+        ws = st.disk_env_workspace()
+        dy = np.empty(13)
+        tau = np.empty(3)
+        dist = np.zeros(3)
+        acc = 0.0
+        for _ in range(4 * nsub[i]):
+            st.disk_env_rhs(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, tau_max, omega_max,
+                            psi_min, dist, dy, tau, ws)
+            acc += dy[5]
+        out[i] = acc
+
+
+@njit(cache=True, parallel=True)
+def _crane_rhs_only(Y, mode, ACT, P, mp, PN, mn, u_max, beta, nsub, out):
+    for i in prange(Y.shape[0]):
+        ws_nom, ws_plant = st.crane_env_workspace()
+        dy = np.empty(8)
+        u = np.empty(2)
+        v = np.empty(2)
+        acc = 0.0
+        for _ in range(4 * nsub[i]):
+            st.crane_env_rhs(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, u_max, beta, dy, u, v,
+                             ws_nom, ws_plant)
+            acc += dy[3]
+        out[i] = acc
+
+
+def compiled_limit(envs, seconds: float) -> float:
+    """Env-steps/s if a step cost only its RHS evaluations (same states and substeps)."""
+    base = envs.unwrapped
+    base.reset(seed=0)
+    a = np.zeros(envs.action_space.shape)
+    _, _, _, _, info = envs.step(a.astype(np.float32))
+    nsub = np.asarray(info["substeps"], dtype=np.int64)
+    e0 = base.envs[0]
+    out = np.empty(base.num_envs)
+    phys = a * base.action_scale
+    if hasattr(e0, "_tau_max"):
+        def call():
+            _disk_rhs_only(base._Y, e0._mode, phys, base._P, e0.plant._model, base._PN,
+                           e0.nominal._model, e0._tau_max, e0._omega_max, e0.psi_min, nsub, out)
+    else:
+        def call():
+            _crane_rhs_only(base._Y, e0._mode, phys, base._P, e0.plant._model, base._PN,
+                            e0.nominal._model, e0._u_max, e0.beta, nsub, out)
+    call()
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds or n == 0:
+        call()
+        n += 1
+    return n * base.num_envs / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="shorter timings, N <= 1024")
+    args = parser.parse_args()
+    secs = 1.0 if args.quick else 3.0
+    sizes = (64, 1024) if args.quick else (64, 1024, 8192)
+    rows = []
+    pend = single_rate("Pendulum-v1", secs)
+    rows.append(("Pendulum-v1 (gym.make)", pend))
+    try:
+        idp = single_rate("InvertedDoublePendulum-v5", secs)
+        rows.append(("InvertedDoublePendulum-v5 (gym.make, MuJoCo)", idp))
+    except Exception as err:  # noqa: BLE001 - mujoco is an optional extra
+        idp = None
+        rows.append((f"InvertedDoublePendulum-v5: unavailable ({type(err).__name__})",
+                     float("nan")))
+    summary = []
+    for env_id in nonholo_envs.ENV_IDS:
+        kw = {"action_mode": "torque"}
+        single = single_rate(env_id, secs, **kw)
+        sync = vector_rate(gym.make_vec(env_id, num_envs=64, vectorization_mode="sync", **kw),
+                           secs)
+        rows += [(f"{env_id} (gym.make, torque)", single),
+                 (f"{env_id} SyncVectorEnv N=64", sync)]
+        batched = {}
+        for n in sizes:
+            envs = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                                **kw)
+            batched[n] = vector_rate(envs, secs)
+            rows.append((f"{env_id} batched N={n}", batched[n]))
+            if n == 1024:
+                limit = compiled_limit(envs, secs)
+                rows.append((f"{env_id} compiled RHS limit N=1024", limit))
+        summary.append((env_id, single, sync, batched.get(1024), limit))
+    width = max(len(r[0]) for r in rows)
+    print(f"{'':{width}}  steps/s")
+    for name, rate in rows:
+        print(f"{name:{width}}  {rate:12,.0f}")
+    print()
+    for env_id, single, sync, b1024, limit in summary:
+        print(f"{env_id}: single / Pendulum-v1 = {single / pend:.2f}"
+              + (f", single / InvertedDoublePendulum-v5 = {single / idp:.2f}" if idp else "")
+              + f", batched(1024) / SyncVectorEnv(64) = {b1024 / sync:.1f}"
+              + f", batched(1024) / compiled limit = {b1024 / limit:.0%}")
+
+
+if __name__ == "__main__":
+    main()
