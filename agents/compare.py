@@ -25,7 +25,7 @@ SCENARIOS = ("nominal", *(f"table5.1-case{k}" for k in range(1, 7)), "rotor-limi
              "disturbed")
 DISK_IDS = ("nonholo/DiskTrack-v0", "nonholo/DiskPointToPoint-v0")
 NATURAL_MODE = {"nonholo/DiskTrack-v0": {"thesis": "nu", "lean": "torque"},
-                "nonholo/DiskPointToPoint-v0": {"thesis": "nu"},
+                "nonholo/DiskPointToPoint-v0": {"thesis": "nu", "lean": "torque"},
                 "nonholo/CraneTransport-v0": {"thesis": "delta"}}
 
 
@@ -83,7 +83,6 @@ def _metrics(env_id: str, infos: list[dict], rotor: list[float]) -> dict[str, fl
         out["final_velocity_error"] = float(last.get("final_velocity_error", math.nan))
     else:
         out["violations"] = float(last["violations"])
-        out["final_error"] = float(abs(last.get("cost", 0.0)))
     if rotor:
         out["peak_rotor_speed"] = float(np.max(rotor))
     return out
@@ -127,6 +126,8 @@ def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeReco
             if terminated or truncated:
                 break
         metrics = _metrics(env_id, infos, rotor)
+        if not disk:  # the crane: distance from x_f at the end
+            metrics["final_error"] = abs(float(phys["q"][0]) - env.unwrapped.task.x_f)
         ref = getattr(env.unwrapped, "reference", None)
         if isinstance(ref, Circle) and record_traces:  # chapter 5's measure: the circle radius
             c = np.array(traces["contact"])[len(traces["contact"]) // 2:]

@@ -4,7 +4,8 @@ Policy specs (``nonholo compare --policies``):
 
 ``thesis``       the dissertation's controller of the env's task (chapter 3 TrackingController,
                  chapter 4 PointToPointController, chapter 6 FeasibleCranePolicy)
-``lean``         LeanAwareTrackingController (DiskTrack-v0)
+``lean``         LeanAwareTrackingController (DiskTrack-v0), LeanAwarePointToPointController
+                 (DiskPointToPoint-v0)
 ``zoo:NAME``     the shipped agent ``agents/zoo/NAME`` (model.zip, vecnormalize.pkl)
 ``PATH.zip``     an SB3 model file (statistics from ``vecnormalize.pkl`` beside it, if any)
 """
@@ -32,12 +33,13 @@ def analytic_policy(name: str, env):
     """The analytic controller ``name`` ("thesis" or "lean") for ``env``'s task."""
     env_id = env_id_of(env)
     if name == "lean":
-        if env_id != "nonholo/DiskTrack-v0":
-            raise ValueError(f"'lean' (LeanAwareTrackingController) is for "
-                             f"nonholo/DiskTrack-v0, not {env_id}")
-        from baselines.lean_tracking import LeanAwareTrackingController
+        from baselines import lean_tracking
 
-        return LeanAwareTrackingController.for_env(env)
+        if env_id == "nonholo/DiskTrack-v0":
+            return lean_tracking.LeanAwareTrackingController.for_env(env)
+        if env_id == "nonholo/DiskPointToPoint-v0":
+            return lean_tracking.LeanAwarePointToPointController.for_env(env)
+        raise ValueError(f"'lean' is for the disk tasks, not {env_id}")
     if name != "thesis":
         raise ValueError(f"unknown analytic policy {name!r}; allowed: 'thesis', 'lean'")
     if env_id == "nonholo/DiskTrack-v0":

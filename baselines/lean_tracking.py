@@ -289,3 +289,86 @@ class LeanAwareTrackingController:
         actions = np.clip(np.array([self.physical_action(o) for o in obs]) / self.action_scale,
                           -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), state
+
+
+class LeanAwarePointToPointController:
+    """Chapter 4's plan, tracked leaning: for ``nonholo/DiskPointToPoint-v0``.
+
+    At each episode start it plans the Gramian path (4.10)-(4.17) from the observed contact
+    point to the env's target, final velocity and acceleration in t_f
+    (:func:`baselines.point_to_point.gramian_plan`, as :class:`PointToPointController` does), and
+    then tracks the planned path with :class:`LeanAwareTrackingController` - the closed-loop
+    variant of section 4.6 with the lean scheduled from the path's curvature and speed, so it
+    works within the default actuator limits.  Time is read from the observation's last entry;
+    the recurrent state holds the plan (12 coefficients per env).
+
+    Parameters
+    ----------
+    dt, action_scale, target, final_velocity, final_acceleration, t_f, action_mode,
+    omega_scale, torque_limits
+        The env's settings (see :meth:`for_env`).
+    **kwargs
+        ``nominal_params``, ``weights``, ``model`` of the tracking controller.
+    """
+
+    def __init__(self, dt: float, action_scale, target, final_velocity, final_acceleration,
+                 t_f: float, action_mode: str = "torque", omega_scale: float = 400.0,
+                 torque_limits=(20.0, 5.0, 5.0), **kwargs) -> None:
+        self.tracker = LeanAwareTrackingController(dt, action_scale, action_mode, omega_scale,
+                                                   torque_limits, **kwargs)
+        self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
+        self.t_f = float(t_f)
+        self.action_scale = self.tracker.action_scale
+
+    @classmethod
+    def for_env(cls, env, **kwargs) -> LeanAwarePointToPointController:
+        """Build it for ``gym.make("nonholo/DiskPointToPoint-v0")`` (through any wrappers) or
+        an SB3 / Gymnasium vector env of them (one fixed target: ``target_range=None``)."""
+        get = env_attribute_getter(env)
+        try:
+            spec = {name: get(name) for name in (
+                "dt", "action_scale", "target", "final_velocity", "final_acceleration", "t_f",
+                "action_mode", "_omega_scale", "target_range", "limits")}
+        except AttributeError as err:
+            raise ValueError("LeanAwarePointToPointController needs "
+                             "nonholo/DiskPointToPoint-v0") from err
+        if spec["target_range"] is not None:
+            raise ValueError("LeanAwarePointToPointController reads the target from the env "
+                             "at construction; use target_range=None")
+        limits = spec["limits"]
+        return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
+                   spec["final_acceleration"], spec["t_f"], spec["action_mode"],
+                   spec["_omega_scale"], None if limits is None else limits.torque, **kwargs)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
+        from baselines.point_to_point import gramian_plan
+        from baselines.tracking import polynomial_reference
+
+        obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
+        single = np.ndim(observation) == 1
+        if obs.shape[1] != 20:
+            raise ValueError(f"observation must have 20 entries (DiskPointToPoint-v0), got "
+                             f"{obs.shape[1]}")
+        n = obs.shape[0]
+        starts = np.ones(n, bool) if state is None else np.asarray(
+            episode_start if episode_start is not None else np.zeros(n), bool).reshape(n)
+        plans = np.zeros((n, 12)) if state is None else np.array(state, dtype=np.float64)
+        a = self.tracker.nominal.params.a
+        ref = np.empty((4, 2))
+        actions = np.empty((n, 3))
+        for i, o in enumerate(obs):
+            pos = self.q2[0] - o[13:15]
+            vel = self.q2[1] - o[15:17]
+            if starts[i]:
+                psi_d = 10.0 * o[5]
+                acc0 = a * psi_d * o[4] * np.array([o[3], o[2]])  # u3 = 0 at reset
+                plans[i] = gramian_plan(np.array([pos, vel, acc0]), self.q2, self.t_f).ravel()
+            t = min(self.t_f * (1.0 - o[19]), self.t_f)
+            polynomial_reference(t, plans[i].reshape(6, 2), ref)
+            acc = self.q2[2] - o[17:19]
+            tracking_obs = np.concatenate([o[:13], pos - ref[0], vel - ref[1], acc - ref[2],
+                                           ref[1], ref[2], ref[3]])
+            actions[i] = self.tracker.physical_action(tracking_obs)
+        actions = np.clip(actions / self.action_scale, -1.0, 1.0).astype(np.float32)
+        return (actions[0] if single else actions), plans

@@ -156,3 +156,31 @@ def test_env_starts_in_the_steady_turn_of_its_reference():
     assert abs(np.mean(leans) - expected) < 0.015 and 0.005 < np.std(leans) < 0.05
     env = gym.make("nonholo/DiskTrack-v0", reference="line")
     assert abs(np.mean([env.reset(seed=s)[0][0] for s in range(20)])) < 0.015
+
+
+@pytest.mark.parametrize("mode", ["torque", "u", "nu"])
+def test_lean_aware_point_to_point_within_default_limits(mode):
+    from baselines.lean_tracking import LeanAwarePointToPointController
+    from baselines.point_to_point import PointToPointController
+
+    env = gym.make("nonholo/DiskPointToPoint-v0", action_mode=mode)
+    for seed in (0, 1):
+        info, peak = _episode(env, LeanAwarePointToPointController.for_env(env), seed)
+        assert info["is_success"] and info["final_position_error"] < 0.05, info
+        assert peak < 200.0
+    if mode == "nu":  # chapter 4's open-loop law holds the disk upright through the turn
+        info, peak = _episode(env, PointToPointController.for_env(env), 0)
+        assert info["termination"] == "fallen" and peak >= 400.0
+
+
+def test_lean_aware_point_to_point_errors():
+    from baselines.lean_tracking import LeanAwarePointToPointController
+
+    with pytest.raises(ValueError, match="DiskPointToPoint-v0"):
+        LeanAwarePointToPointController.for_env(gym.make("nonholo/CraneTransport-v0"))
+    with pytest.raises(ValueError, match="target_range=None"):
+        LeanAwarePointToPointController.for_env(
+            gym.make("nonholo/DiskPointToPoint-v0", target_range=2.0))
+    ctrl = LeanAwarePointToPointController.for_env(gym.make("nonholo/DiskPointToPoint-v0"))
+    with pytest.raises(ValueError, match="20 entries"):
+        ctrl.predict(np.zeros(25))
