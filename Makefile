@@ -1,12 +1,16 @@
 # nonholo-envs: every target sets up its own virtual environment first.
-#   make demo   - set up and run the main job (today: simulate both plants, write out/demo.png)
-#   make test   - set up and run the linter and the test suite
+#   make compare - set up and run the main job: the analytic controllers and the shipped agents
+#                  on the same seeded DiskTrack episodes (out/compare/report.md)
+#   make test    - set up and run the linter and the test suite
+#   make demo    - simulate both plants (exact and printed models), write out/demo.png
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test test-fast bench lint derive clean-cache
+.PHONY: setup compare demo test test-fast bench lint derive clean-cache
+
+COMPARE_POLICIES ?= thesis,lean,zoo:disktrack-nu-ppo,zoo:disktrack-torque-residual-rand
 
 setup: $(STAMP)
 
@@ -16,6 +20,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install torch==2.13.0
 	$(BIN)/pip install -e ".[test]"
 	touch $(STAMP)
+
+compare: setup
+	$(BIN)/nonholo compare nonholo/DiskTrack-v0 --policies $(COMPARE_POLICIES) --episodes 20 \
+		--seed 1000 --out out/compare
 
 demo: setup
 	$(BIN)/nonholo demo --out out

@@ -27,7 +27,7 @@ def evaluate_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
     run = json.loads((ZOO_DIR / name / "run.json").read_text())
     env_id = run["env_id"]
     policies = [f"zoo:{name}", "thesis"]
-    if env_id == "nonholo/DiskTrack-v0":
+    if env_id in ("nonholo/DiskTrack-v0", "nonholo/DiskPointToPoint-v0"):
         policies.append("lean")
     rows, table = compare(env_id, policies, episodes=episodes, seed=seed, scenario=scenario)
     return {"env_id": env_id, "rows": rows, "table": table, "episodes": episodes, "seed": seed,

@@ -30,6 +30,8 @@ def single_rate(env_id: str, seconds: float, **kwargs) -> float:
     env.reset(seed=0)
     env.action_space.seed(0)
     acts = [env.action_space.sample() * 0.0 for _ in range(1)]
+    env.step(acts[0])  # compile / warm up
+    env.reset(seed=0)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         _, _, term, trunc, _ = env.step(acts[0] if kwargs else env.action_space.sample())
@@ -58,8 +60,10 @@ def _disk_rhs_only(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, nsu
         tau = np.empty(3)
         dist = np.zeros(3)
         acc = 0.0
-        for _ in range(4 * nsub[i]):
-            st.disk_env_rhs(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, tau_max, omega_max,
+        y = Y[i].copy()
+        for j in range(4 * nsub[i]):
+            y[5] = Y[i, 5] + 1e-12 * j  # a new state each time: nothing can be hoisted
+            st.disk_env_rhs(y, mode, ACT[i], P[i], mp, PN[i], mn, tau_max, omega_max,
                             psi_min, dist, dy, tau, ws)
             acc += dy[5]
         out[i] = acc
@@ -73,8 +77,10 @@ def _crane_rhs_only(Y, mode, ACT, P, mp, PN, mn, u_max, beta, nsub, out):
         u = np.empty(2)
         v = np.empty(2)
         acc = 0.0
-        for _ in range(4 * nsub[i]):
-            st.crane_env_rhs(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, u_max, beta, dy, u, v,
+        y = Y[i].copy()
+        for j in range(4 * nsub[i]):
+            y[3] = Y[i, 3] + 1e-12 * j  # a new state each time: nothing can be hoisted
+            st.crane_env_rhs(y, mode, ACT[i], P[i], mp, PN[i], mn, u_max, beta, dy, u, v,
                              ws_nom, ws_plant)
             acc += dy[3]
         out[i] = acc

@@ -117,7 +117,7 @@ def disk_rk4(y, tau, p, model, h, n):
         ok &= k.disk_rhs(yt, tau, p, model, k4, M, hv, qdd)
         for i in range(12):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if not ok or not np.all(np.isfinite(y)):
+        if not ok or not k.all_finite(y):
             return y, False
     return y, ok
 
@@ -147,7 +147,7 @@ def crane_rk4(y, u, p, model, h, n):
         ok &= k.crane_rhs(yt, u, p, model, k4, qdd, ws)
         for i in range(6):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if not ok or not np.all(np.isfinite(y)):
+        if not ok or not k.all_finite(y):
             return y, False
     return y, ok
 

@@ -170,3 +170,14 @@ def test_shipped_agent_loads_and_reaches_its_card(name):
     rows, _ = compare(nominal["env_id"], [f"zoo:{name}"], episodes=4, seed=nominal["seed"])
     assert rows[0]["success_rate"] >= claimed["success_rate"] - 0.25
     assert (ROOT / "agents" / "zoo" / name / "card.md").read_text().count("nonholo train") == 1
+
+
+def test_compare_command_line(tmp_path, capsys):
+    from nonholo_envs.cli import main
+
+    assert main(["compare", "nonholo/DiskPointToPoint-v0", "--policies", "thesis,lean",
+                 "--episodes", "1", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| lean | torque |" in out and (tmp_path / "report.md").exists()
+    with pytest.raises(ValueError, match="unknown scenario"):
+        main(["compare", "nonholo/DiskTrack-v0", "--scenario", "stormy", "--out", str(tmp_path)])

@@ -126,7 +126,7 @@ def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dis
             return y, st, tau_last, n
         for i in range(13):
             y[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if not np.all(np.isfinite(y)):
+        if not k.all_finite(y):
             return y, FAILED, tau_last, n
     return y, OK, tau_last, n
 
@@ -221,7 +221,7 @@ def crane_env_step(y, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, angle_s
             return y, st, u_last, n
         for i in range(8):
             y[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if not np.all(np.isfinite(y)):
+        if not k.all_finite(y):
             return y, FAILED, u_last, n
     return y, OK, u_last, n
 

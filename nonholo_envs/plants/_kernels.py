@@ -330,3 +330,12 @@ def crane_rhs(y, u, p, model, dy, qdd, ws):
         dy[i] = y[3 + i]
         dy[3 + i] = qdd[i]
     return ok
+
+
+@njit(cache=True, inline="always")
+def all_finite(y):
+    """All entries of the 1-d array ``y`` finite (a loop: no temporary array per substep)."""
+    for i in range(y.shape[0]):
+        if not np.isfinite(y[i]):
+            return False
+    return True
