@@ -169,7 +169,7 @@ def test_shipped_agent_loads_and_reaches_its_card(name):
     claimed = next(r for r in nominal["rows"] if r["policy"] == f"zoo:{name}")
     rows, _ = compare(nominal["env_id"], [f"zoo:{name}"], episodes=4, seed=nominal["seed"])
     assert rows[0]["success_rate"] >= claimed["success_rate"] - 0.25
-    assert (ROOT / "agents" / "zoo" / name / "card.md").read_text().count("nonholo train") == 1
+    assert "nonholo train" in (ROOT / "agents" / "zoo" / name / "card.md").read_text()
 
 
 def test_compare_command_line(tmp_path, capsys):

@@ -82,28 +82,43 @@ def disk_env_workspace():
 
 
 @njit(cache=True)
+def disk_step_scratch():
+    """Scratch for :func:`disk_env_step_into`: (layer workspace, k1-k4, stage state, torque,
+    last torque, state)."""
+    return (disk_env_workspace(), np.empty(13), np.empty(13), np.empty(13), np.empty(13),
+            np.empty(13), np.empty(3), np.empty(3), np.empty(13))
+
+
+@njit(cache=True)
 def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dt, h_max,
                   angle_step):
     """One control interval (RK4, substep rule of :mod:`nonholo_envs.sim`).
 
     Returns (y_new, status, torque applied at the start of the last substep, n_substeps).
     """
-    ws = disk_env_workspace()
-    n = substep_count(dt, disk_omega_max(y), h_max, angle_step)
+    scratch = disk_step_scratch()
+    status, n = disk_env_step_into(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min,
+                                   dist, dt, h_max, angle_step, scratch)
+    return scratch[8].copy(), status, scratch[7].copy(), n
+
+
+@njit(cache=True)
+def disk_env_step_into(y0, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dt,
+                       h_max, angle_step, scratch):
+    """:func:`disk_env_step` into preallocated ``scratch`` (:func:`disk_step_scratch`): the new
+    state lands in ``scratch[8]``, the last torque in ``scratch[7]``; returns (status, n)."""
+    ws, k1, k2, k3, k4, yt, tau, tau_last, y = scratch
+    n = substep_count(dt, disk_omega_max(y0), h_max, angle_step)
     hs = dt / n
-    k1 = np.empty(13)
-    k2 = np.empty(13)
-    k3 = np.empty(13)
-    k4 = np.empty(13)
-    yt = np.empty(13)
-    tau = np.empty(3)
-    tau_last = np.zeros(3)
-    y = y.copy()
+    for i in range(13):
+        y[i] = y0[i]
+    for i in range(3):
+        tau_last[i] = 0.0
     for _ in range(n):
         st = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k1,
                           tau, ws)
         if st != OK:
-            return y, st, tau_last, n
+            return st, n
         for i in range(3):
             tau_last[i] = tau[i]
         for i in range(13):
@@ -111,24 +126,24 @@ def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dis
         st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k2,
                           tau, ws)
         if st != OK:
-            return y, st, tau_last, n
+            return st, n
         for i in range(13):
             yt[i] = y[i] + 0.5 * hs * k2[i]
         st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k3,
                           tau, ws)
         if st != OK:
-            return y, st, tau_last, n
+            return st, n
         for i in range(13):
             yt[i] = y[i] + hs * k3[i]
         st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k4,
                           tau, ws)
         if st != OK:
-            return y, st, tau_last, n
+            return st, n
         for i in range(13):
             y[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if not k.all_finite(y):
-            return y, FAILED, tau_last, n
-    return y, OK, tau_last, n
+            return FAILED, n
+    return OK, n
 
 
 @njit(cache=True)
@@ -184,46 +199,62 @@ def crane_env_workspace():
 
 
 @njit(cache=True)
+def crane_step_scratch():
+    """Scratch for :func:`crane_env_step_into`: (layer and plant workspaces, k1-k4, stage state,
+    u, v, last torques, state)."""
+    ws_nom, ws_plant = crane_env_workspace()
+    return (ws_nom, ws_plant, np.empty(8), np.empty(8), np.empty(8), np.empty(8), np.empty(8),
+            np.empty(2), np.empty(2), np.empty(2), np.empty(8))
+
+
+@njit(cache=True)
 def crane_env_step(y, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, angle_step):
     """One control interval of the crane; returns (y_new, status, last torques, n_substeps)."""
-    ws_nom, ws_plant = crane_env_workspace()
-    n = substep_count(dt, crane_omega_max(y), h_max, angle_step)
+    scratch = crane_step_scratch()
+    status, n = crane_env_step_into(y, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max,
+                                    angle_step, scratch)
+    return scratch[10].copy(), status, scratch[9].copy(), n
+
+
+@njit(cache=True)
+def crane_env_step_into(y0, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, angle_step,
+                        scratch):
+    """:func:`crane_env_step` into preallocated ``scratch`` (:func:`crane_step_scratch`): the
+    new state lands in ``scratch[10]``, the last torques in ``scratch[9]``; returns
+    (status, n)."""
+    ws_nom, ws_plant, k1, k2, k3, k4, yt, u, v, u_last, y = scratch
+    n = substep_count(dt, crane_omega_max(y0), h_max, angle_step)
     hs = dt / n
-    k1 = np.empty(8)
-    k2 = np.empty(8)
-    k3 = np.empty(8)
-    k4 = np.empty(8)
-    yt = np.empty(8)
-    u = np.empty(2)
-    v = np.empty(2)
-    u_last = np.zeros(2)
-    y = y.copy()
+    for i in range(8):
+        y[i] = y0[i]
+    u_last[0] = 0.0
+    u_last[1] = 0.0
     for _ in range(n):
         st = crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, k1, u, v, ws_nom, ws_plant)
         if st != OK:
-            return y, st, u_last, n
+            return st, n
         u_last[0] = u[0]
         u_last[1] = u[1]
         for i in range(8):
             yt[i] = y[i] + 0.5 * hs * k1[i]
         st = crane_env_rhs(yt, mode, act, pp, mp, pn, mn, u_max, beta, k2, u, v, ws_nom, ws_plant)
         if st != OK:
-            return y, st, u_last, n
+            return st, n
         for i in range(8):
             yt[i] = y[i] + 0.5 * hs * k2[i]
         st = crane_env_rhs(yt, mode, act, pp, mp, pn, mn, u_max, beta, k3, u, v, ws_nom, ws_plant)
         if st != OK:
-            return y, st, u_last, n
+            return st, n
         for i in range(8):
             yt[i] = y[i] + hs * k3[i]
         st = crane_env_rhs(yt, mode, act, pp, mp, pn, mn, u_max, beta, k4, u, v, ws_nom, ws_plant)
         if st != OK:
-            return y, st, u_last, n
+            return st, n
         for i in range(8):
             y[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if not k.all_finite(y):
-            return y, FAILED, u_last, n
-    return y, OK, u_last, n
+            return FAILED, n
+    return OK, n
 
 
 @njit(cache=True)

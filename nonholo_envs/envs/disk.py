@@ -315,7 +315,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
 
 
 class DiskTrackEnv(_DiskEnv):
-    """Chapter 3's task: keep the disk upright while its contact point tracks a ground reference.
+    """Chapter 3's task: the contact point tracks a ground reference, the disk kept balanced.
 
     The plant is the exact disk-rod-rotors system (2.60), (2.73) (``model="thesis"`` for the
     printed equations), integrated with RK4 and the rotor-rate substep rule of
@@ -483,7 +483,8 @@ class DiskPointToPointEnv(_DiskEnv):
     """Chapter 4's task: move the contact point from P1 to P2 in the fixed time t_f, arriving
     with the prescribed velocity and acceleration (the Q2 of (4.9)), disk upright.
 
-    Same plant, action modes, limits and arguments as :class:`DiskTrackEnv` (see there), plus
+    Same plant, action modes, limits and arguments as :class:`DiskTrackEnv` (see there; not
+    ``reference``, ``lean_target``, ``max_tracking_error``: the lean term asks for upright), plus
     ``target=(10, 10)`` (P2, m), ``final_velocity=(0, 1.6)`` (m/s; non-zero by default because
     rest-to-rest is singular: psi1_dot -> 0 makes Lambda of (3.7) singular),
     ``final_acceleration=(0, 0)``, ``t_f=10.0`` (s) and ``target_range=None`` (if a number r, P2 is

@@ -37,34 +37,45 @@ from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants.disk import _balance_lean
 from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
 
-
 # ------------------------------------------------------------------------------------------
 # compiled batch kernels
 # ------------------------------------------------------------------------------------------
+_CHUNKS = 64  # parallel chunks of a batch; each allocates its scratch once
+
+
 @njit(cache=True, parallel=True)
 def _disk_step_batch(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, DIST, dt,
                      h_max, angle_step, active, Y_out, status, torque, nsub):
-    for i in prange(Y.shape[0]):
-        if active[i]:
-            y, s, tq, n = st.disk_env_step(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, tau_max,
-                                           omega_max, psi_min, DIST[i], dt, h_max, angle_step)
-            Y_out[i] = y
-            status[i] = s
-            torque[i] = tq
-            nsub[i] = n
+    n_env = Y.shape[0]
+    size = (n_env + _CHUNKS - 1) // _CHUNKS
+    for c in prange(_CHUNKS):
+        scratch = st.disk_step_scratch()
+        for i in range(c * size, min(n_env, (c + 1) * size)):
+            if active[i]:
+                s, n = st.disk_env_step_into(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, tau_max,
+                                             omega_max, psi_min, DIST[i], dt, h_max,
+                                             angle_step, scratch)
+                Y_out[i] = scratch[8]
+                status[i] = s
+                torque[i] = scratch[7]
+                nsub[i] = n
 
 
 @njit(cache=True, parallel=True)
 def _crane_step_batch(Y, mode, ACT, P, mp, PN, mn, u_max, beta, dt, h_max, angle_step, active,
                       Y_out, status, torque, nsub):
-    for i in prange(Y.shape[0]):
-        if active[i]:
-            y, s, tq, n = st.crane_env_step(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, u_max,
-                                            beta, dt, h_max, angle_step)
-            Y_out[i] = y
-            status[i] = s
-            torque[i] = tq
-            nsub[i] = n
+    n_env = Y.shape[0]
+    size = (n_env + _CHUNKS - 1) // _CHUNKS
+    for c in prange(_CHUNKS):
+        scratch = st.crane_step_scratch()
+        for i in range(c * size, min(n_env, (c + 1) * size)):
+            if active[i]:
+                s, n = st.crane_env_step_into(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, u_max,
+                                              beta, dt, h_max, angle_step, scratch)
+                Y_out[i] = scratch[10]
+                status[i] = s
+                torque[i] = scratch[9]
+                nsub[i] = n
 
 
 @njit(cache=True, parallel=True)
