@@ -11,6 +11,12 @@ import numpy as np
 OBS_BOUND = 100.0
 
 
+def bounded_observation(obs: np.ndarray) -> np.ndarray:
+    """NaN -> 0 and clipped to [-OBS_BOUND, OBS_BOUND], as float32 (any shape)."""
+    obs = np.where(np.isnan(obs), 0.0, obs)
+    return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+
 def check_action(action, n: int) -> np.ndarray:
     """Return the action as float64 clipped to [-1, 1]; ValueError on wrong shape or NaN/inf."""
     a = np.asarray(action, dtype=np.float64)

@@ -14,6 +14,7 @@ from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     OBS_BOUND,
     RenderedEnvMixin,
+    bounded_observation,
     check_action,
     check_choice,
     check_positive,
@@ -283,7 +284,7 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
             y[5] / task.gamma2, v[0] / self.action_scale[0], v[1] / self.action_scale[1],
             (self.t_f - self._t) / self.t_f,
         ])
-        return np.clip(np.nan_to_num(obs, nan=0.0), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+        return bounded_observation(obs)
 
     def _draw(self, side, trace) -> None:
         """Side view of the crane and the x, alpha traces."""

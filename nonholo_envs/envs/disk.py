@@ -15,6 +15,7 @@ from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     OBS_BOUND,
     RenderedEnvMixin,
+    bounded_observation,
     check_action,
     check_choice,
     check_positive,
@@ -24,6 +25,7 @@ from nonholo_envs.envs._common import (
 )
 from nonholo_envs.envs.references import make_reference
 from nonholo_envs.plants import DiskParams, DiskRodRotors
+from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants.disk import model_code
 from nonholo_envs.sim import DISK_SUBSTEP
 
@@ -138,6 +140,9 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         self._y = np.zeros(13)
         self._t = 0.0
         self._torque = np.zeros(3)
+        self._kinematics_cache: tuple = (None, None)
+        self._state_version = 0
+        self._accel_ws = (np.empty(5), np.empty((5, 5)), np.empty(5))
         self._fig = None
         self._trace: list[np.ndarray] = []
 
@@ -190,6 +195,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         self._task_reset(options)
         self._y = self._initial_state(options)
         self._torque = np.zeros(3)
+        self._state_version += 1
         self._trace = [self._y[10:12].copy()]
         self._episode_stats_reset()
         obs = self._observation()
@@ -224,6 +230,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
             termination = "singular_rolling"
         if termination is None:
             termination = self._task_termination()
+        self._state_version += 1  # new state: the kinematics cache is stale
         self._trace.append(self._y[10:12].copy())
         terminated = termination is not None
         obs = self._observation()
@@ -239,18 +246,24 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
 
     # ------------------------------------------------------------------------------------
     def _contact_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Contact point position, velocity (2.73) and acceleration under the last torque."""
+        """Contact point position, velocity (2.73) and acceleration under the last torque
+        (computed once per state: the observation and the reward share it)."""
+        key = self._state_version
+        if self._kinematics_cache[0] == key:
+            return self._kinematics_cache[1]
         y = self._y
         a = self.plant.params.a
         vel = np.array([a * y[7] * math.sin(y[1]), -a * y[7] * math.cos(y[1])])
-        try:
-            psi_dd = self.plant.accelerations(y[0:5], y[5:10], self._torque)[2]
-        except (FloatingPointError, ValueError):
-            psi_dd = 0.0
+        qdd, M, h = self._accel_ws
+        ok = k.disk_accelerations(self.plant._model, y[0:5], y[5:10], self._torque,
+                                  self.plant._p, qdd, M, h)
+        psi_dd = float(qdd[2]) if ok else 0.0
         sp, cp = math.sin(y[1]), math.cos(y[1])
         acc = np.array([a * (psi_dd * sp + y[7] * y[6] * cp),
                         a * (-psi_dd * cp + y[7] * y[6] * sp)])
-        return y[10:12].copy(), vel, acc
+        out = (y[10:12].copy(), vel, acc)
+        self._kinematics_cache = (key, out)
+        return out
 
     def _physical_obs(self) -> np.ndarray:
         y = self._y
@@ -263,10 +276,10 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
 
     def _observation(self) -> np.ndarray:
         obs = np.concatenate([self._physical_obs(), self._task_obs()])
-        return np.clip(np.nan_to_num(obs, nan=0.0), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+        return bounded_observation(obs)
 
     def _effort_factor(self, a: np.ndarray) -> float:
-        return 1.0 - 0.1 * float(np.mean(a**2))
+        return 1.0 - 0.1 * float(a @ a) / a.shape[0]
 
     def _lean_term(self) -> float:
         return math.exp(-(((self._y[0] - math.pi / 2) / 0.2) ** 2))
@@ -444,9 +457,15 @@ class DiskTrackEnv(_DiskEnv):
         return self._start_moving(ref[0], ref[1], ref[2], np.zeros(13))
 
     def _errors(self):
-        pos, vel, acc = self._contact_kinematics()
+        kin = self._contact_kinematics()
+        cached = getattr(self, "_errors_cache", (None, None))
+        if cached[0] is kin:  # same state as the last call (observation, then reward)
+            return cached[1]
+        pos, vel, acc = kin
         ref = self.reference(self._t)
-        return pos - ref[0], vel - ref[1], acc - ref[2], ref
+        out = (pos - ref[0], vel - ref[1], acc - ref[2], ref)
+        self._errors_cache = (kin, out)
+        return out
 
     def _task_obs(self):
         ep, ev, ea, ref = self._errors()

@@ -24,18 +24,25 @@ class Circle:
         self.radius, self.omega, self.center = float(radius), float(omega), tuple(center)
 
     def __call__(self, t: float) -> np.ndarray:
-        return self.batch(np.array([t], dtype=np.float64))[0]
+        R, w = self.radius, self.omega
+        c, s = math.cos(w * t), math.sin(w * t)
+        return np.array([
+            [self.center[0] + R * c, self.center[1] + R * s],
+            [-R * w * s, R * w * c],
+            [-R * w**2 * c, -R * w**2 * s],
+            [R * w**3 * s, -R * w**3 * c],
+        ])
 
     def batch(self, ts: np.ndarray) -> np.ndarray:
         """The reference at each of the times ``ts`` (N,): shape (N, 4, 2)."""
         R, w = self.radius, self.omega
         c, s = np.cos(w * ts), np.sin(w * ts)
-        return np.stack([
-            np.stack([self.center[0] + R * c, self.center[1] + R * s], -1),
-            np.stack([-R * w * s, R * w * c], -1),
-            np.stack([-R * w**2 * c, -R * w**2 * s], -1),
-            np.stack([R * w**3 * s, -R * w**3 * c], -1),
-        ], 1)
+        out = np.empty((ts.shape[0], 4, 2))
+        out[:, 0, 0], out[:, 0, 1] = self.center[0] + R * c, self.center[1] + R * s
+        out[:, 1, 0], out[:, 1, 1] = -R * w * s, R * w * c
+        out[:, 2, 0], out[:, 2, 1] = -R * w**2 * c, -R * w**2 * s
+        out[:, 3, 0], out[:, 3, 1] = R * w**3 * s, -R * w**3 * c
+        return out
 
     def same_as(self, other) -> bool:
         return type(other) is Circle and (self.radius, self.omega, self.center) == (
@@ -76,7 +83,16 @@ class Figure8:
         self.size, self.omega = float(size), float(omega)
 
     def __call__(self, t: float) -> np.ndarray:
-        return self.batch(np.array([t], dtype=np.float64))[0]
+        A, w = self.size, self.omega
+        s1, c1 = math.sin(w * t), math.cos(w * t)
+        s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
+        B, w2 = A / 2, 2 * w
+        return np.array([
+            [A * s1, B * s2],
+            [A * w * c1, B * w2 * c2],
+            [-A * w**2 * s1, -B * w2**2 * s2],
+            [-A * w**3 * c1, -B * w2**3 * c2],
+        ])
 
     def batch(self, ts: np.ndarray) -> np.ndarray:
         """The reference at each of the times ``ts`` (N,): shape (N, 4, 2)."""
@@ -84,12 +100,12 @@ class Figure8:
         s1, c1 = np.sin(w * ts), np.cos(w * ts)
         s2, c2 = np.sin(2 * w * ts), np.cos(2 * w * ts)
         B, w2 = A / 2, 2 * w
-        return np.stack([
-            np.stack([A * s1, B * s2], -1),
-            np.stack([A * w * c1, B * w2 * c2], -1),
-            np.stack([-A * w**2 * s1, -B * w2**2 * s2], -1),
-            np.stack([-A * w**3 * c1, -B * w2**3 * c2], -1),
-        ], 1)
+        out = np.empty((ts.shape[0], 4, 2))
+        out[:, 0, 0], out[:, 0, 1] = A * s1, B * s2
+        out[:, 1, 0], out[:, 1, 1] = A * w * c1, B * w2 * c2
+        out[:, 2, 0], out[:, 2, 1] = -A * w**2 * s1, -B * w2**2 * s2
+        out[:, 3, 0], out[:, 3, 1] = -A * w**3 * c1, -B * w2**3 * c2
+        return out
 
     def same_as(self, other) -> bool:
         return type(other) is Figure8 and (self.size, self.omega) == (other.size, other.omega)

@@ -29,7 +29,7 @@ from gymnasium.vector.utils import batch_space
 from numba import njit, prange
 
 from nonholo_envs.envs import _stepping as st
-from nonholo_envs.envs._common import OBS_BOUND
+from nonholo_envs.envs._common import bounded_observation
 from nonholo_envs.envs.crane import CraneTransportEnv
 from nonholo_envs.envs.disk import DiskPointToPointEnv, DiskTrackEnv
 from nonholo_envs.envs.references import evaluate_references
@@ -235,7 +235,7 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
 
     @staticmethod
     def _obs_clip(obs: np.ndarray) -> np.ndarray:
-        return np.clip(np.nan_to_num(obs, nan=0.0), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+        return bounded_observation(obs)
 
 
 # ------------------------------------------------------------------------------------------

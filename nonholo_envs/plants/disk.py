@@ -9,6 +9,7 @@ Gamma_alpha2), and the contact point moves by (2.73).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -356,7 +357,7 @@ class DiskRodRotors:
             If the rates are not finite or no balancing lean exists within 80 deg of upright.
         """
         w, s = float(turn_rate), float(psi1_rate)
-        if not (np.isfinite(w) and np.isfinite(s)):
+        if not (math.isfinite(w) and math.isfinite(s)):
             raise ValueError(f"turn_rate and psi1_rate must be finite, got {w!r}, {s!r}")
         a1, a2 = (float(x) for x in alpha)
         theta = _balance_lean(self._model, self._p, w, s, a1, a2)
