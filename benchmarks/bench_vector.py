@@ -5,8 +5,9 @@ InvertedDoublePendulum-v5 (if mujoco is installed: ``pip install -e ".[bench]"``
 each nonholo task via gym.make (torque mode, default limits), a Gymnasium SyncVectorEnv of 64
 of them, and the batched env (``gym.make_vec``, vector_entry_point) for N = 64, 1024, 8192; and
 the compiled limit: the right-hand-side evaluations alone (the same states and substep counts,
-4 per RK4 substep, one parallel numba loop).  The substep rule is the plant issue's: the
-accuracy is unchanged, only the bookkeeping around it differs.
+4 per RK4 substep, one parallel numba loop).  Everything is measured in interleaved rounds and
+reported as medians (this machine's speed drifts by tens of percent over a minute).  The
+substep rule is the plant issue's: the accuracy is unchanged, only the bookkeeping differs.
 
     python benchmarks/bench_vector.py [--quick]
 """
@@ -115,47 +116,65 @@ def compiled_limit(envs, seconds: float) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter timings, N <= 1024")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="interleaved rounds; rates and ratios are medians over them")
     args = parser.parse_args()
-    secs = 1.0 if args.quick else 3.0
-    sizes = (64, 1024) if args.quick else (64, 1024, 8192)
-    rows = []
-    pend = single_rate("Pendulum-v1", secs)
-    rows.append(("Pendulum-v1 (gym.make)", pend))
+    secs = 0.5 if args.quick else 1.0
+    rounds = 1 if args.quick else args.rounds
+    kw = {"action_mode": "torque"}
+    ids = list(nonholo_envs.ENV_IDS)
+    vecs = {env_id: {n: gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                                     **kw) for n in ((64, 1024) if args.quick else
+                                                     (64, 1024, 8192))} for env_id in ids}
+    syncs = {env_id: gym.make_vec(env_id, num_envs=64, vectorization_mode="sync", **kw)
+             for env_id in ids}
+    rates: dict[str, list[float]] = {}
+
+    def record(name, rate):
+        rates.setdefault(name, []).append(rate)
+
     try:
-        idp = single_rate("InvertedDoublePendulum-v5", secs)
-        rows.append(("InvertedDoublePendulum-v5 (gym.make, MuJoCo)", idp))
-    except Exception as err:  # noqa: BLE001 - mujoco is an optional extra
-        idp = None
-        rows.append((f"InvertedDoublePendulum-v5: unavailable ({type(err).__name__})",
-                     float("nan")))
-    summary = []
-    for env_id in nonholo_envs.ENV_IDS:
-        kw = {"action_mode": "torque"}
-        single = single_rate(env_id, secs, **kw)
-        sync = vector_rate(gym.make_vec(env_id, num_envs=64, vectorization_mode="sync", **kw),
-                           secs)
-        rows += [(f"{env_id} (gym.make, torque)", single),
-                 (f"{env_id} SyncVectorEnv N=64", sync)]
-        batched = {}
-        for n in sizes:
-            envs = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
-                                **kw)
-            batched[n] = vector_rate(envs, secs)
-            rows.append((f"{env_id} batched N={n}", batched[n]))
-            if n == 1024:
-                limit = compiled_limit(envs, secs)
-                rows.append((f"{env_id} compiled RHS limit N=1024", limit))
-        summary.append((env_id, single, sync, batched.get(1024), limit))
-    width = max(len(r[0]) for r in rows)
-    print(f"{'':{width}}  steps/s")
-    for name, rate in rows:
+        import mujoco  # noqa: F401
+
+        have_mujoco = True
+    except ImportError:
+        have_mujoco = False
+    for _ in range(rounds):  # interleaved, so that drifts in machine speed hit all alike
+        record("Pendulum-v1 (gym.make)", single_rate("Pendulum-v1", secs))
+        if have_mujoco:
+            record("InvertedDoublePendulum-v5 (gym.make, MuJoCo)",
+                   single_rate("InvertedDoublePendulum-v5", secs))
+        for env_id in ids:
+            record(f"{env_id} (gym.make, torque)", single_rate(env_id, secs, **kw))
+            record(f"{env_id} SyncVectorEnv N=64", vector_rate(syncs[env_id], secs))
+            for n, envs in vecs[env_id].items():
+                record(f"{env_id} batched N={n}", vector_rate(envs, secs))
+            record(f"{env_id} compiled RHS limit N=1024", compiled_limit(vecs[env_id][1024],
+                                                                         secs))
+    med = {name: float(np.median(v)) for name, v in rates.items()}
+
+    def ratio(a, b):
+        return float(np.median(np.array(rates[a]) / np.array(rates[b])))
+
+    width = max(len(k) for k in med)
+    print(f"{'':{width}}  steps/s (median of {rounds} interleaved rounds of {secs:g} s)")
+    if not have_mujoco:
+        print("InvertedDoublePendulum-v5: unavailable (pip install -e '.[bench]')")
+    for name, rate in med.items():
         print(f"{name:{width}}  {rate:12,.0f}")
     print()
-    for env_id, single, sync, b1024, limit in summary:
-        print(f"{env_id}: single / Pendulum-v1 = {single / pend:.2f}"
-              + (f", single / InvertedDoublePendulum-v5 = {single / idp:.2f}" if idp else "")
-              + f", batched(1024) / SyncVectorEnv(64) = {b1024 / sync:.1f}"
-              + f", batched(1024) / compiled limit = {b1024 / limit:.0%}")
+    for env_id in ids:
+        single = f"{env_id} (gym.make, torque)"
+        parts = [f"single / Pendulum-v1 = {ratio(single, 'Pendulum-v1 (gym.make)'):.2f}"]
+        if have_mujoco:
+            parts.append("single / InvertedDoublePendulum-v5 = "
+                         f"{ratio(single, 'InvertedDoublePendulum-v5 (gym.make, MuJoCo)'):.2f}")
+        b1024 = f"{env_id} batched N=1024"
+        parts.append(f"batched(1024) / SyncVectorEnv(64) = "
+                     f"{ratio(b1024, f'{env_id} SyncVectorEnv N=64'):.1f}")
+        parts.append(f"batched(1024) / compiled limit = "
+                     f"{ratio(b1024, f'{env_id} compiled RHS limit N=1024'):.0%}")
+        print(f"{env_id}: " + ", ".join(parts))
 
 
 if __name__ == "__main__":
