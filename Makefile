@@ -10,7 +10,7 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: setup compare demo test test-fast bench lint derive clean-cache
 
-COMPARE_POLICIES ?= thesis,lean,zoo:disktrack-nu-ppo,zoo:disktrack-torque-residual-rand
+COMPARE_POLICIES ?= thesis,lean,zoo:disktrack-nu-bc,zoo:disktrack-nu-ppo,zoo:disktrack-torque-residual-rand
 
 setup: $(STAMP)
 

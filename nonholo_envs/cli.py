@@ -7,6 +7,7 @@ reproduce  the dissertation's numerical studies (chapters 3-6): figures and JSON
 bench      steps/s of the envs against Gymnasium peers, single and batched
 train      train an SB3 agent (PPO or SAC) with rl-zoo3-format hyperparameters
 compare    run analytic and learned policies on the same seeded episodes
+imitate    behaviour-clone an analytic controller into an SB3 PPO policy
 ship       copy a training run into agents/zoo/NAME and write its card
 card       re-measure a shipped agent's card (evaluation on stated seeds)
 """
@@ -101,6 +102,19 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _imitate(args: argparse.Namespace) -> int:
+    from agents.imitation import imitate
+    from agents.train import parse_key_values
+
+    out = args.out or f"runs/{args.env.split('/')[-1]}-bc-{args.teacher}-seed{args.seed}"
+    path = imitate(args.env, args.teacher, out, action_mode=args.action_mode,
+                   episodes=args.episodes, seed=args.seed, noise=args.noise,
+                   epochs=args.epochs, env_kwargs=parse_key_values(args.env_kwargs),
+                   command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
+    print(f"wrote {path / 'model.zip'} and {path / 'run.json'}")
+    return 0
+
+
 def _ship(args: argparse.Namespace) -> int:
     from agents.zoo import ship
 
@@ -190,6 +204,19 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
     cmp_.add_argument("--out", default="out/compare", help="output directory")
     cmp_.set_defaults(func=_compare)
+    im = sub.add_parser("imitate", help="behaviour-clone an analytic controller into an SB3 "
+                                        "PPO policy")
+    im.add_argument("env", help="registered id")
+    im.add_argument("--teacher", choices=["thesis", "lean"], default="lean")
+    im.add_argument("--action-mode", default=None)
+    im.add_argument("--episodes", type=int, default=40)
+    im.add_argument("--seed", type=int, default=0)
+    im.add_argument("--noise", type=float, default=0.1,
+                    help="std of the perturbation of executed actions (labels stay clean)")
+    im.add_argument("--epochs", type=int, default=40)
+    im.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
+    im.add_argument("--out", default=None)
+    im.set_defaults(func=_imitate)
     for name, func, helptext in (("ship", _ship, "copy a training run into agents/zoo/NAME "
                                   "and write its card"),
                                  ("card", _card, "re-measure a shipped agent's card")):

@@ -181,3 +181,19 @@ def test_compare_command_line(tmp_path, capsys):
     assert "| lean | torque |" in out and (tmp_path / "report.md").exists()
     with pytest.raises(ValueError, match="unknown scenario"):
         main(["compare", "nonholo/DiskTrack-v0", "--scenario", "stormy", "--out", str(tmp_path)])
+
+
+def test_behaviour_cloning_writes_a_loadable_run(tmp_path):
+    from agents.imitation import imitate
+
+    imitate("nonholo/DiskTrack-v0", "lean", tmp_path, action_mode="torque", episodes=1,
+            epochs=2, env_kwargs={"episode_seconds": 1.0})
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert record["teacher"] == "lean" and record["timesteps"] == 50
+    assert record["teacher_success_rate"] == 1.0 and record["final_mse"] < 1.0
+    policy = load_policy(str(tmp_path / "model.zip"),
+                         gym.make("nonholo/DiskTrack-v0", action_mode="torque"))
+    action, _ = policy.predict(np.zeros(25, np.float32))
+    assert action.shape == (3,)
+    with pytest.raises(ValueError, match="episodes and epochs"):
+        imitate("nonholo/DiskTrack-v0", "lean", tmp_path, episodes=0)
