@@ -40,8 +40,10 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
     zoo_path(name)
     run = json.loads((ZOO_DIR / name / "run.json").read_text())
     results = [evaluate_card(name, episodes, seed, sc) for sc in scenarios]
+    how = (f"{run['algo'].upper()} policy network trained by {run['training']}"
+           if run.get("training") else run["algo"].upper())
     lines = [f"# {name}", "",
-             f"{run['algo'].upper()} on `{run['env_id']}`, env kwargs "
+             f"{how} on `{run['env_id']}`, env kwargs "
              f"`{json.dumps(run['env_kwargs'])}`"
              + (f", residual on the `{run['residual']['controller']}` controller (scale "
                 f"{run['residual']['scale']})" if run.get("residual") else "") + ".", "",

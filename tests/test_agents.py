@@ -169,7 +169,8 @@ def test_shipped_agent_loads_and_reaches_its_card(name):
     claimed = next(r for r in nominal["rows"] if r["policy"] == f"zoo:{name}")
     rows, _ = compare(nominal["env_id"], [f"zoo:{name}"], episodes=4, seed=nominal["seed"])
     assert rows[0]["success_rate"] >= claimed["success_rate"] - 0.25
-    assert "nonholo train" in (ROOT / "agents" / "zoo" / name / "card.md").read_text()
+    text = (ROOT / "agents" / "zoo" / name / "card.md").read_text()
+    assert "nonholo train" in text or "nonholo imitate" in text
 
 
 def test_compare_command_line(tmp_path, capsys):
