@@ -54,7 +54,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
 
     import nonholo_envs  # noqa: F401
     from agents.policies import analytic_policy
-    from agents.train import _algo_kwargs, _versions, load_hyperparams
+    from agents.train import algo_kwargs, load_hyperparams, run_versions
 
     if episodes <= 0 or epochs <= 0 or not (noise >= 0):
         raise ValueError("episodes and epochs must be > 0 and noise >= 0")
@@ -78,9 +78,9 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
     venv.obs_rms.mean = X.mean(axis=0).astype(np.float64)
     venv.obs_rms.var = X.var(axis=0).astype(np.float64) + 1e-6
     venv.obs_rms.count = float(len(X))
-    algo_kwargs = _algo_kwargs(hp)
-    algo_kwargs["policy_kwargs"] = {**algo_kwargs.get("policy_kwargs", {}), "log_std_init": -3.0}
-    model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", **algo_kwargs)
+    ppo_kwargs = algo_kwargs(hp)
+    ppo_kwargs["policy_kwargs"] = {**ppo_kwargs.get("policy_kwargs", {}), "log_std_init": -3.0}
+    model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", **ppo_kwargs)
     Xn = torch.as_tensor(np.clip((X - venv.obs_rms.mean) / np.sqrt(venv.obs_rms.var + 1e-8),
                                  -10, 10), dtype=torch.float32)
     Yt = torch.as_tensor(Y, dtype=torch.float32)
@@ -112,7 +112,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
         "residual": None, "resumed_from": None, "normalize": True,
         "teacher": teacher, "teacher_success_rate": float(np.mean(successes)),
         "episodes": episodes, "noise": noise, "epochs": epochs,
-        "final_mse": losses[-1], "versions": _versions(),
+        "final_mse": losses[-1], "versions": run_versions(),
     }
     (out / "run.json").write_text(json.dumps(record, indent=2) + "\n")
     return out

@@ -60,7 +60,9 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     return dict(table[env_id])
 
 
-def _algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
+def algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
+    """The algorithm's constructor arguments from an rl-zoo3 entry (strings evaluated as
+    rl-zoo3 does: ``policy_kwargs`` as a Python expression, ``lin_X`` as a linear schedule)."""
     kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS}
     for key in ("policy_kwargs",):
         if isinstance(kwargs.get(key), str):  # rl-zoo3's convention: a Python expression
@@ -107,7 +109,8 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any]
                             wrapper_class=wrapper)
 
 
-def _versions() -> dict[str, str]:
+def run_versions() -> dict[str, str]:
+    """Versions recorded in ``run.json``."""
     import gymnasium
     import stable_baselines3
     import torch
@@ -181,7 +184,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
             venv = VecNormalize(venv, **norm_kwargs)
             eval_venv = VecNormalize(eval_venv, **norm_kwargs)
         model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu",
-                    tensorboard_log=str(out / "tb"), verbose=verbose, **_algo_kwargs(hp))
+                    tensorboard_log=str(out / "tb"), verbose=verbose, **algo_kwargs(hp))
     if normalize:
         eval_venv.training = False
         eval_venv.norm_reward = False
@@ -213,7 +216,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
         "timesteps_this_run": int(model.num_timesteps - start_steps),
         "wall_time_s": round(wall, 1), "interrupted": interrupted,
         "residual": wrapper_kwargs, "resumed_from": str(resume) if resume else None,
-        "normalize": bool(normalize), "hyperparams": _jsonable(hp), "versions": _versions(),
+        "normalize": bool(normalize), "hyperparams": _jsonable(hp), "versions": run_versions(),
     }
     (out / "run.json").write_text(json.dumps(record, indent=2) + "\n")
     venv.close()

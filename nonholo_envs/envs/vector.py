@@ -336,19 +336,17 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
     def _advance(self, active, a):
         e0 = self.envs[0]
         reason, nsub = self._physics(active, a * self.action_scale)
+        ref = evaluate_references([e.reference for e in self.envs], self._t)
+        pos, vel, acc = self._contact_kinematics()
+        ep, ev, ea = pos - ref[:, 0], vel - ref[:, 1], acc - ref[:, 2]
+        err = np.hypot(ep[:, 0], ep[:, 1])
         if e0.max_tracking_error is not None:
-            refs_pos = evaluate_references([e.reference for e in self.envs], self._t)[:, 0]
-            err = np.hypot(*(self._Y[:, 10:12] - refs_pos).T)
             free = active & (reason == None)  # noqa: E711
             reason[free & (err > e0.max_tracking_error)] = "lost_reference"
         terminated = reason != None  # noqa: E711
-        pos, vel, acc = self._contact_kinematics()
-        ref = evaluate_references([e.reference for e in self.envs], self._t)
-        ep, ev, ea = pos - ref[:, 0], vel - ref[:, 1], acc - ref[:, 2]
         obs = np.concatenate([self._physical_obs(), ep, ev, ea, ref[:, 1], ref[:, 2],
                               ref[:, 3]], axis=1)
         self._obs[active] = self._obs_clip(obs)[active]
-        err = np.hypot(ep[:, 0], ep[:, 1])
         track = 0.5 * np.exp(-((err / 0.5) ** 2)) + 0.5 * np.exp(-err / 5.0)
         target = np.full(self.num_envs, math.pi / 2)
         speed = np.hypot(ref[:, 1, 0], ref[:, 1, 1])
