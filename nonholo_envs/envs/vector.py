@@ -141,6 +141,10 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._PN = np.tile(e0.nominal._p, (n, 1))
         self._autoreset = np.zeros(n, dtype=bool)
         self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=np.float32)
+        self._mode = e0._mode
+        self._model = e0.plant._model
+        self._nominal_model = e0.nominal._model
+        self._torque = np.zeros((n, e0._torque.shape[0]))
 
     # -- subclass hooks ------------------------------------------------------------------
     def _load(self, i: int) -> None:
@@ -149,7 +153,26 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._Y[i] = env._y
         self._t[i] = env._t
         self._P[i] = env.plant._p
+        self._torque[i] = env._torque
         self._elapsed[i] = 0
+
+    def _integrate(self, kernel, active: np.ndarray, phys: np.ndarray, *args):
+        """One control interval of every active env with the batch ``kernel``
+        (``kernel(Y, mode, actions, P, model, PN, nominal model, *args, active, Y_out, status,
+        torque, nsub)``); the envs whose step succeeded take the new state, torque and time.
+        Returns (status, substeps)."""
+        n = self.num_envs
+        Y_out = self._Y.copy()
+        status = np.zeros(n, dtype=np.int64)
+        torque = self._torque.copy()
+        nsub = np.zeros(n, dtype=np.int64)
+        kernel(self._Y, self._mode, phys, self._P, self._model, self._PN, self._nominal_model,
+               *args, active, Y_out, status, torque, nsub)
+        ok = active & (status == st.OK)
+        self._Y[ok] = Y_out[ok]
+        self._torque[ok] = torque[ok]
+        self._t[ok] += self.dt
+        return status, nsub
 
     def _advance(self, active: np.ndarray, phys: np.ndarray) -> dict[str, Any]:
         raise NotImplementedError
@@ -244,16 +267,7 @@ class _DiskVectorEnv(_BatchedVectorEnv):
 
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
         super().__init__(num_envs, **kwargs)
-        e0 = self.envs[0]
-        self._mode = e0._mode
-        self._model = e0.plant._model
-        self._nominal_model = e0.nominal._model
-        self._torque = np.zeros((self.num_envs, 3))
-        self._disturbed = bool(np.any(e0.torque_disturbance > 0))
-
-    def _load(self, i: int) -> None:
-        super()._load(i)
-        self._torque[i] = self.envs[i]._torque
+        self._disturbed = bool(np.any(self.envs[0].torque_disturbance > 0))
 
     def _physics(self, active: np.ndarray, phys: np.ndarray):
         """One control interval of every active env; returns the termination reasons."""
@@ -264,18 +278,9 @@ class _DiskVectorEnv(_BatchedVectorEnv):
             for i in np.nonzero(active)[0]:
                 env = self.envs[i]
                 dist[i] = env.np_random.normal(0.0, 1.0, 3) * env.torque_disturbance
-        Y_out = self._Y.copy()
-        status = np.zeros(n, dtype=np.int64)
-        torque = self._torque.copy()
-        nsub = np.zeros(n, dtype=np.int64)
-        _disk_step_batch(self._Y, self._mode, phys, self._P, self._model, self._PN,
-                         self._nominal_model, e0._tau_max, e0._omega_max, e0.psi_min, dist,
-                         e0.dt, DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step, active, Y_out,
-                         status, torque, nsub)
-        ok = active & (status == st.OK)
-        self._Y[ok] = Y_out[ok]
-        self._t[ok] += e0.dt
-        self._torque[ok] = torque[ok]
+        status, nsub = self._integrate(_disk_step_batch, active, phys, e0._tau_max,
+                                       e0._omega_max, e0.psi_min, dist, e0.dt,
+                                       DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step)
         reason = self._terminations(n)
         psi_d = np.abs(self._Y[:, 7])
         nu = self._mode == st.DISK_NU
@@ -430,11 +435,6 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
 
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
         super().__init__(num_envs, **kwargs)
-        e0 = self.envs[0]
-        self._mode = e0._mode
-        self._model = e0.plant._model
-        self._nominal_model = e0.nominal._model
-        self._torque = np.zeros((self.num_envs, 2))
         self._v_held = np.zeros((self.num_envs, 2))
         self._violations = np.zeros(self.num_envs, dtype=np.int64)
         self._theta_range = np.zeros((self.num_envs, 2))
@@ -442,7 +442,6 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
     def _load(self, i: int) -> None:
         super()._load(i)
         env = self.envs[i]
-        self._torque[i] = env._torque
         self._v_held[i] = env._v_held
         self._violations[i] = env._violations
         self._theta_range[i] = (env.plant.params.theta_s, env.plant.params.theta_o)
@@ -452,17 +451,9 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         task = e0.task
         n = self.num_envs
         phys = a * self.action_scale
-        Y_out = self._Y.copy()
-        status = np.zeros(n, dtype=np.int64)
-        torque = self._torque.copy()
-        nsub = np.zeros(n, dtype=np.int64)
-        _crane_step_batch(self._Y, self._mode, phys, self._P, self._model, self._PN,
-                          self._nominal_model, e0._u_max, e0.beta, e0.dt, CRANE_SUBSTEP.h_max,
-                          CRANE_SUBSTEP.angle_step, active, Y_out, status, torque, nsub)
+        status, nsub = self._integrate(_crane_step_batch, active, phys, e0._u_max, e0.beta,
+                                       e0.dt, CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step)
         ok = active & (status == st.OK)
-        self._Y[ok] = Y_out[ok]
-        self._torque[ok] = torque[ok]
-        self._t[ok] += e0.dt
         if self._mode == st.CRANE_V:
             self._v_held[ok] = phys[ok]
         reason = self._terminations(n)
