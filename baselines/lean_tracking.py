@@ -26,7 +26,8 @@ import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
 from baselines._env_access import env_attribute_getter
-from baselines.tracking import observed_disk_state
+from baselines.point_to_point import gramian_plan, point_to_point_batch, point_to_point_settings
+from baselines.tracking import observed_disk_state, polynomial_reference
 from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 
@@ -324,17 +325,7 @@ class LeanAwarePointToPointController:
     def for_env(cls, env, **kwargs) -> LeanAwarePointToPointController:
         """Build it for ``gym.make("nonholo/DiskPointToPoint-v0")`` (through any wrappers) or
         an SB3 / Gymnasium vector env of them (one fixed target: ``target_range=None``)."""
-        get = env_attribute_getter(env)
-        try:
-            spec = {name: get(name) for name in (
-                "dt", "action_scale", "target", "final_velocity", "final_acceleration", "t_f",
-                "action_mode", "_omega_scale", "target_range", "limits")}
-        except AttributeError as err:
-            raise ValueError("LeanAwarePointToPointController needs "
-                             "nonholo/DiskPointToPoint-v0") from err
-        if spec["target_range"] is not None:
-            raise ValueError("LeanAwarePointToPointController reads the target from the env "
-                             "at construction; use target_range=None")
+        spec = point_to_point_settings(env, "LeanAwarePointToPointController")
         limits = spec["limits"]
         return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
                    spec["final_acceleration"], spec["t_f"], spec["action_mode"],
@@ -342,17 +333,8 @@ class LeanAwarePointToPointController:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
-        from baselines.point_to_point import gramian_plan
-        from baselines.tracking import polynomial_reference
-
-        obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
-        single = np.ndim(observation) == 1
-        if obs.shape[1] != 20:
-            raise ValueError(f"observation must have 20 entries (DiskPointToPoint-v0), got "
-                             f"{obs.shape[1]}")
+        obs, single, starts = point_to_point_batch(observation, state, episode_start)
         n = obs.shape[0]
-        starts = np.ones(n, bool) if state is None else np.asarray(
-            episode_start if episode_start is not None else np.zeros(n), bool).reshape(n)
         plans = np.zeros((n, 12)) if state is None else np.array(state, dtype=np.float64)
         a = self.tracker.nominal.params.a
         ref = np.empty((4, 2))

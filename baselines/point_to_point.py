@@ -127,6 +127,36 @@ def simulate_point_to_point(
     return PointToPointRun(np.arange(states.shape[0]) * dt_out, states, torques, plan, bool(ok))
 
 
+def point_to_point_settings(env, who: str) -> dict:
+    """The settings a point-to-point policy reads once from a ``nonholo/DiskPointToPoint-v0``
+    env (through wrappers, or the first env of a vector env); ValueError naming ``who``."""
+    get = env_attribute_getter(env)
+    try:
+        spec = {name: get(name) for name in (
+            "dt", "action_scale", "target", "final_velocity", "final_acceleration", "t_f",
+            "action_mode", "_omega_scale", "target_range", "limits")}
+    except AttributeError as err:
+        raise ValueError(f"{who} needs nonholo/DiskPointToPoint-v0") from err
+    if spec["target_range"] is not None:
+        raise ValueError(f"{who} reads the target from the env at construction; use "
+                         "target_range=None")
+    return spec
+
+
+def point_to_point_batch(observation, state, episode_start):
+    """(observations (N, 20), single?, episode starts (N,)) of an SB3-style ``predict`` call;
+    every env starts when there is no recurrent ``state`` yet."""
+    obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
+    single = np.ndim(observation) == 1
+    if obs.shape[1] != 20:
+        raise ValueError(f"observation must have 20 entries (DiskPointToPoint-v0), got "
+                         f"{obs.shape[1]}")
+    n = obs.shape[0]
+    starts = np.ones(n, bool) if state is None else np.asarray(
+        episode_start if episode_start is not None else np.zeros(n), bool).reshape(n)
+    return obs, single, starts
+
+
 class PointToPointController:
     """Chapter 4's controller as a reference policy for ``nonholo/DiskPointToPoint-v0`` in the
     ``nu``, ``u`` and ``torque`` modes.
@@ -162,31 +192,15 @@ class PointToPointController:
     def for_env(cls, env, **kwargs) -> PointToPointController:
         """Build it for ``gym.make("nonholo/DiskPointToPoint-v0")`` (through any wrappers) or
         an SB3 vector env of them."""
-        get = env_attribute_getter(env)
-        try:
-            spec = {name: get(name) for name in (
-                "dt", "action_scale", "target", "final_velocity", "final_acceleration", "t_f",
-                "action_mode", "_omega_scale", "target_range")}
-        except AttributeError as err:
-            raise ValueError("PointToPointController needs nonholo/DiskPointToPoint-v0") \
-                from err
-        if spec["target_range"] is not None:
-            raise ValueError("PointToPointController reads the target from the env at "
-                             "construction; use target_range=None")
+        spec = point_to_point_settings(env, "PointToPointController")
         return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
                    spec["final_acceleration"], spec["t_f"], action_mode=spec["action_mode"],
                    omega_scale=spec["_omega_scale"], **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
-        obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
-        single = np.ndim(observation) == 1
-        if obs.shape[1] != 20:
-            raise ValueError(f"observation must have 20 entries (DiskPointToPoint-v0), got "
-                             f"{obs.shape[1]}")
+        obs, single, starts = point_to_point_batch(observation, state, episode_start)
         n = obs.shape[0]
-        starts = np.ones(n, bool) if state is None else np.asarray(
-            episode_start if episode_start is not None else np.zeros(n), bool)
         st = np.zeros((n, 17)) if state is None else np.array(state, dtype=np.float64)
         a_c = self.nominal.params.a
         actions = np.empty((n, 3))
