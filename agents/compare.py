@@ -24,9 +24,6 @@ from nonholo_envs.envs.references import Circle
 SCENARIOS = ("nominal", *(f"table5.1-case{k}" for k in range(1, 7)), "rotor-limits",
              "disturbed")
 DISK_IDS = ("nonholo/DiskTrack-v0", "nonholo/DiskPointToPoint-v0")
-NATURAL_MODE = {"nonholo/DiskTrack-v0": {"thesis": "nu", "lean": "torque"},
-                "nonholo/DiskPointToPoint-v0": {"thesis": "nu", "lean": "torque"},
-                "nonholo/CraneTransport-v0": {"thesis": "delta"}}
 
 
 def scenario_kwargs(env_id: str, scenario: str) -> dict[str, Any]:
@@ -193,7 +190,13 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
     import gymnasium as gym
 
     import nonholo_envs  # noqa: F401
-    from agents.policies import LearnedPolicy, load_policy, zoo_path
+    from agents.policies import (
+        ANALYTIC_POLICIES,
+        NATURAL_MODE,
+        LearnedPolicy,
+        load_policy,
+        zoo_path,
+    )
 
     if episodes <= 0:
         raise ValueError("episodes must be > 0")
@@ -204,7 +207,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
     rows, all_records = [], {}
     for spec in policies:
         kwargs = dict(base)
-        if spec in ("thesis", "lean"):
+        if spec in ANALYTIC_POLICIES:
             modes = NATURAL_MODE.get(env_id, {})
             if spec not in modes:
                 raise ValueError(f"policy {spec!r} has no controller for {env_id}")

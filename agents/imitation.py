@@ -7,8 +7,13 @@ perturbed (DART-style: the labels stay the teacher's actions at the visited stat
 student also learns to recover).  The student is an SB3 ``PPO`` model with the
 hyperparameter file's policy architecture, its action mean regressed onto the teacher's
 actions (mean squared error, Adam) on observations normalised with the data's own statistics,
-saved as ``vecnormalize.pkl``.  The result is an ordinary run directory: ``nonholo compare``,
-``nonholo ship`` and ``nonholo train --resume`` take it like any other.
+saved as ``vecnormalize.pkl``.
+
+``dagger`` rounds (DAgger, Ross et al. 2011) then run the *student* on new seeded episodes,
+label the states it visits with the teacher's actions, add them to the data and train on
+the union; this needs a teacher that acts from any state (a feedback law, e.g. ``lean`` or
+``plan-lqr``, not an open-loop plan).  The result is an ordinary run directory: ``nonholo
+compare``, ``nonholo ship`` and ``nonholo train --resume`` take it like any other.
 """
 
 from __future__ import annotations
@@ -23,8 +28,12 @@ from typing import Any
 import numpy as np
 
 
-def collect(env, teacher, episodes: int, seed: int, noise: float, rng: np.random.Generator):
-    """(observations, teacher actions, successes) over ``episodes`` seeded episodes."""
+def collect(env, teacher, episodes: int, seed: int, noise: float, rng: np.random.Generator,
+            actor=None):
+    """(observations, teacher actions, successes) over ``episodes`` seeded episodes.
+
+    The executed action is ``actor(obs)`` (the teacher's own action if ``actor`` is None)
+    plus Gaussian noise of std ``noise``; the label is always the teacher's action."""
     obs_list, act_list, successes = [], [], []
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
@@ -34,7 +43,8 @@ def collect(env, teacher, episodes: int, seed: int, noise: float, rng: np.random
             start = np.array([False])
             obs_list.append(np.asarray(obs, dtype=np.float32))
             act_list.append(np.asarray(action, dtype=np.float32))
-            executed = action + noise * rng.standard_normal(action.shape)
+            executed = action if actor is None else actor(obs)
+            executed = executed + noise * rng.standard_normal(action.shape)
             obs, _, term, trunc, info = env.step(np.clip(executed, -1, 1).astype(np.float32))
             if term or trunc:
                 successes.append(bool(info.get("is_success", False)))
@@ -44,9 +54,15 @@ def collect(env, teacher, episodes: int, seed: int, noise: float, rng: np.random
 
 def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate", *,
             action_mode: str | None = None, episodes: int = 40, seed: int = 0,
-            noise: float = 0.1, epochs: int = 40, env_kwargs: dict[str, Any] | None = None,
-            command: str | None = None) -> Path:
-    """Clone ``teacher`` into an SB3 PPO policy; write the run directory ``out``."""
+            noise: float = 0.1, epochs: int = 40, dagger: int = 0,
+            net_arch: list[int] | None = None, lr_schedule: str = "constant",
+            env_kwargs: dict[str, Any] | None = None, command: str | None = None) -> Path:
+    """Clone ``teacher`` into an SB3 PPO policy (then ``dagger`` DAgger rounds of
+    ``episodes`` student episodes each); write the run directory ``out``.
+
+    ``net_arch`` (hidden layer sizes of the policy and value networks) overrides the
+    hyperparameter file's; ``lr_schedule`` is "constant" (Adam at 1e-3) or "cosine"
+    (annealed to 1e-5 over each fit)."""
     import gymnasium as gym
     import torch
     from stable_baselines3 import PPO
@@ -56,8 +72,12 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
     from agents.policies import analytic_policy
     from agents.train import algo_kwargs, load_hyperparams, run_versions
 
-    if episodes <= 0 or epochs <= 0 or not (noise >= 0):
-        raise ValueError("episodes and epochs must be > 0 and noise >= 0")
+    if episodes <= 0 or epochs <= 0 or not (noise >= 0) or dagger < 0:
+        raise ValueError("episodes and epochs must be > 0, noise >= 0 and dagger >= 0")
+    if lr_schedule not in ("constant", "cosine"):
+        raise ValueError(f"unknown lr_schedule {lr_schedule!r}; allowed: 'constant', 'cosine'")
+    if net_arch is not None and (not net_arch or not all(int(n) > 0 for n in net_arch)):
+        raise ValueError(f"net_arch must be a list of layer sizes > 0, got {net_arch!r}")
     hp = load_hyperparams("ppo", env_id)
     kwargs = dict(hp.get("env_kwargs") or {})
     kwargs.pop("max_tracking_error", None)  # the teacher needs no training aid
@@ -80,39 +100,69 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
     venv.obs_rms.count = float(len(X))
     ppo_kwargs = algo_kwargs(hp)
     ppo_kwargs["policy_kwargs"] = {**ppo_kwargs.get("policy_kwargs", {}), "log_std_init": -3.0}
+    if net_arch is not None:
+        arch = [int(n) for n in net_arch]
+        ppo_kwargs["policy_kwargs"]["net_arch"] = {"pi": arch, "vf": list(arch)}
     model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", **ppo_kwargs)
-    Xn = torch.as_tensor(np.clip((X - venv.obs_rms.mean) / np.sqrt(venv.obs_rms.var + 1e-8),
-                                 -10, 10), dtype=torch.float32)
-    Yt = torch.as_tensor(Y, dtype=torch.float32)
     pol = model.policy
     opt = torch.optim.Adam(pol.parameters(), lr=1e-3)
-    n = len(Xn)
-    losses = []
-    for _ in range(epochs):
-        perm = torch.randperm(n)
-        total = 0.0
-        for b in range(0, n, 256):
-            idx = perm[b:b + 256]
-            mean = pol.action_net(pol.mlp_extractor.forward_actor(pol.extract_features(
-                Xn[idx], pol.pi_features_extractor)))
-            loss = torch.mean((mean - Yt[idx]) ** 2)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(idx)
-        losses.append(total / n)
+
+    def normalized(x):
+        return np.clip((x - venv.obs_rms.mean) / np.sqrt(venv.obs_rms.var + 1e-8), -10, 10)
+
+    def fit(X, Y) -> float:
+        """``epochs`` epochs of mean squared error of the action mean on (X, Y)."""
+        Xn = torch.as_tensor(normalized(X), dtype=torch.float32)
+        Yt = torch.as_tensor(Y, dtype=torch.float32)
+        n = len(Xn)
+        for group in opt.param_groups:
+            group["lr"] = 1e-3
+        sched = (torch.optim.lr_scheduler.CosineAnnealingLR(
+            opt, epochs * ((n + 255) // 256), eta_min=1e-5) if lr_schedule == "cosine" else None)
+        for _ in range(epochs):
+            perm = torch.randperm(n)
+            total = 0.0
+            for b in range(0, n, 256):
+                idx = perm[b:b + 256]
+                mean = pol.action_net(pol.mlp_extractor.forward_actor(pol.extract_features(
+                    Xn[idx], pol.pi_features_extractor)))
+                loss = torch.mean((mean - Yt[idx]) ** 2)
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                if sched is not None:
+                    sched.step()
+                total += float(loss.detach()) * len(idx)
+        return total / n
+
+    def student(obs):
+        action, _ = model.predict(normalized(obs).astype(np.float32), deterministic=True)
+        return action
+
+    final_mse = fit(X, Y)
+    rounds = []
+    for r in range(1, dagger + 1):  # DAgger: label the student's own states
+        Xr, Yr, student_successes = collect(env, policy, episodes, seed + r * episodes, noise,
+                                            rng, actor=student)
+        rounds.append({"round": r, "seeds": [seed + r * episodes, seed + (r + 1) * episodes - 1],
+                       "student_success_rate": float(np.mean(student_successes))})
+        X, Y = np.concatenate([X, Xr]), np.concatenate([Y, Yr])
+        final_mse = fit(X, Y)
     wall = time.time() - t0
     model.save(str(out / "model.zip"))
     venv.save(str(out / "vecnormalize.pkl"))
     record = {
         "command": command or " ".join(shlex.quote(a) for a in sys.argv),
-        "env_id": env_id, "algo": "ppo", "training": f"behaviour cloning of '{teacher}'",
-        "env_kwargs": kwargs, "seed": seed, "n_envs": 1, "timesteps": int(n),
-        "timesteps_this_run": int(n), "wall_time_s": round(wall, 1), "interrupted": False,
+        "env_id": env_id, "algo": "ppo",
+        "training": f"behaviour cloning of '{teacher}'" + (f" with {dagger} DAgger rounds"
+                                                           if dagger else ""),
+        "env_kwargs": kwargs, "seed": seed, "n_envs": 1, "timesteps": len(X),
+        "timesteps_this_run": len(X), "wall_time_s": round(wall, 1), "interrupted": False,
         "residual": None, "resumed_from": None, "normalize": True,
         "teacher": teacher, "teacher_success_rate": float(np.mean(successes)),
-        "episodes": episodes, "noise": noise, "epochs": epochs,
-        "final_mse": losses[-1], "versions": run_versions(),
+        "episodes": episodes, "noise": noise, "epochs": epochs, "dagger_rounds": rounds,
+        "net_arch": net_arch, "lr_schedule": lr_schedule,
+        "final_mse": final_mse, "versions": run_versions(),
     }
     (out / "run.json").write_text(json.dumps(record, indent=2) + "\n")
     return out

@@ -6,6 +6,9 @@ Policy specs (``nonholo compare --policies``):
                  chapter 4 PointToPointController, chapter 6 FeasibleCranePolicy)
 ``lean``         LeanAwareTrackingController (DiskTrack-v0), LeanAwarePointToPointController
                  (DiskPointToPoint-v0)
+``plan-lqr``     chapter 6's feasible plan (solved with margins: terminal tolerances x 0.1,
+                 swing bounds x 0.95) tracked by a time-varying LQR: FeasibleCranePolicy with
+                 ``feedback`` (CraneTransport-v0)
 ``zoo:NAME``     the shipped agent ``agents/zoo/NAME`` (model.zip, vecnormalize.pkl)
 ``PATH.zip``     an SB3 model file (statistics from ``vecnormalize.pkl`` beside it, if any)
 """
@@ -19,6 +22,11 @@ from pathlib import Path
 import numpy as np
 
 ZOO_DIR = Path(__file__).resolve().parent / "zoo"
+#: the analytic policies of each task and the action mode each runs in by default
+NATURAL_MODE = {"nonholo/DiskTrack-v0": {"thesis": "nu", "lean": "torque"},
+                "nonholo/DiskPointToPoint-v0": {"thesis": "nu", "lean": "torque"},
+                "nonholo/CraneTransport-v0": {"thesis": "delta", "plan-lqr": "delta"}}
+ANALYTIC_POLICIES = ("thesis", "lean", "plan-lqr")
 
 
 def env_id_of(env) -> str:
@@ -30,8 +38,16 @@ def env_id_of(env) -> str:
 
 
 def analytic_policy(name: str, env):
-    """The analytic controller ``name`` ("thesis" or "lean") for ``env``'s task."""
+    """The analytic controller ``name`` (one of :data:`ANALYTIC_POLICIES`) for ``env``'s
+    task."""
     env_id = env_id_of(env)
+    if name == "plan-lqr":
+        if env_id != "nonholo/CraneTransport-v0":
+            raise ValueError(f"'plan-lqr' is for nonholo/CraneTransport-v0, not {env_id}")
+        from baselines.crane import FeasibleCranePolicy, PlanTrackingWeights
+
+        return FeasibleCranePolicy.for_env(env, feedback=PlanTrackingWeights(),
+                                           terminal_margin=0.1, path_margin=0.95)
     if name == "lean":
         from baselines import lean_tracking
 
@@ -41,7 +57,8 @@ def analytic_policy(name: str, env):
             return lean_tracking.LeanAwarePointToPointController.for_env(env)
         raise ValueError(f"'lean' is for the disk tasks, not {env_id}")
     if name != "thesis":
-        raise ValueError(f"unknown analytic policy {name!r}; allowed: 'thesis', 'lean'")
+        raise ValueError(f"unknown analytic policy {name!r}; allowed: "
+                         f"{', '.join(map(repr, ANALYTIC_POLICIES))}")
     if env_id == "nonholo/DiskTrack-v0":
         from baselines.tracking import TrackingController
 
@@ -163,15 +180,16 @@ def zoo_path(name: str) -> Path:
 
 def load_policy(spec: str, env):
     """The policy named by ``spec`` (see the module doc), checked against ``env``."""
-    if spec in ("thesis", "lean"):
+    if spec in ANALYTIC_POLICIES:
         return analytic_policy(spec, env)
     if spec.startswith("zoo:"):
         policy = LearnedPolicy(zoo_path(spec[4:]))
     elif spec.endswith(".zip"):
         policy = LearnedPolicy(spec)
     else:
-        raise ValueError(f"unknown policy {spec!r}; allowed: 'thesis', 'lean', 'zoo:NAME' or "
-                         f"a path to a model .zip")
+        raise ValueError(f"unknown policy {spec!r}; allowed: "
+                         f"{', '.join(map(repr, ANALYTIC_POLICIES))}, 'zoo:NAME' or a path to "
+                         f"a model .zip")
     policy.check_env(env)
     residual = policy.run.get("residual")
     if residual:

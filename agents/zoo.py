@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.compare import compare
-from agents.policies import ZOO_DIR, zoo_path
+from agents.policies import NATURAL_MODE, ZOO_DIR, zoo_path
 
 CARD_SEED = 1000
 
@@ -26,9 +26,7 @@ def evaluate_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
     """Evaluate the shipped agent ``name`` beside the analytic controllers of its task."""
     run = json.loads((ZOO_DIR / name / "run.json").read_text())
     env_id = run["env_id"]
-    policies = [f"zoo:{name}", "thesis"]
-    if env_id in ("nonholo/DiskTrack-v0", "nonholo/DiskPointToPoint-v0"):
-        policies.append("lean")
+    policies = [f"zoo:{name}", *NATURAL_MODE[env_id]]
     rows, table = compare(env_id, policies, episodes=episodes, seed=seed, scenario=scenario)
     return {"env_id": env_id, "rows": rows, "table": table, "episodes": episodes, "seed": seed,
             "scenario": scenario}

@@ -40,6 +40,82 @@ class PenaltyWeights:
     P10: float = 5e2
 
 
+@dataclass(frozen=True)
+class PlanTrackingWeights:
+    """Acceptable deviations from the plan for its time-varying LQR (Bryson's rule: weight =
+    1 / deviation^2), each a fraction of the tolerance it protects: x, x' of eps1, eps2 of
+    (6.29), theta, theta' in rad and rad/s, alpha, alpha' of gamma1, gamma2 of (6.24), the
+    command change of the action scale."""
+
+    x: float = 0.05
+    x_dot: float = 0.05
+    theta: float = 0.02
+    theta_dot: float = 0.02
+    alpha: float = 0.1
+    alpha_dot: float = 0.1
+    command: float = 0.1
+    terminal: float = 10.0  # the final-state weight, in units of the running one
+
+    def __post_init__(self) -> None:
+        for name in ("x", "x_dot", "theta", "theta_dot", "alpha", "alpha_dot", "command",
+                     "terminal"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"PlanTrackingWeights.{name} must be > 0")
+
+
+def plan_tracking_gains(controller: FeasibleCraneController, plan: np.ndarray,
+                        commands: np.ndarray, dt: float, action_scale,
+                        weights: PlanTrackingWeights | None = None) -> np.ndarray:
+    """Time-varying LQR gains K_k (k = 0 .. n-1) that keep the crane on a held-command plan.
+
+    The one-interval map of (6.21)-(6.23) (the planner's own model, commands held over ``dt``)
+    is linearised by central differences about the planned state ``plan[k]`` and command
+    ``commands[k]``; the backward Riccati recursion on it gives ``delta_k = commands[k] +
+    K_k (plan[k] - eta_k)``.  Without the filter (``controller.command_filter`` False) the
+    state is (x, x', theta, theta', alpha, alpha'); with it, v of (6.23) is appended.
+    """
+    w = weights or PlanTrackingWeights()
+    task = controller.task
+    nx = 8 if controller.command_filter else 6
+    consts = controller._consts(task)
+    scale = np.asarray(action_scale, dtype=np.float64)
+    dev = np.array([w.x * task.eps1, w.x_dot * task.eps2, w.theta, w.theta_dot,
+                    w.alpha * task.gamma1, w.alpha_dot * task.gamma2, *scale][:nx])
+    Q = np.diag(1.0 / dev**2)
+    R = np.diag(1.0 / (w.command * scale) ** 2)
+
+    def step(z, d):
+        zz = np.zeros(8)
+        zz[:nx] = z
+        c = np.array([d[0], d[0], d[1], d[1]])
+        return rollout(c, zz, dt, 2, 4, consts, dt, False)[0][:nx]
+
+    n = len(commands)
+    A = np.empty((n, nx, nx))
+    B = np.empty((n, nx, 2))
+    for k in range(n):
+        z0, d0 = plan[k][:nx], commands[k]
+        for j in range(nx):
+            e = 1e-6 * max(1.0, abs(z0[j]))
+            dz = np.zeros(nx)
+            dz[j] = e
+            A[k, :, j] = (step(z0 + dz, d0) - step(z0 - dz, d0)) / (2 * e)
+        for j in range(2):
+            e = 1e-6 * max(1.0, abs(d0[j]))
+            dd = np.zeros(2)
+            dd[j] = e
+            B[k, :, j] = (step(z0, d0 + dd) - step(z0, d0 - dd)) / (2 * e)
+    P = w.terminal * Q
+    K = np.empty((n, 2, nx))
+    for k in range(n - 1, -1, -1):
+        BtP = B[k].T @ P
+        K[k] = np.linalg.solve(R + BtP @ B[k], BtP @ A[k])
+        Acl = A[k] - B[k] @ K[k]
+        P = Q + K[k].T @ R @ K[k] + Acl.T @ P @ Acl
+        P = 0.5 * (P + P.T)
+    return K
+
+
 @njit(cache=True, inline="always")
 def _G(z, lam):
     """(6.32)."""
@@ -191,12 +267,18 @@ class FeasibleCraneController:
     command_filter : bool
         True: the commands drive v through (6.23) (the dissertation, the env's "delta" mode);
         False: the command is v itself (the env's "v" and "torque" modes).
+    terminal_margin : float
+        The plan is solved against the terminal tolerances of (6.29) scaled by this (0.5):
+        smaller ends the plan closer to x_f, leaving more of A_f to feedback errors.
+    path_margin : float
+        ... and against the swing bounds gamma1, gamma2 of (6.24) scaled by this (0.98).
     """
 
     def __init__(self, params: CraneParams | None = None, task: CraneTask | None = None,
                  t_f: float = 10.0, n_nodes: int = 11, beta=(0.1, 0.1),
                  weights: PenaltyWeights | None = None, zoh_dt: float = 0.0,
-                 steps_per_interval: int = 50, command_filter: bool = True) -> None:
+                 steps_per_interval: int = 50, command_filter: bool = True,
+                 terminal_margin: float = 0.5, path_margin: float = 0.98) -> None:
         if n_nodes < 2:
             raise ValueError("n_nodes (N of (6.25)) must be >= 2")
         if not (t_f > 0 and math.isfinite(t_f)):
@@ -209,6 +291,12 @@ class FeasibleCraneController:
         self.weights = weights or PenaltyWeights()
         self.zoh_dt = float(zoh_dt)
         self.command_filter = bool(command_filter)
+        if not 0.0 < terminal_margin <= 1.0:
+            raise ValueError(f"terminal_margin must be in (0, 1], got {terminal_margin!r}")
+        self.terminal_margin = float(terminal_margin)
+        if not 0.0 < path_margin <= 1.0:
+            raise ValueError(f"path_margin must be in (0, 1], got {path_margin!r}")
+        self.path_margin = float(path_margin)
         if self.zoh_dt > 0:  # align the RK4 steps with the hold intervals, 4 per interval
             per = (self.t_f / (self.n_nodes - 1)) / self.zoh_dt
             if abs(per - round(per)) > 1e-9:
@@ -246,11 +334,14 @@ class FeasibleCraneController:
                              "alpha', v1, v2)")
         return z
 
-    def tightened(self, terminal: float = 0.5, path: float = 0.98) -> CraneTask:
-        """The task with tightened tolerances: terminal ones scaled by ``terminal``, the swing
-        bounds of (6.24) by ``path`` (the feasible set is thin there: the 20 m move in 10 s
-        needs almost all of the 6 deg and 6 deg/s), theta kept 0.05 rad further inside."""
+    def tightened(self, terminal: float | None = None, path: float | None = None) -> CraneTask:
+        """The task with tightened tolerances: terminal ones scaled by ``terminal`` (default
+        ``terminal_margin``), the swing bounds of (6.24) by ``path`` (default ``path_margin``;
+        the feasible set is thin there: the 20 m move in 10 s needs almost all of the 6 deg
+        and 6 deg/s), theta kept 0.05 rad further inside."""
         t = self.task
+        terminal = self.terminal_margin if terminal is None else terminal
+        path = self.path_margin if path is None else path
         return CraneTask(
             x_f=t.x_f, theta_min=t.theta_min + 0.05, theta_max=t.theta_max - 0.05,
             gamma1=t.gamma1 * path, gamma2=t.gamma2 * path,
@@ -344,7 +435,8 @@ class FeasibleCranePolicy:
     """
 
     def __init__(self, controller: FeasibleCraneController, dt: float, action_scale,
-                 action_mode: str = "delta") -> None:
+                 action_mode: str = "delta",
+                 feedback: PlanTrackingWeights | None = None, replan: bool = True) -> None:
         from nonholo_envs.plants import Crane
 
         if action_mode not in ("delta", "v", "torque"):
@@ -354,14 +446,25 @@ class FeasibleCranePolicy:
         self.dt = float(dt)
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
         self.action_mode = action_mode
+        if feedback is not None and action_mode == "torque":
+            raise ValueError("feedback (plan-tracking LQR) is for the 'delta' and 'v' modes; "
+                             "'torque' closes its own PD loop")
+        if feedback is not None and not isinstance(feedback, PlanTrackingWeights):
+            raise ValueError("feedback must be a PlanTrackingWeights or None")
+        self.feedback = feedback
+        self.replan = bool(replan)
         self._crane = Crane(controller.params)
         self.torque_gains = (4.0, 4.0)
         self._plans: dict[int, tuple] = {}  # env index -> (controller, plan t, plan eta)
 
     @classmethod
-    def for_env(cls, env, **kwargs) -> FeasibleCranePolicy:
+    def for_env(cls, env, feedback: PlanTrackingWeights | None = None, replan: bool = True,
+                **kwargs) -> FeasibleCranePolicy:
         """Build it for ``gym.make("nonholo/CraneTransport-v0", action_mode=...)`` (through
-        any wrappers) or an SB3 vector env of them."""
+        any wrappers) or an SB3 vector env of them; ``feedback`` adds the plan-tracking LQR
+        (:func:`plan_tracking_gains`) in the delta and v modes, and ``replan=False`` plans
+        once, from section 6.7's initial state, leaving the episode's deviation from it to
+        the feedback (the policy is then a fixed function of the observation)."""
         get = env_attribute_getter(env)
         try:
             mode, task, nominal = get("action_mode"), get("task"), get("nominal")
@@ -376,7 +479,7 @@ class FeasibleCranePolicy:
         ctrl = FeasibleCraneController(params=nominal.params, task=task, t_f=t_f,
                                        beta=tuple(beta), zoh_dt=dt,
                                        command_filter=mode == "delta", **kwargs)
-        return cls(ctrl, dt, scale, mode)
+        return cls(ctrl, dt, scale, mode, feedback=feedback, replan=replan)
 
     def _eta0(self, o: np.ndarray) -> np.ndarray:
         task = self.controller.task
@@ -385,7 +488,15 @@ class FeasibleCranePolicy:
                          o[5] * task.gamma2, v[0], v[1]])
 
     def _plan_for(self, i: int, eta: np.ndarray) -> tuple:
-        """Solve (6.34) for env ``i`` from ``eta``, warm-started from its previous plan."""
+        """Solve (6.34) for env ``i`` from ``eta``, warm-started from its previous plan
+        (without ``replan``: once, from section 6.7's initial state, for every episode)."""
+        if not self.replan:
+            if "fixed" not in self._plans:
+                self.replan = True
+                self._plans["fixed"] = self._plan_for("fixed", self.controller._eta0(None))
+                self.replan = False
+            self._plans[i] = self._plans["fixed"]
+            return self._plans[i]
         old = self._plans.get(i)
         ctrl = old[0] if old else copy.copy(self.controller)
         c0 = ctrl.solution.c if ctrl.solution is not None else (
@@ -394,6 +505,14 @@ class FeasibleCranePolicy:
         if self.controller.solution is None:
             self.controller.solution = ctrl.solution
         plan = (ctrl, *ctrl.trajectory(eta))
+        if self.feedback is not None:  # the plan and its commands at the control instants
+            n = int(round(ctrl.t_f / self.dt))
+            idx = np.minimum(np.rint(np.arange(n) * self.dt / plan[1][1]).astype(int),
+                             len(plan[2]) - 1)
+            commands = np.array([ctrl.command(k * self.dt) for k in range(n)])
+            gains = plan_tracking_gains(ctrl, plan[2][idx], commands, self.dt,
+                                        self.action_scale, self.feedback)
+            plan = (*plan, plan[2][idx], gains)
         self._plans[i] = plan
         return plan
 
@@ -411,11 +530,18 @@ class FeasibleCranePolicy:
         actions = np.empty((n, 2), dtype=np.float32)
         for i, o in enumerate(obs):
             eta = self._eta0(o)
-            ctrl, plan_t, plan = (self._plan_for(i, eta) if starts[i] or i not in self._plans
-                                  else self._plans[i])
+            ctrl, plan_t, plan, *tracking = (
+                self._plan_for(i, eta) if starts[i] or i not in self._plans
+                else self._plans[i])
             # steps start at multiples of dt; the float32 observation only approximates t
-            t = round(ctrl.t_f * (1.0 - o[8]) / self.dt) * self.dt
+            k = round(ctrl.t_f * (1.0 - o[8]) / self.dt)
+            t = k * self.dt
             command = ctrl.command(t)
+            if tracking:  # plan-tracking LQR: delta_k = plan command + K_k (plan_k - eta_k)
+                ref, gains = tracking
+                k = min(max(k, 0), len(gains) - 1)
+                nx = gains.shape[2]
+                command = command + gains[k] @ (ref[k][:nx] - eta[:nx])
             if self.action_mode == "torque":
                 # torques are held over the interval, so close the loop on (x, theta) around
                 # the plan (PD, 2 rad/s) before mapping v to torques with (6.20)

@@ -109,7 +109,10 @@ def _imitate(args: argparse.Namespace) -> int:
     out = args.out or f"runs/{args.env.split('/')[-1]}-bc-{args.teacher}-seed{args.seed}"
     path = imitate(args.env, args.teacher, out, action_mode=args.action_mode,
                    episodes=args.episodes, seed=args.seed, noise=args.noise,
-                   epochs=args.epochs, env_kwargs=parse_key_values(args.env_kwargs),
+                   epochs=args.epochs, dagger=args.dagger, lr_schedule=args.lr_schedule,
+                   net_arch=([int(n) for n in args.net_arch.split(",")] if args.net_arch
+                             else None),
+                   env_kwargs=parse_key_values(args.env_kwargs),
                    command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
     print(f"wrote {path / 'model.zip'} and {path / 'run.json'}")
     return 0
@@ -140,6 +143,8 @@ def argv_is_cli() -> bool:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nonholo``."""
+    from agents.policies import ANALYTIC_POLICIES
+
     parser = argparse.ArgumentParser(prog="nonholo", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="simulate both plants and write out/demo.png")
@@ -180,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="rl-zoo3 YAML file (default agents/hyperparams/ALGO.yml)")
     tr.add_argument("--hyperparams", nargs="*", default=None, metavar="KEY:VALUE",
                     help="override entries of the YAML file, e.g. n_steps:512")
-    tr.add_argument("--residual", choices=["thesis", "lean"], default=None,
+    tr.add_argument("--residual", choices=list(ANALYTIC_POLICIES), default=None,
                     help="learn a residual on top of this analytic controller")
     tr.add_argument("--residual-scale", type=float, default=0.3)
     tr.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
@@ -196,7 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_ = sub.add_parser("compare", help="analytic and learned policies on the same episodes")
     cmp_.add_argument("env", help="registered id, e.g. nonholo/DiskTrack-v0")
     cmp_.add_argument("--policies", default="thesis,lean",
-                      help="comma-separated: thesis, lean, zoo:NAME, path/to/model.zip")
+                      help="comma-separated: thesis, lean, plan-lqr, zoo:NAME, "
+                           "path/to/model.zip")
     cmp_.add_argument("--episodes", type=int, default=10)
     cmp_.add_argument("--seed", type=int, default=0, help="first episode seed")
     cmp_.add_argument("--scenario", default="nominal",
@@ -207,13 +213,18 @@ def build_parser() -> argparse.ArgumentParser:
     im = sub.add_parser("imitate", help="behaviour-clone an analytic controller into an SB3 "
                                         "PPO policy")
     im.add_argument("env", help="registered id")
-    im.add_argument("--teacher", choices=["thesis", "lean"], default="lean")
+    im.add_argument("--teacher", choices=list(ANALYTIC_POLICIES), default="lean")
     im.add_argument("--action-mode", default=None)
     im.add_argument("--episodes", type=int, default=40)
     im.add_argument("--seed", type=int, default=0)
     im.add_argument("--noise", type=float, default=0.1,
                     help="std of the perturbation of executed actions (labels stay clean)")
     im.add_argument("--epochs", type=int, default=40)
+    im.add_argument("--dagger", type=int, default=0,
+                    help="DAgger rounds: student episodes labelled by the teacher")
+    im.add_argument("--net-arch", default=None, metavar="N,N,...",
+                    help="hidden layer sizes (default: the hyperparameter file's)")
+    im.add_argument("--lr-schedule", choices=["constant", "cosine"], default="constant")
     im.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
     im.add_argument("--out", default=None)
     im.set_defaults(func=_imitate)

@@ -198,3 +198,21 @@ def test_behaviour_cloning_writes_a_loadable_run(tmp_path):
     assert action.shape == (3,)
     with pytest.raises(ValueError, match="episodes and epochs"):
         imitate("nonholo/DiskTrack-v0", "lean", tmp_path, episodes=0)
+    with pytest.raises(ValueError, match="unknown lr_schedule 'step'"):
+        imitate("nonholo/DiskTrack-v0", "lean", tmp_path, lr_schedule="step")
+    with pytest.raises(ValueError, match="net_arch must be"):
+        imitate("nonholo/DiskTrack-v0", "lean", tmp_path, net_arch=[0])
+
+
+def test_dagger_rounds_label_the_students_states(tmp_path):
+    from agents.imitation import imitate
+
+    imitate("nonholo/CraneTransport-v0", "plan-lqr", tmp_path, episodes=1, epochs=2,
+            dagger=1, net_arch=[32, 32], lr_schedule="cosine")
+    record = json.loads((tmp_path / "run.json").read_text())
+    # a teacher episode of 200 steps, then the (2-epoch, so short-lived) student's on seed 1
+    assert 200 < record["timesteps"] <= 400 and record["dagger_rounds"][0]["seeds"] == [1, 1]
+    assert record["training"] == "behaviour cloning of 'plan-lqr' with 1 DAgger rounds"
+    policy = load_policy(str(tmp_path / "model.zip"),
+                         gym.make("nonholo/CraneTransport-v0", action_mode="delta"))
+    assert policy.model.policy.net_arch == {"pi": [32, 32], "vf": [32, 32]}

@@ -96,6 +96,56 @@ def test_feasible_crane_policy_succeeds_in_the_environment(mode):
         assert info["is_success"] and info["violations"] == 0 and info["in_terminal_set"]
 
 
+def _noisy_episode(env, policy, seed, noise):
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    state, start = None, np.array([True])
+    while True:
+        action, state = policy.predict(obs, state, start)
+        start = np.array([False])
+        action = np.clip(action + noise * rng.standard_normal(2), -1, 1).astype(np.float32)
+        obs, _, term, trunc, info = env.step(action)
+        if term or trunc:
+            return info
+
+
+@pytest.mark.parametrize("mode,noise", [("delta", 0.05), ("v", 0.02)])
+def test_plan_tracking_lqr_holds_the_plan_under_action_noise(mode, noise):
+    """The open-loop plan sits on the swing bound of (6.24): perturbed actions (std ``noise``
+    of the action scale, every step; v mode has no filter (6.23) to smooth them) violate it.
+    The time-varying LQR about the same plan keeps every perturbed episode feasible and in
+    A_f of (6.29)."""
+    from baselines.crane import FeasibleCranePolicy, PlanTrackingWeights
+
+    env = gym.make("nonholo/CraneTransport-v0", action_mode=mode)
+    open_loop = FeasibleCranePolicy.for_env(env)
+    tracked = FeasibleCranePolicy.for_env(env, feedback=PlanTrackingWeights())
+    assert _noisy_episode(env, open_loop, 0, noise)["violations"] > 0
+    for seed in (0, 1, 2):
+        info = _noisy_episode(env, tracked, seed, noise)
+        assert info["is_success"] and info["violations"] == 0, (mode, seed)
+    # on the plan's own start, the feedback adds nothing to the plan (fresh policies: the
+    # same solve from the same initial guess)
+    obs, _ = env.reset(options={"initial_state": "thesis"})
+    a_open, _ = FeasibleCranePolicy.for_env(env).predict(obs)
+    a_tracked, _ = FeasibleCranePolicy.for_env(env, feedback=PlanTrackingWeights()).predict(obs)
+    assert np.allclose(a_open, a_tracked, atol=1e-4)
+
+
+def test_plan_tracking_margins_end_the_plan_closer_to_x_f():
+    from baselines.crane import FeasibleCranePolicy, PlanTrackingWeights
+
+    env = gym.make("nonholo/CraneTransport-v0", action_mode="delta")
+    errors = []
+    for margin in (0.5, 0.1):
+        policy = FeasibleCranePolicy.for_env(env, feedback=PlanTrackingWeights(),
+                                             terminal_margin=margin)
+        info = _episode(env, policy, 0)
+        assert info["is_success"]
+        errors.append(abs(env.unwrapped.physical_state()["q"][0] - env.unwrapped.task.x_f))
+    assert errors[1] < 0.02 < errors[0] <= 0.1
+
+
 def test_point_to_point_and_crane_policies_on_vector_envs():
     from stable_baselines3.common.env_util import make_vec_env
 
@@ -131,7 +181,16 @@ def test_feasible_crane_controller_validation():
         FeasibleCraneController().command(1.0)
     with pytest.raises(ValueError, match="eta0 must be 8"):
         FeasibleCraneController().penalty(np.zeros(22), eta0=np.zeros(3))
-    with pytest.raises(ValueError, match="needs nonholo/CraneTransport-v0"):
-        from baselines.crane import FeasibleCranePolicy
+    with pytest.raises(ValueError, match="terminal_margin must be in"):
+        FeasibleCraneController(terminal_margin=0.0)
+    with pytest.raises(ValueError, match="path_margin must be in"):
+        FeasibleCraneController(path_margin=1.5)
+    from baselines.crane import FeasibleCranePolicy, PlanTrackingWeights
 
+    with pytest.raises(ValueError, match="needs nonholo/CraneTransport-v0"):
         FeasibleCranePolicy.for_env(gym.make("nonholo/DiskTrack-v0"))
+    with pytest.raises(ValueError, match="PlanTrackingWeights.alpha must be > 0"):
+        PlanTrackingWeights(alpha=0.0)
+    torque_env = gym.make("nonholo/CraneTransport-v0", action_mode="torque")
+    with pytest.raises(ValueError, match="'delta' and 'v' modes"):
+        FeasibleCranePolicy.for_env(torque_env, feedback=PlanTrackingWeights())
