@@ -102,7 +102,9 @@ def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dis
     return scratch[8].copy(), status, scratch[7].copy(), n
 
 
-@njit(cache=True)
+# inline="always": called across a function boundary from a prange body (the batch kernels of
+# envs/vector.py) the same loop ran 2-2.5x slower (measured on the crane, 2 cores)
+@njit(cache=True, inline="always")
 def disk_env_step_into(y0, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dt,
                        h_max, angle_step, scratch):
     """:func:`disk_env_step` into preallocated ``scratch`` (:func:`disk_step_scratch`): the new
@@ -216,7 +218,7 @@ def crane_env_step(y, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, angle_s
     return scratch[10].copy(), status, scratch[9].copy(), n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # see disk_env_step_into
 def crane_env_step_into(y0, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, angle_step,
                         scratch):
     """:func:`crane_env_step` into preallocated ``scratch`` (:func:`crane_step_scratch`): the

@@ -128,6 +128,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
             raise ValueError("torque_disturbance must be None or 3 finite standard deviations "
                              ">= 0 (N m)")
         self.torque_disturbance = dist
+        self._disturbed = bool(np.any(dist > 0))
         self._dist = np.zeros(3)
         if render_mode is not None:
             check_choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
@@ -207,7 +208,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
     def step(self, action):
         a = check_action(action, 3)
         phys = a * self.action_scale
-        if np.any(self.torque_disturbance > 0):
+        if self._disturbed:
             self._dist = self.np_random.normal(0.0, 1.0, 3) * self.torque_disturbance
         y, status, torque, n_sub = st.disk_env_step(
             self._y, self._mode, phys, self.plant._p, self.plant._model, self.nominal._p,
@@ -444,10 +445,15 @@ class DiskTrackEnv(_DiskEnv):
         if self.lean_target == "upright" or speed < 1e-6:
             return math.pi / 2
         turn_rate = float(ref[1, 0] * ref[2, 1] - ref[1, 1] * ref[2, 0]) / speed**2
+        plant, rates, target = getattr(self, "_lean_target_cache", (None, None, None))
+        if plant is self.plant and rates == (turn_rate, speed):  # a circle: the same turn
+            return target
         try:
-            return self.plant.balance_lean(turn_rate, speed / self.plant.params.a)
+            target = self.plant.balance_lean(turn_rate, speed / self.plant.params.a)
         except ValueError:
-            return math.pi / 2
+            target = math.pi / 2
+        self._lean_target_cache = (self.plant, (turn_rate, speed), target)
+        return target
 
     def _task_reset(self, options):
         self.reference = make_reference(self.reference_spec, self.np_random)
