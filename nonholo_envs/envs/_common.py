@@ -13,8 +13,11 @@ OBS_BOUND = 100.0
 
 def bounded_observation(obs: np.ndarray) -> np.ndarray:
     """NaN -> 0 and clipped to [-OBS_BOUND, OBS_BOUND], as float32 (any shape)."""
-    obs = np.where(np.isnan(obs), 0.0, obs)
-    return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+    out = np.minimum(np.maximum(obs, -OBS_BOUND), OBS_BOUND).astype(np.float32)
+    nan = np.isnan(out)  # maximum/minimum propagate NaN
+    if nan.any():
+        out[nan] = 0.0
+    return out
 
 
 def check_action(action, n: int) -> np.ndarray:
@@ -23,9 +26,9 @@ def check_action(action, n: int) -> np.ndarray:
     if a.shape != (n,):
         raise ValueError(f"action must have shape ({n},) with entries in [-1, 1]; got shape "
                          f"{a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"action must be finite; got {a.tolist()}")
-    return np.clip(a, -1.0, 1.0)
+    return np.minimum(np.maximum(a, -1.0), 1.0)
 
 
 def reject_unknown_kwargs(cls, unknown: dict) -> None:
