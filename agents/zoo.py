@@ -34,8 +34,13 @@ def evaluate_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
 
 def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
                scenarios: tuple[str, ...] = ("nominal",), notes: str = "") -> Path:
-    """Measure and write ``agents/zoo/NAME/card.md`` (and ``card.json``)."""
+    """Measure and write ``agents/zoo/NAME/card.md`` (and ``card.json``); without ``notes``
+    the card keeps the Notes it has."""
     zoo_path(name)
+    path = ZOO_DIR / name / "card.md"
+    if not notes and path.exists():
+        old = path.read_text().split("\n## Notes\n", 1)
+        notes = old[1].strip() if len(old) == 2 else ""
     run = json.loads((ZOO_DIR / name / "run.json").read_text())
     results = [evaluate_card(name, episodes, seed, sc) for sc in scenarios]
     how = (f"{run['algo'].upper()} policy network trained by {run['training']}"
@@ -55,7 +60,6 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
                   f"{seed + episodes - 1}, deterministic actions:", "", res["table"], ""]
     if notes:
         lines += ["## Notes", "", notes, ""]
-    path = ZOO_DIR / name / "card.md"
     path.write_text("\n".join(lines))
     (ZOO_DIR / name / "card.json").write_text(json.dumps(
         [{k: v for k, v in r.items() if k != "table"} for r in results], indent=2,

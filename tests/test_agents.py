@@ -216,3 +216,21 @@ def test_dagger_rounds_label_the_students_states(tmp_path):
     policy = load_policy(str(tmp_path / "model.zip"),
                          gym.make("nonholo/CraneTransport-v0", action_mode="delta"))
     assert policy.model.policy.net_arch == {"pi": [32, 32], "vf": [32, 32]}
+
+
+def test_remeasured_card_keeps_its_notes(tmp_path, monkeypatch):
+    import shutil
+
+    import agents.policies
+    import agents.zoo
+
+    name = "crane-delta-bc-lqr"
+    shutil.copytree(ROOT / "agents" / "zoo" / name, tmp_path / name)
+    monkeypatch.setattr(agents.policies, "ZOO_DIR", tmp_path)
+    monkeypatch.setattr(agents.zoo, "ZOO_DIR", tmp_path)
+    notes = (tmp_path / name / "card.md").read_text().split("## Notes")[1].strip()
+    card = agents.zoo.write_card(name, episodes=1).read_text()
+    assert "1 episodes, seeds 1000-1000" in card and card.rstrip().endswith(notes)
+    assert "| plan-lqr | delta |" in card
+    card = agents.zoo.write_card(name, episodes=1, notes="new notes").read_text()
+    assert card.rstrip().endswith("## Notes\n\nnew notes") and notes not in card
