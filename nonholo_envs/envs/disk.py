@@ -445,9 +445,10 @@ class DiskTrackEnv(_DiskEnv):
         if self.lean_target == "upright" or speed < 1e-6:
             return math.pi / 2
         turn_rate = float(ref[1, 0] * ref[2, 1] - ref[1, 1] * ref[2, 0]) / speed**2
-        plant, rates, target = getattr(self, "_lean_target_cache", (None, None, None))
-        if plant is self.plant and rates == (turn_rate, speed):  # a circle: the same turn
-            return target
+        plant, rates, target = getattr(self, "_lean_target_cache", (None, (0.0, 0.0), None))
+        if (plant is self.plant and abs(turn_rate - rates[0]) <= 1e-14 * abs(rates[0])
+                and abs(speed - rates[1]) <= 1e-14 * rates[1]):
+            return target  # a circle: the same turn, up to rounding of the reference
         try:
             target = self.plant.balance_lean(turn_rate, speed / self.plant.params.a)
         except ValueError:
