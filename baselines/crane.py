@@ -73,6 +73,25 @@ def plan_tracking_gains(controller: FeasibleCraneController, plan: np.ndarray,
     ``commands[k]``; the backward Riccati recursion on it gives ``delta_k = commands[k] +
     K_k (plan[k] - eta_k)``.  Without the filter (``controller.command_filter`` False) the
     state is (x, x', theta, theta', alpha, alpha'); with it, v of (6.23) is appended.
+
+    Parameters
+    ----------
+    controller : FeasibleCraneController
+        The planner (its model constants, task tolerances and filter setting).
+    plan : ndarray (n, 8)
+        Planned augmented states eta at the control instants k dt.
+    commands : ndarray (n, 2)
+        The commands held over each interval (delta, or v without the filter).
+    dt : float
+        The control interval.
+    action_scale : (float, float)
+        The env's action scale: the command deviations are weighed in its units.
+    weights : PlanTrackingWeights, optional
+
+    Returns
+    -------
+    ndarray (n, 2, nx)
+        The gains K_k.
     """
     w = weights or PlanTrackingWeights()
     task = controller.task
@@ -432,11 +451,16 @@ class FeasibleCranePolicy:
     planned v at the observed state, with the controller's (nominal) parameters.  It reads the
     observation (time from its last entry, the state from the others) and, once, the env's
     parameters via :meth:`for_env`.
+
+    The plan is open loop and sits on the swing bound of (6.24).  With ``feedback`` (delta
+    and v modes) each command becomes ``plan command + K_k (plan_k - eta_k)``, the
+    time-varying LQR of :func:`plan_tracking_gains` about the plan (the ``plan-lqr`` policy
+    of ``nonholo compare``).
     """
 
     def __init__(self, controller: FeasibleCraneController, dt: float, action_scale,
                  action_mode: str = "delta",
-                 feedback: PlanTrackingWeights | None = None, replan: bool = True) -> None:
+                 feedback: PlanTrackingWeights | None = None) -> None:
         from nonholo_envs.plants import Crane
 
         if action_mode not in ("delta", "v", "torque"):
@@ -452,19 +476,18 @@ class FeasibleCranePolicy:
         if feedback is not None and not isinstance(feedback, PlanTrackingWeights):
             raise ValueError("feedback must be a PlanTrackingWeights or None")
         self.feedback = feedback
-        self.replan = bool(replan)
         self._crane = Crane(controller.params)
         self.torque_gains = (4.0, 4.0)
-        self._plans: dict[int, tuple] = {}  # env index -> (controller, plan t, plan eta)
+        # env index -> (controller, plan t, plan eta[, plan at the control instants, gains])
+        self._plans: dict[int, tuple] = {}
 
     @classmethod
-    def for_env(cls, env, feedback: PlanTrackingWeights | None = None, replan: bool = True,
+    def for_env(cls, env, feedback: PlanTrackingWeights | None = None,
                 **kwargs) -> FeasibleCranePolicy:
         """Build it for ``gym.make("nonholo/CraneTransport-v0", action_mode=...)`` (through
         any wrappers) or an SB3 vector env of them; ``feedback`` adds the plan-tracking LQR
-        (:func:`plan_tracking_gains`) in the delta and v modes, and ``replan=False`` plans
-        once, from section 6.7's initial state, leaving the episode's deviation from it to
-        the feedback (the policy is then a fixed function of the observation)."""
+        (:func:`plan_tracking_gains`) in the delta and v modes; other keywords go to
+        :class:`FeasibleCraneController` (e.g. ``terminal_margin``, ``path_margin``)."""
         get = env_attribute_getter(env)
         try:
             mode, task, nominal = get("action_mode"), get("task"), get("nominal")
@@ -479,7 +502,7 @@ class FeasibleCranePolicy:
         ctrl = FeasibleCraneController(params=nominal.params, task=task, t_f=t_f,
                                        beta=tuple(beta), zoh_dt=dt,
                                        command_filter=mode == "delta", **kwargs)
-        return cls(ctrl, dt, scale, mode, feedback=feedback, replan=replan)
+        return cls(ctrl, dt, scale, mode, feedback=feedback)
 
     def _eta0(self, o: np.ndarray) -> np.ndarray:
         task = self.controller.task
@@ -488,15 +511,7 @@ class FeasibleCranePolicy:
                          o[5] * task.gamma2, v[0], v[1]])
 
     def _plan_for(self, i: int, eta: np.ndarray) -> tuple:
-        """Solve (6.34) for env ``i`` from ``eta``, warm-started from its previous plan
-        (without ``replan``: once, from section 6.7's initial state, for every episode)."""
-        if not self.replan:
-            if "fixed" not in self._plans:
-                self.replan = True
-                self._plans["fixed"] = self._plan_for("fixed", self.controller._eta0(None))
-                self.replan = False
-            self._plans[i] = self._plans["fixed"]
-            return self._plans[i]
+        """Solve (6.34) for env ``i`` from ``eta``, warm-started from its previous plan."""
         old = self._plans.get(i)
         ctrl = old[0] if old else copy.copy(self.controller)
         c0 = ctrl.solution.c if ctrl.solution is not None else (
