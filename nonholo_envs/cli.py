@@ -110,8 +110,7 @@ def _imitate(args: argparse.Namespace) -> int:
     path = imitate(args.env, args.teacher, out, action_mode=args.action_mode,
                    episodes=args.episodes, seed=args.seed, noise=args.noise,
                    epochs=args.epochs, dagger=args.dagger, lr_schedule=args.lr_schedule,
-                   net_arch=([int(n) for n in args.net_arch.split(",")] if args.net_arch
-                             else None),
+                   net_arch=args.net_arch,
                    env_kwargs=parse_key_values(args.env_kwargs),
                    command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
     print(f"wrote {path / 'model.zip'} and {path / 'run.json'}")
@@ -139,6 +138,17 @@ def _card(args: argparse.Namespace) -> int:
 def argv_is_cli() -> bool:
     """True when running as the ``nonholo`` command (sys.argv holds its arguments)."""
     return Path(sys.argv[0]).name in ("nonholo", "cli.py", "__main__.py")
+
+
+def _layer_sizes(text: str) -> list[int]:
+    """``--net-arch 256,256`` -> [256, 256]."""
+    try:
+        sizes = [int(n) for n in text.split(",")]
+    except ValueError:
+        sizes = []
+    if not sizes or min(sizes) <= 0:
+        raise argparse.ArgumentTypeError(f"expected layer sizes > 0 like 256,256, got {text!r}")
+    return sizes
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -222,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
     im.add_argument("--epochs", type=int, default=40)
     im.add_argument("--dagger", type=int, default=0,
                     help="DAgger rounds: student episodes labelled by the teacher")
-    im.add_argument("--net-arch", default=None, metavar="N,N,...",
+    im.add_argument("--net-arch", type=_layer_sizes, default=None, metavar="N,N,...",
                     help="hidden layer sizes (default: the hyperparameter file's)")
     im.add_argument("--lr-schedule", choices=["constant", "cosine"], default="constant")
     im.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")

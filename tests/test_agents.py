@@ -234,3 +234,12 @@ def test_remeasured_card_keeps_its_notes(tmp_path, monkeypatch):
     assert "| plan-lqr | delta |" in card
     card = agents.zoo.write_card(name, episodes=1, notes="new notes").read_text()
     assert card.rstrip().endswith("## Notes\n\nnew notes") and notes not in card
+
+
+def test_imitate_command_line_rejects_bad_layer_sizes(capsys):
+    from nonholo_envs.cli import main
+
+    for bad in ("0,64", "25x", ""):
+        with pytest.raises(SystemExit):
+            main(["imitate", "nonholo/CraneTransport-v0", "--net-arch", bad])
+        assert "expected layer sizes > 0 like 256,256" in capsys.readouterr().err
