@@ -1,9 +1,12 @@
-"""How the reference policies read an environment's settings once, at construction."""
+"""How the reference policies read an environment's settings once, at construction, and the
+inputs of their SB3-style ``predict``."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from typing import Any
+
+import numpy as np
 
 
 def env_attribute_getter(env) -> Callable[[str], Any]:
@@ -16,3 +19,18 @@ def env_attribute_getter(env) -> Callable[[str], Any]:
         return lambda name: env.get_attr(name)[0]
     base = env.unwrapped
     return lambda name: getattr(base, name)
+
+
+def predict_batch(observation, state, episode_start, size: int, env_id: str):
+    """(observations (N, size) as float64, single?, episode starts (N,)) of an SB3-style
+    ``predict`` call; every env starts when there is no recurrent ``state`` yet.  ValueError
+    naming ``env_id`` unless each observation has ``size`` entries."""
+    obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
+    single = np.ndim(observation) == 1
+    if obs.shape[1] != size:
+        raise ValueError(f"observation must have {size} entries ({env_id}), got "
+                         f"{obs.shape[1]}")
+    n = obs.shape[0]
+    starts = np.ones(n, bool) if state is None else np.asarray(
+        episode_start if episode_start is not None else np.zeros(n), bool).reshape(n)
+    return obs, single, starts

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from baselines._env_access import env_attribute_getter
+from baselines._env_access import env_attribute_getter, predict_batch
 from nonholo_envs.envs.crane import CraneTask
 from nonholo_envs.plants import CraneParams
 
@@ -533,15 +533,9 @@ class FeasibleCranePolicy:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: planned actions for one observation (9,) or a batch (N, 9)."""
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        obs = np.atleast_2d(obs)
-        if obs.shape[1] != 9:
-            raise ValueError(f"FeasibleCranePolicy takes CraneTransport-v0 observations of "
-                             f"9 entries, got {obs.shape[1]}")
+        obs, single, starts = predict_batch(observation, state, episode_start, 9,
+                                            "CraneTransport-v0")
         n = obs.shape[0]
-        starts = np.ones(n, bool) if state is None else np.asarray(
-            episode_start if episode_start is not None else np.zeros(n), bool).reshape(n)
         actions = np.empty((n, 2), dtype=np.float32)
         for i, o in enumerate(obs):
             eta = self._eta0(o)

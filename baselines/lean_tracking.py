@@ -25,7 +25,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
-from baselines._env_access import env_attribute_getter
+from baselines._env_access import env_attribute_getter, predict_batch
 from baselines.point_to_point import gramian_plan, point_to_point_batch, point_to_point_settings
 from baselines.tracking import observed_disk_state, polynomial_reference
 from nonholo_envs import inverse_dynamics as idl
@@ -281,12 +281,7 @@ class LeanAwareTrackingController:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions in [-1, 1] for one observation (25,) or a batch (N, 25)."""
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        obs = np.atleast_2d(obs)
-        if obs.shape[1] != 25:
-            raise ValueError(f"observation must have 25 entries (DiskTrack-v0), got "
-                             f"{obs.shape[1]}")
+        obs, single, _ = predict_batch(observation, state, episode_start, 25, "DiskTrack-v0")
         actions = np.clip(np.array([self.physical_action(o) for o in obs]) / self.action_scale,
                           -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), state

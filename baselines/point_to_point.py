@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from baselines._env_access import env_attribute_getter
+from baselines._env_access import env_attribute_getter, predict_batch
 from baselines.tracking import (
     TrackingGains,
     _simulate,
@@ -146,15 +146,7 @@ def point_to_point_settings(env, who: str) -> dict:
 def point_to_point_batch(observation, state, episode_start):
     """(observations (N, 20), single?, episode starts (N,)) of an SB3-style ``predict`` call;
     every env starts when there is no recurrent ``state`` yet."""
-    obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
-    single = np.ndim(observation) == 1
-    if obs.shape[1] != 20:
-        raise ValueError(f"observation must have 20 entries (DiskPointToPoint-v0), got "
-                         f"{obs.shape[1]}")
-    n = obs.shape[0]
-    starts = np.ones(n, bool) if state is None else np.asarray(
-        episode_start if episode_start is not None else np.zeros(n), bool).reshape(n)
-    return obs, single, starts
+    return predict_batch(observation, state, episode_start, 20, "DiskPointToPoint-v0")
 
 
 class PointToPointController:

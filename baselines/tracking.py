@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from baselines._env_access import env_attribute_getter
+from baselines._env_access import env_attribute_getter, predict_batch
 from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 from nonholo_envs.plants import _kernels as k
@@ -342,12 +342,7 @@ class TrackingController:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions in [-1, 1] for one observation (25,) or a batch (N, 25)."""
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        obs = np.atleast_2d(obs)
-        if obs.shape[1] != 25:
-            raise ValueError(f"observation must have 25 entries (DiskTrack-v0), got "
-                             f"{obs.shape[1]}")
+        obs, single, _ = predict_batch(observation, state, episode_start, 25, "DiskTrack-v0")
         n = obs.shape[0]
         starts = np.ones(n, bool) if episode_start is None and state is None else \
             np.asarray(episode_start if episode_start is not None else np.zeros(n), bool)
