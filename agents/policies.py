@@ -37,6 +37,15 @@ def env_id_of(env) -> str:
     return spec.id
 
 
+def _default_action_scale(n_actions: int, action_mode: str) -> np.ndarray:
+    """The physical value of action +1 per component in ``action_mode`` when ``action_scale``
+    is not given (``DEFAULT_ACTION_SCALE`` of the disk envs, 3 actions, or the crane's, 2)."""
+    from nonholo_envs.envs import crane, disk
+
+    table = disk.DEFAULT_ACTION_SCALE if n_actions == 3 else crane.DEFAULT_ACTION_SCALE
+    return np.asarray(table[action_mode], dtype=np.float64)
+
+
 def analytic_policy(name: str, env):
     """The analytic controller ``name`` (one of :data:`ANALYTIC_POLICIES`) for ``env``'s
     task."""
@@ -118,7 +127,9 @@ class LearnedPolicy:
         return dict(self.run.get("env_kwargs") or {})
 
     def check_env(self, env) -> None:
-        """ValueError unless ``env``'s observation and action spaces are the model's."""
+        """ValueError unless ``env``'s observation and action spaces, action mode and
+        action scale are the model's (``run.json``; no ``action_scale`` there means the
+        mode's default)."""
         get = env.get_attr if hasattr(env, "get_attr") else None
         obs_space = get("observation_space")[0] if get else env.observation_space
         act_space = get("action_space")[0] if get else env.action_space
@@ -128,11 +139,20 @@ class LearnedPolicy:
                              f"actions {mine[1].shape}; this env has {obs_space.shape} and "
                              f"{act_space.shape}")
         mode = self.env_kwargs.get("action_mode")
-        if mode is not None:
-            env_mode = get("action_mode")[0] if get else env.unwrapped.action_mode
-            if env_mode != mode:
-                raise ValueError(f"{self.path} was trained in action mode {mode!r}; this env "
-                                 f"uses {env_mode!r}")
+        env_mode = get("action_mode")[0] if get else env.unwrapped.action_mode
+        if mode is not None and env_mode != mode:
+            raise ValueError(f"{self.path} was trained in action mode {mode!r}; this env "
+                             f"uses {env_mode!r}")
+        env_scale = np.asarray(get("action_scale")[0] if get else env.unwrapped.action_scale)
+        trained = self.env_kwargs.get("action_scale")
+        trained = (_default_action_scale(act_space.shape[0], env_mode) if trained is None
+                   else np.asarray(trained, dtype=np.float64))
+        if trained.shape != env_scale.shape or not np.allclose(trained, env_scale,
+                                                               rtol=1e-12, atol=0.0):
+            raise ValueError(f"{self.path} was trained with action_scale "
+                             f"{tuple(trained.tolist())} (the physical value of action +1); "
+                             f"this env uses {tuple(env_scale.tolist())}: make it with "
+                             f"action_scale={tuple(trained.tolist())}")
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style, on raw (un-normalised) observations."""

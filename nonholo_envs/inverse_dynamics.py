@@ -27,7 +27,7 @@ from numba import njit
 
 from nonholo_envs.plants import Crane, DiskRodRotors
 from nonholo_envs.plants import _kernels as k
-from nonholo_envs.plants._validation import as_batch
+from nonholo_envs.plants._validation import as_batches
 
 
 @njit(cache=True, inline="always")
@@ -160,9 +160,7 @@ def disk_torques_from_u(disk: DiskRodRotors, q, qd, u) -> np.ndarray:
     ValueError
         On wrong shapes, non-finite input, or sin(theta) = 0 (Omega of (2.64) is singular).
     """
-    Q, single = as_batch(q, 5, "q")
-    QD, _ = as_batch(qd, 5, "qd")
-    U, _ = as_batch(u, 3, "u")
+    (Q, QD, U), single = as_batches((q, 5, "q"), (qd, 5, "qd"), (u, 3, "u"))
     out = np.empty_like(U)
     ok = _u_batch(disk._model, Q, QD, U, disk._p, out)
     if not np.all(ok):
@@ -190,9 +188,7 @@ def disk_nu_layer(a: float, phi: float, phi_d: float, psi1_d: float, u3: float,
 
 def crane_torques_from_v(crane: Crane, q, qd, v) -> np.ndarray:
     """Wheel torques of (6.20) for v = (v1, v2), with ``crane``'s parameters and model."""
-    Q, single = as_batch(q, 3, "q")
-    QD, _ = as_batch(qd, 3, "qd")
-    V, _ = as_batch(v, 2, "v")
+    (Q, QD, V), single = as_batches((q, 3, "q"), (qd, 3, "qd"), (v, 2, "v"))
     out = np.empty_like(V)
     ok = _v_batch(crane._model, Q, QD, V, crane._p, out)
     if not np.all(ok):

@@ -77,12 +77,24 @@ def test_ctrl_c_saves_the_model(tmp_path, monkeypatch):
     assert record["timesteps"] < 10_000
 
 
-def test_model_on_a_mismatched_env_or_mode_is_refused(ppo_run):
+def test_model_on_a_mismatched_env_or_mode_is_refused(ppo_run, tmp_path):
     with pytest.raises(ValueError, match="trained on observations"):
         load_policy(str(ppo_run / "model.zip"), gym.make("nonholo/CraneTransport-v0"))
     with pytest.raises(ValueError, match="trained in action mode 'nu'"):
         load_policy(str(ppo_run / "model.zip"),
                     gym.make("nonholo/DiskTrack-v0", action_mode="torque"))
+    with pytest.raises(ValueError, match=r"trained with action_scale \(30.0, 50.0, 50.0\)"):
+        load_policy(str(ppo_run / "model.zip"),
+                    gym.make("nonholo/DiskTrack-v0", action_scale=(3.0, 15.0, 15.0)))
+    for name in ("model.zip", "vecnormalize.pkl"):  # the same model, trained at a scale
+        (tmp_path / name).write_bytes((ppo_run / name).read_bytes())
+    record = json.loads((ppo_run / "run.json").read_text())
+    record["env_kwargs"]["action_scale"] = [3.0, 15.0, 15.0]
+    (tmp_path / "run.json").write_text(json.dumps(record))
+    load_policy(str(tmp_path / "model.zip"),
+                gym.make("nonholo/DiskTrack-v0", action_scale=(3.0, 15.0, 15.0)))
+    with pytest.raises(ValueError, match=r"this env uses \(30.0, 50.0, 50.0\)"):
+        load_policy(str(tmp_path / "model.zip"), gym.make("nonholo/DiskTrack-v0"))
     with pytest.raises(ValueError, match="no shipped agent 'nope'"):
         load_policy("zoo:nope", gym.make("nonholo/DiskTrack-v0"))
     with pytest.raises(ValueError, match="unknown policy"):

@@ -67,3 +67,7 @@ def test_layer_input_errors():
         disk_torques_from_u(DiskRodRotors(), np.zeros(5), np.zeros(5), np.zeros(3))
     with pytest.raises(ValueError, match="v must be finite"):
         crane_torques_from_v(Crane(), np.ones(3), np.zeros(3), [np.nan, 0.0])
+    with pytest.raises(ValueError, match="q and u must have the same batch size; got 2 and 3"):
+        disk_torques_from_u(DiskRodRotors(), np.ones((2, 5)), np.zeros((2, 5)), np.ones((3, 3)))
+    with pytest.raises(ValueError, match="q and qd must have the same batch size; got 4 and 1"):
+        crane_torques_from_v(Crane(), np.ones((4, 3)), np.zeros(3), np.zeros((4, 2)))

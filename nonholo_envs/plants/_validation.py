@@ -38,6 +38,23 @@ def same_batch(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
         )
 
 
+def as_batches(*inputs: tuple[object, int, str]) -> tuple[list[np.ndarray], bool]:
+    """:func:`as_batch` of each ``(value, n, name)``, checked to share one batch size.
+
+    Returns the arrays and whether the first input was 1-D.
+    """
+    arrays: list[np.ndarray] = []
+    single = False
+    for value, n, name in inputs:
+        arr, one = as_batch(value, n, name)
+        if arrays:
+            same_batch(inputs[0][2], arrays[0], name, arr)
+        else:
+            single = one
+        arrays.append(arr)
+    return arrays, single
+
+
 def check_positive_fields(obj, names: tuple[str, ...]) -> None:
     """Raise ValueError naming the first field of ``names`` that is not finite and > 0."""
     for name in names:

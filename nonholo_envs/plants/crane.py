@@ -16,9 +16,9 @@ from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants._crane_generated import mass_bias_input
 from nonholo_envs.plants._validation import (
     as_batch,
+    as_batches,
     check_nonnegative_field,
     check_positive_fields,
-    same_batch,
 )
 from nonholo_envs.plants.disk import model_code
 
@@ -163,9 +163,7 @@ class Crane:
         return f"Crane(params={self.params!r}, model={self.model!r})"
 
     def _full(self, q, qd):
-        Q, single = as_batch(q, 3, "q")
-        QD, _ = as_batch(qd, 3, "qd")
-        same_batch("q", Q, "qd", QD)
+        (Q, QD), single = as_batches((q, 3, "q"), (qd, 3, "qd"))
         n = Q.shape[0]
         Ms, hs, Bs = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 2))
         _full_batch(Q, QD, self._p, Ms, hs, Bs)
@@ -196,9 +194,7 @@ class Crane:
         ``model="exact"`` they follow from the exact M, h, B; for ``"thesis"`` they are the
         printed formulas.
         """
-        Q, single = as_batch(q, 3, "q")
-        QD, _ = as_batch(qd, 3, "qd")
-        same_batch("q", Q, "qd", QD)
+        (Q, QD), single = as_batches((q, 3, "q"), (qd, 3, "qd"))
         n = Q.shape[0]
         Ns, fs, Es = np.empty((n, 2, 2)), np.empty((n, 2)), np.empty((n, 2, 2))
         Hs = np.empty((n, 3))
@@ -210,11 +206,7 @@ class Crane:
 
     def accelerations(self, q, qd, u) -> np.ndarray:
         """(x'', theta'', alpha'') from (6.15)-(6.16) with wheel torques u = (u1, u2)."""
-        Q, single = as_batch(q, 3, "q")
-        QD, _ = as_batch(qd, 3, "qd")
-        U, _ = as_batch(u, 2, "u")
-        same_batch("q", Q, "qd", QD)
-        same_batch("q", Q, "u", U)
+        (Q, QD, U), single = as_batches((q, 3, "q"), (qd, 3, "qd"), (u, 2, "u"))
         out = np.empty_like(Q)
         ok = _accel_batch(self._model, Q, QD, U, self._p, out)
         if not np.all(ok):
@@ -223,26 +215,21 @@ class Crane:
 
     def energy(self, q, qd):
         """Total energy T + V of the crane (wheels, links, joint, load), from (6.14)."""
-        Q, single = as_batch(q, 3, "q")
-        QD, _ = as_batch(qd, 3, "qd")
-        same_batch("q", Q, "qd", QD)
+        (Q, QD), single = as_batches((q, 3, "q"), (qd, 3, "qd"))
         out = np.empty(Q.shape[0])
         _energy_batch(Q, QD, self._p, out)
         return float(out[0]) if single else out
 
     def power(self, q, qd, u):
         """Power of the wheel torques, (B(q) u) . qd = u1 dpsi1/dt + u2 dpsi2/dt."""
-        Q, single = as_batch(q, 3, "q")
-        QD, _ = as_batch(qd, 3, "qd")
-        U, _ = as_batch(u, 2, "u")
+        (Q, QD, U), single = as_batches((q, 3, "q"), (qd, 3, "qd"), (u, 2, "u"))
         Bs = self.input_matrix(Q)
         out = np.einsum("ij,ijk,ik->i", QD, Bs, U)
         return float(out[0]) if single else out
 
     def wheel_rates(self, q, qd) -> np.ndarray:
         """(dpsi1/dt, dpsi2/dt) from the rolling constraints (6.13)."""
-        Q, single = as_batch(q, 3, "q")
-        QD, _ = as_batch(qd, 3, "qd")
+        (Q, QD), single = as_batches((q, 3, "q"), (qd, 3, "qd"))
         p = self.params
         c = p.l01 * QD[:, 1] * np.cos(0.5 * Q[:, 1])
         out = np.stack([(QD[:, 0] - c) / p.a, (QD[:, 0] + c) / p.a], axis=1)

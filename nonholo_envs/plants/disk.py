@@ -18,9 +18,9 @@ from numba import njit
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants._validation import (
     as_batch,
+    as_batches,
     check_nonnegative_field,
     check_positive_fields,
-    same_batch,
 )
 
 _MODELS = {"exact": k.EXACT, "thesis": k.THESIS}
@@ -246,9 +246,7 @@ class DiskRodRotors:
 
     def bias(self, q, qd) -> np.ndarray:
         """h(q, qd) of (2.60) (Coriolis, centrifugal, gyroscopic and gravity terms)."""
-        Q, single = as_batch(q, 5, "q")
-        QD, _ = as_batch(qd, 5, "qd")
-        same_batch("q", Q, "qd", QD)
+        (Q, QD), single = as_batches((q, 5, "q"), (qd, 5, "qd"))
         _, hs = self._mass_bias(Q, QD)
         return hs[0] if single else hs
 
@@ -273,11 +271,7 @@ class DiskRodRotors:
         FloatingPointError
             If M(q) is singular at the given state (it is not for physical parameters).
         """
-        Q, single = as_batch(q, 5, "q")
-        QD, _ = as_batch(qd, 5, "qd")
-        T, _ = as_batch(tau, 3, "tau")
-        same_batch("q", Q, "qd", QD)
-        same_batch("q", Q, "tau", T)
+        (Q, QD, T), single = as_batches((q, 5, "q"), (qd, 5, "qd"), (tau, 3, "tau"))
         out = np.empty_like(Q)
         ok = _accel_batch(self._model, Q, QD, T, self._p, out)
         if not np.all(ok):
@@ -286,26 +280,20 @@ class DiskRodRotors:
 
     def energy(self, q, qd):
         """Total energy T + V: T = qd.M(q).qd / 2, V of (2.46)."""
-        Q, single = as_batch(q, 5, "q")
-        QD, _ = as_batch(qd, 5, "qd")
-        same_batch("q", Q, "qd", QD)
+        (Q, QD), single = as_batches((q, 5, "q"), (qd, 5, "qd"))
         out = np.empty(Q.shape[0])
         _energy_batch(self._model, Q, QD, self._p, out)
         return float(out[0]) if single else out
 
     def power(self, qd, tau):
         """Power of the inputs, Gamma . qd (= dE/dt along solutions)."""
-        QD, single = as_batch(qd, 5, "qd")
-        T, _ = as_batch(tau, 3, "tau")
-        same_batch("qd", QD, "tau", T)
+        (QD, T), single = as_batches((qd, 5, "qd"), (tau, 3, "tau"))
         out = np.einsum("ij,ij->i", QD[:, 2:], T)
         return float(out[0]) if single else out
 
     def contact_velocity(self, q, qd) -> np.ndarray:
         """(dx_c/dt, dy_c/dt) of the contact point, (2.73)."""
-        Q, single = as_batch(q, 5, "q")
-        QD, _ = as_batch(qd, 5, "qd")
-        same_batch("q", Q, "qd", QD)
+        (Q, QD), single = as_batches((q, 5, "q"), (qd, 5, "qd"))
         a = self.params.a
         v = np.stack([a * QD[:, 2] * np.sin(Q[:, 1]), -a * QD[:, 2] * np.cos(Q[:, 1])], axis=1)
         return v[0] if single else v
@@ -322,9 +310,7 @@ class DiskRodRotors:
 
     def rhs(self, state, tau) -> np.ndarray:
         """d/dt of the full state (q, qd, x_c, y_c), shape (12,) or (N, 12)."""
-        Y, single = as_batch(state, 12, "state")
-        T, _ = as_batch(tau, 3, "tau")
-        same_batch("state", Y, "tau", T)
+        (Y, T), single = as_batches((state, 12, "state"), (tau, 3, "tau"))
         qdd = self.accelerations(Y[:, :5], Y[:, 5:10], T)
         out = np.concatenate([Y[:, 5:10], qdd, self.contact_velocity(Y[:, :5], Y[:, 5:10])], 1)
         return out[0] if single else out
