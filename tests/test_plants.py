@@ -91,6 +91,30 @@ def test_disk_mass_matrix_structure(rng):
     np.testing.assert_allclose(Ms[:, 1, 4], -p.I_rotor2 * np.sin(q[:, 0]))
 
 
+@pytest.mark.parametrize("model", ["exact", "thesis"])
+def test_sparse_mass_solve_equals_dense_solve(model, rng):
+    """solve_disk_mass takes its fast path on every M of (2.60) (exact zeros where psi1 and
+    the rotors do not couple) and agrees with a dense solve; other matrices fall back."""
+    from nonholo_envs.plants._kernels import solve_disk_mass
+
+    disk = DiskRodRotors(model=model)
+    q, _ = random_disk_states(rng, 30)
+    zeros = [(0, 2), (0, 4), (1, 3), (2, 3), (2, 4), (3, 4)]
+    for Mi in disk.mass_matrix(q):
+        assert all(Mi[i, j] == 0.0 and Mi[j, i] == 0.0 for i, j in zeros)
+        b = rng.normal(size=5)
+        x = np.empty(5)
+        assert solve_disk_mass(Mi.copy(), b.copy(), x)
+        np.testing.assert_allclose(x, np.linalg.solve(Mi, b), rtol=1e-12, atol=1e-12)
+    dense = rng.normal(size=(5, 5))
+    dense = dense @ dense.T + np.eye(5)
+    b = rng.normal(size=5)
+    x = np.empty(5)
+    assert solve_disk_mass(dense.copy(), b.copy(), x)
+    np.testing.assert_allclose(x, np.linalg.solve(dense, b), rtol=1e-12)
+    assert not solve_disk_mass(np.zeros((5, 5)), b.copy(), x)
+
+
 def test_disk_default_parameters_are_section_3_3():
     p = DiskParams()
     assert (p.m_D, p.m_R1, p.m_R2, p.m_o1, p.m_o2, p.a) == (10, 0.75, 0.25, 0.5, 0.5, 0.4)

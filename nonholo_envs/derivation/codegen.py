@@ -41,6 +41,33 @@ def _simplify(expr: sp.Expr) -> sp.Expr:
     return sp.trigsimp(sp.factor_terms(sp.expand(expr)))
 
 
+def _single_angle(arg: sp.Expr) -> bool:
+    """``theta`` or a fraction of it (``theta/2``): not reducible by the angle-sum formulas."""
+    coeff, rest = arg.as_coeff_Mul()
+    return rest.is_Symbol and coeff.is_Rational and (coeff == 1 or not coeff.is_Integer)
+
+
+def _sines_once(exprs: list[sp.Expr]) -> tuple[list[sp.Expr], list[tuple[sp.Symbol, sp.Expr]]]:
+    """Rewrite every sine and cosine of a sum or multiple of angles (sin(2 theta),
+    cos(alpha1 + theta), ...) by the angle-sum formulas in the sines and cosines of the single
+    angles, and name those (``s_theta = sin(theta)``, ...) so each is computed once: a trig call
+    costs tens of floating-point operations."""
+    for _ in range(8):  # expand the sine and cosine atoms until every angle is a single one
+        atoms = set().union(*(e.atoms(sp.sin, sp.cos) for e in exprs))
+        rules = {f: sp.expand_trig(f) for f in atoms if not _single_angle(f.args[0])}
+        if not rules:
+            break
+        exprs = [e.xreplace(rules) for e in exprs]
+    names = {}
+    for f in sorted(set().union(*(e.atoms(sp.sin, sp.cos) for e in exprs)), key=str):
+        if not _single_angle(f.args[0]):
+            raise ValueError(f"cannot reduce {f} to the sine and cosine of one angle")
+        coeff, angle = f.args[0].as_coeff_Mul()
+        label = str(angle) if coeff == 1 else f"{angle}_{coeff.p}_{coeff.q}"
+        names[f] = sp.Symbol(f"{'s' if f.func is sp.sin else 'c'}_{label}")
+    return [e.xreplace(names) for e in exprs], [(sym, f) for f, sym in names.items()]
+
+
 def _emit(
     name: str,
     args: str,
@@ -49,10 +76,11 @@ def _emit(
     doc: str,
 ) -> str:
     printer = _Printer()
-    exprs = [e for _, e in outputs]
+    exprs, sines = _sines_once([e for _, e in outputs])
     replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic")
     lines = ["@njit(cache=True)", f"def {name}({args}):", f'    """{doc}"""']
     lines += [f"    {u}" for u in unpack]
+    lines += [f"    {sym} = {printer.doprint(val)}" for sym, val in sines]
     for sym, val in replacements:
         lines.append(f"    {sym} = {printer.doprint(val)}")
     for (target, _), val in zip(outputs, reduced):

@@ -179,6 +179,42 @@ def disk_energy(model, q, qd, p):
 
 
 @njit(cache=True, inline="always")
+def solve_disk_mass(M, b, x):
+    """Solve M x = b for the mass matrix of (2.60) by its sparsity; False if singular.
+
+    In (2.60) the spin psi1 couples only to phi, rotor 1 only to theta and rotor 2 only to
+    phi (M[0,2] = M[0,4] = M[1,3] = M[2,3] = M[2,4] = M[3,4] = 0), so x2, x3, x4 follow from
+    x0, x1 and two Schur complements leave a 2x2 system: about 40 operations against about
+    150 for :func:`solve_small`.  Any other pattern, or a non-positive pivot, goes to
+    :func:`solve_small` (``M`` and ``b`` are then overwritten).
+    """
+    if (M[0, 2] != 0.0 or M[0, 4] != 0.0 or M[1, 3] != 0.0 or M[2, 3] != 0.0
+            or M[2, 4] != 0.0 or M[3, 4] != 0.0 or M[2, 0] != 0.0 or M[4, 0] != 0.0
+            or M[3, 1] != 0.0 or M[3, 2] != 0.0 or M[4, 2] != 0.0 or M[4, 3] != 0.0
+            or M[1, 0] != M[0, 1] or M[3, 0] != M[0, 3] or M[2, 1] != M[1, 2]
+            or M[4, 1] != M[1, 4]):
+        return solve_small(M, b, x)
+    m22, m33, m44 = M[2, 2], M[3, 3], M[4, 4]
+    if not (m22 > 0.0 and m33 > 0.0 and m44 > 0.0):
+        return solve_small(M, b, x)
+    r2, r3, r4 = M[1, 2] / m22, M[0, 3] / m33, M[1, 4] / m44
+    a00 = M[0, 0] - r3 * M[0, 3]
+    a01 = M[0, 1]
+    a11 = M[1, 1] - r2 * M[1, 2] - r4 * M[1, 4]
+    c0 = b[0] - r3 * b[3]
+    c1 = b[1] - r2 * b[2] - r4 * b[4]
+    det = a00 * a11 - a01 * a01
+    if not (a00 > 0.0 and det > 0.0 and np.isfinite(det)):
+        return solve_small(M, b, x)
+    x[0] = (a11 * c0 - a01 * c1) / det
+    x[1] = (a00 * c1 - a01 * c0) / det
+    x[2] = (b[2] - M[1, 2] * x[1]) / m22
+    x[3] = (b[3] - M[0, 3] * x[0]) / m33
+    x[4] = (b[4] - M[1, 4] * x[1]) / m44
+    return True
+
+
+@njit(cache=True, inline="always")
 def disk_accelerations(model, q, qd, tau, p, qdd, M, h):
     """qdd from M qdd = Gamma - h with Gamma = (0, 0, tau0, tau1, tau2); False if singular."""
     disk_mass_bias(model, q, qd, p, M, h)
@@ -187,7 +223,7 @@ def disk_accelerations(model, q, qd, tau, p, qdd, M, h):
     h[2] = tau[0] - h[2]
     h[3] = tau[1] - h[3]
     h[4] = tau[2] - h[4]
-    return solve_small(M, h, qdd)
+    return solve_disk_mass(M, h, qdd)
 
 
 @njit(cache=True, inline="always")
