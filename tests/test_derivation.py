@@ -12,6 +12,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -211,3 +213,13 @@ def test_crane_printed_equations_differ_only_by_the_h2_misprint(rng):
     misprint = (l01 - l01**2) * k * qd[:, 1] ** 2 * s2 * c2
     np.testing.assert_allclose(rt["f"][:, 1] - re["f"][:, 1], misprint, rtol=1e-9, atol=1e-9)
     assert np.max(np.abs(misprint)) > 1.0
+
+
+def test_shipped_generated_code_is_the_code_generators_output(disk_kane, crane_kane):
+    """The shipped modules are what ``python -m nonholo_envs.derivation`` writes today."""
+    from nonholo_envs.derivation.codegen import generate_crane_source, generate_disk_source
+
+    plants = Path(__file__).resolve().parents[1] / "nonholo_envs" / "plants"
+    assert (plants / "_disk_generated.py").read_text() == generate_disk_source(disk_kane)
+    assert (plants / "_crane_generated.py").read_text() == generate_crane_source(crane_kane)
+

@@ -92,9 +92,10 @@ def _unpack(names, source: str) -> list[str]:
     return [f"{n} = {source}[{i}]" for i, n in enumerate(names)]
 
 
-def generate_disk_source() -> str:
-    """Source of ``_disk_generated.py``: the exact M(q), h(q, qd) of (2.60)."""
-    eq = disk_derivation.derive_kane()
+def generate_disk_source(eq: disk_derivation.DiskEquations | None = None) -> str:
+    """Source of ``_disk_generated.py``: the exact M(q), h(q, qd) of (2.60) (from ``eq``, a
+    :func:`~nonholo_envs.derivation.disk.derive_kane` result, if given)."""
+    eq = disk_derivation.derive_kane() if eq is None else eq
     s = eq.syms
     outputs: list[tuple[str, sp.Expr]] = []
     for i in range(5):
@@ -123,9 +124,10 @@ def generate_disk_source() -> str:
     return header + "\n" + body
 
 
-def generate_crane_source() -> str:
-    """Source of ``_crane_generated.py``: M(q), h(q, qd), B(q) of the crane."""
-    eq = crane_derivation.derive_kane()
+def generate_crane_source(eq: crane_derivation.CraneEquations | None = None) -> str:
+    """Source of ``_crane_generated.py``: M(q), h(q, qd), B(q) of the crane (from ``eq``, a
+    :func:`~nonholo_envs.derivation.crane.derive_kane` result, if given)."""
+    eq = crane_derivation.derive_kane() if eq is None else eq
     s = eq.syms
     outputs: list[tuple[str, sp.Expr]] = []
     for i in range(3):
