@@ -222,4 +222,3 @@ def test_shipped_generated_code_is_the_code_generators_output(disk_kane, crane_k
     plants = Path(__file__).resolve().parents[1] / "nonholo_envs" / "plants"
     assert (plants / "_disk_generated.py").read_text() == generate_disk_source(disk_kane)
     assert (plants / "_crane_generated.py").read_text() == generate_crane_source(crane_kane)
-

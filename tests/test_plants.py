@@ -102,6 +102,7 @@ def test_sparse_mass_solve_equals_dense_solve(model, rng):
     zeros = [(0, 2), (0, 4), (1, 3), (2, 3), (2, 4), (3, 4)]
     for Mi in disk.mass_matrix(q):
         assert all(Mi[i, j] == 0.0 and Mi[j, i] == 0.0 for i, j in zeros)
+        assert np.array_equal(Mi, Mi.T)  # exactly symmetric: the fast path's other check
         b = rng.normal(size=5)
         x = np.empty(5)
         assert solve_disk_mass(Mi.copy(), b.copy(), x)
