@@ -31,25 +31,51 @@ from nonholo_envs.plants._validation import as_batches
 
 
 @njit(cache=True, inline="always")
-def disk_omega_F(M, h, sin_theta, Om, F):
-    """Omega (3x3) of (2.64) and F (3) of (2.63) from the rows of (2.60).
+def omega_F_terms(m00, m01, m11, m12, m22, m33, m44, h0, h1, h2, h3, h4, sin_theta):
+    """The entries of Omega (2.64) and F (2.63) from those of M and h of (2.60):
+    (o01, o02, o10, o11, o20, o21, o22, f0, f1, f2); o00 = o12 = 0.
 
     Uses only the structure of M(q): m13 = m15 = m24 = m34 = m35 = m45 = 0, m14 = m44 and
-    m25 = -m55 sin(theta), which both the exact and the printed model have.
+    m25 = -m55 sin(theta), which both the exact and the printed model have.  Scalars in and
+    out, shared by :func:`disk_omega_F` and the SIMD lane kernels.
     """
     s = sin_theta
+    return (m12, m22,
+            -(m00 - m33),  # -m'11, (2.65)
+            -m01,
+            m01 / s,
+            (m11 - m44 * s * s) / s,  # m'22 / sin(theta), (2.66)
+            m12 / s,
+            h2, h3 - h0, h4 + h1 / s)
+
+
+@njit(cache=True, inline="always")
+def gamma_terms(o01, o02, o10, o11, o20, o21, o22, f0, f1, f2, u0, u1, u2):
+    """Gamma' = Omega u + F, (3.1), from the entries of :func:`omega_F_terms`."""
+    return (0.0 * u0 + o01 * u1 + o02 * u2 + f0,
+            o10 * u0 + o11 * u1 + 0.0 * u2 + f1,
+            o20 * u0 + o21 * u1 + o22 * u2 + f2)
+
+
+@njit(cache=True, inline="always")
+def disk_omega_F(M, h, sin_theta, Om, F):
+    """Omega (3x3) of (2.64) and F (3) of (2.63) from the rows of (2.60)
+    (:func:`omega_F_terms`)."""
+    o01, o02, o10, o11, o20, o21, o22, f0, f1, f2 = omega_F_terms(
+        M[0, 0], M[0, 1], M[1, 1], M[1, 2], M[2, 2], M[3, 3], M[4, 4], h[0], h[1], h[2], h[3],
+        h[4], sin_theta)
     Om[0, 0] = 0.0
-    Om[0, 1] = M[1, 2]
-    Om[0, 2] = M[2, 2]
-    Om[1, 0] = -(M[0, 0] - M[3, 3])  # -m'11, (2.65)
-    Om[1, 1] = -M[0, 1]
+    Om[0, 1] = o01
+    Om[0, 2] = o02
+    Om[1, 0] = o10
+    Om[1, 1] = o11
     Om[1, 2] = 0.0
-    Om[2, 0] = M[0, 1] / s
-    Om[2, 1] = (M[1, 1] - M[4, 4] * s * s) / s  # m'22 / sin(theta), (2.66)
-    Om[2, 2] = M[1, 2] / s
-    F[0] = h[2]
-    F[1] = h[3] - h[0]
-    F[2] = h[4] + h[1] / s
+    Om[2, 0] = o20
+    Om[2, 1] = o21
+    Om[2, 2] = o22
+    F[0] = f0
+    F[1] = f1
+    F[2] = f2
 
 
 @njit(cache=True, inline="always")
@@ -60,8 +86,8 @@ def inverse_dynamics_u(model, q, qd, u, p, tau, M, h, Om, F):
         return False
     k.disk_mass_bias(model, q, qd, p, M, h)
     disk_omega_F(M, h, s, Om, F)
-    for i in range(3):
-        tau[i] = Om[i, 0] * u[0] + Om[i, 1] * u[1] + Om[i, 2] * u[2] + F[i]
+    tau[0], tau[1], tau[2] = gamma_terms(Om[0, 1], Om[0, 2], Om[1, 0], Om[1, 1], Om[2, 0],
+                                         Om[2, 1], Om[2, 2], F[0], F[1], F[2], u[0], u[1], u[2])
     return True
 
 
@@ -72,8 +98,14 @@ def auxiliary_nu(a, phi, phi_d, psi1_d, u3, nu1, nu2):
     ``a`` is the (nominal) disk radius.  Singular where psi1_d = 0 (det Lambda = psi1_d);
     the caller must check.
     """
-    sp = sin(phi)
-    cp = cos(phi)
+    return auxiliary_nu_terms(a, sin(phi), cos(phi), phi_d, psi1_d, u3, nu1, nu2)
+
+
+@njit(cache=True, inline="always")
+def auxiliary_nu_terms(a, sin_phi, cos_phi, phi_d, psi1_d, u3, nu1, nu2):
+    """:func:`auxiliary_nu` from sin(phi), cos(phi) (shared with the SIMD lane kernels)."""
+    sp = sin_phi
+    cp = cos_phi
     g1 = 2.0 * u3 * phi_d * cp - psi1_d * phi_d * phi_d * sp
     g2 = 2.0 * u3 * phi_d * sp + psi1_d * phi_d * phi_d * cp
     r1 = nu1 - a * g1

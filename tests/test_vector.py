@@ -148,3 +148,50 @@ def test_sb3_vec_env_matches_dummy_vec_env_and_trains():
     model = PPO("MlpPolicy", ours, n_steps=64, batch_size=64, n_epochs=1, seed=0)
     model.learn(256)
     assert model.num_timesteps >= 256
+
+
+@pytest.mark.parametrize("mode", [0, 1, 2])  # torque, u, nu
+def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
+    """The SIMD lane kernel (envs/_lanes.py) against the scalar batch kernel it replaces:
+    identical states, statuses, torques and substep counts, over three blocks with mixed
+    substep counts, randomised plants, disturbances, idle envs, and lanes that must be handed
+    back (singular layer, a NaN action)."""
+    from nonholo_envs.envs import _lanes
+    from nonholo_envs.envs.vector import _disk_step_batch
+    from nonholo_envs.plants import DiskRodRotors
+    from nonholo_envs.sim import DISK_SUBSTEP
+
+    rng = np.random.default_rng(mode)
+    n = 2 * _lanes.LANES + 22
+    p = DiskRodRotors()._p
+    Y = np.zeros((n, 13))
+    Y[:, 0] = np.pi / 2 + 0.1 * rng.standard_normal(n)
+    Y[:, 1:5] = rng.uniform(-7, 7, (n, 4))
+    Y[:, 5:10] = rng.standard_normal((n, 5))
+    Y[:, 7] += 5.0
+    Y[:, 8:10] *= rng.choice([1.0, 30.0, 300.0], (n, 2))  # 20 to ~200 substeps
+    Y[:, 12] = rng.standard_normal(n)
+    act = rng.standard_normal((n, 3)) * (3.0 if mode == 0 else 20.0)
+    P = p * rng.uniform(0.9, 1.1, (n, 14))
+    PN = np.tile(p, (n, 1))
+    dist = np.where(rng.random((n, 1)) < 0.3, rng.standard_normal((n, 3)), 0.0)
+    active = rng.random(n) > 0.05
+    Y[3, 7] = 0.01  # psi1' below psi_min: nu-mode layer singular
+    Y[4, 0] = 1e-13  # sin(theta) ~ 0: the u and nu layers are singular
+    act[5] = np.nan  # non-finite state
+    active[3:6] = True
+    out = []
+    for kernel in (_disk_step_batch, _lanes.disk_step_lanes):
+        res = (Y.copy(), np.full(n, -1), np.zeros((n, 3)), np.zeros(n, dtype=np.int64))
+        handed = kernel(Y, mode, act, P, 0, PN, 0, np.array([5.0, 5.0, 5.0]),
+                        np.array([400.0, 400.0]), 0.5, dist, 0.02, DISK_SUBSTEP.h_max,
+                        DISK_SUBSTEP.angle_step, active, *res)
+        out.append((res, handed))
+    (scalar, _), (lanes, handed) = out
+    for a, b in zip(scalar, lanes):
+        np.testing.assert_array_equal(a, b)
+    status = scalar[1][active]
+    assert len(np.unique(scalar[3][active])) > 3  # blocks with mixed substep counts
+    assert np.count_nonzero(status != 0) == 1 + mode  # NaN; + sin(theta) ~ 0; + psi1'
+    # only the lanes the scalar kernel fails on, plus the few leaving the fast path, go back
+    assert np.count_nonzero(status != 0) <= handed <= 5

@@ -35,6 +35,13 @@ class _Printer(PythonCodePrinter):
     def __init__(self) -> None:
         super().__init__({"fully_qualified_modules": False, "standard": "python3"})
 
+    def _print_Pow(self, expr, rational=False):  # noqa: N802 - sympy's printer protocol
+        # numba computes x**2 by a loop, which keeps LLVM from vectorising the lane kernels
+        if expr.exp == 2:
+            base = self.parenthesize(expr.base, sp.printing.precedence.PRECEDENCE["Mul"])
+            return f"({base}*{base})"
+        return super()._print_Pow(expr, rational=rational)
+
 
 def _simplify(expr: sp.Expr) -> sp.Expr:
     expr = sp.expand(sp.expand_trig(expr)) if expr.has(sp.sin, sp.cos) else expr
@@ -92,36 +99,85 @@ def _unpack(names, source: str) -> list[str]:
     return [f"{n} = {source}[{i}]" for i, n in enumerate(names)]
 
 
+#: Entries of the disk's M(q) that :func:`nonholo_envs.plants._kernels.solve_disk_mass` and the
+#: lane kernels of :mod:`nonholo_envs.envs._lanes` take to be zero (upper triangle).
+DISK_MASS_ZEROS: tuple[tuple[int, int], ...] = ((0, 2), (0, 4), (1, 3), (2, 3), (2, 4), (3, 4))
+
+
+def _emit_terms(
+    name: str,
+    outputs: list[tuple[str, sp.Expr]],
+    arg_syms: list[sp.Symbol],
+    doc: str,
+) -> tuple[str, list[sp.Symbol]]:
+    """A pure function of scalars (the sines and cosines of the angles, then ``arg_syms``)
+    returning the tuple of ``outputs``: the one body of arithmetic that both the array kernels
+    and the SIMD lane kernels inline.  Returns (source, its sine/cosine arguments)."""
+    printer = _Printer()
+    exprs, sines = _sines_once([e for _, e in outputs])
+    trig = [sym for sym, _ in sines]
+    free = set().union(*(e.free_symbols for e in exprs))
+    extra = free - set(trig) - set(arg_syms)
+    if extra:
+        raise ValueError(f"the terms depend on {sorted(map(str, extra))} outside trig functions")
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic")
+    args = ", ".join(str(x) for x in trig + list(arg_syms))
+    lines = ['@njit(cache=True, inline="always")', f"def {name}({args}):", f'    """{doc}"""']
+    for sym, val in replacements:
+        lines.append(f"    {sym} = {printer.doprint(val)}")
+    results = [printer.doprint(val) if val != 0 else "0.0" for val in reduced]
+    lines.append("    return (")
+    lines += [f"        {r},  # {target}" for (target, _), r in zip(outputs, results)]
+    lines.append("    )")
+    return "\n".join(lines) + "\n", [(sym, f) for sym, f in sines]
+
+
 def generate_disk_source(eq: disk_derivation.DiskEquations | None = None) -> str:
     """Source of ``_disk_generated.py``: the exact M(q), h(q, qd) of (2.60) (from ``eq``, a
-    :func:`~nonholo_envs.derivation.disk.derive_kane` result, if given)."""
+    :func:`~nonholo_envs.derivation.disk.derive_kane` result, if given).
+
+    Two functions: ``mass_bias_terms`` (scalars in, the 15 upper-triangle entries of M and the
+    5 of h out) and ``mass_bias``, which fills arrays through it.
+    """
     eq = disk_derivation.derive_kane() if eq is None else eq
     s = eq.syms
     outputs: list[tuple[str, sp.Expr]] = []
     for i in range(5):
         for j in range(i, 5):
-            outputs.append((f"M_out[{i}, {j}]", _simplify(eq.mass_matrix[i, j])))
+            entry = _simplify(eq.mass_matrix[i, j])
+            if (i, j) in DISK_MASS_ZEROS and entry != 0:
+                raise ValueError(f"M[{i}, {j}] = {entry} is not the zero the solver assumes")
+            outputs.append((f"M_out[{i}, {j}]", entry))
     for i in range(5):
         outputs.append((f"h_out[{i}]", _simplify(eq.bias[i])))
-    sym_lines = [f"M_out[{j}, {i}] = M_out[{i}, {j}]" for i in range(5) for j in range(i + 1, 5)]
+    terms, sines = _emit_terms(
+        "mass_bias_terms",
+        outputs,
+        list(s.qd) + list(s.params),
+        "M(q) (upper triangle, row by row) and h(q, qd) of (2.60), exact (Kane), from the sines"
+        " and cosines of the angles, the rates and the parameters.",
+    )
+    printer = _Printer()
     unpack = (
         _unpack([str(v) for v in s.q], "q")
         + _unpack([str(v) for v in s.qd], "qd")
         + _unpack(list(disk_derivation.PARAM_NAMES), "p")
     )
-    body = _emit(
-        "mass_bias",
-        "q, qd, p, M_out, h_out",
-        unpack,
-        outputs,
-        "Fill M_out (5x5) and h_out (5) of M(q) qdd + h(q, qd) = Gamma, exact (Kane), in place.",
-    )
-    body = body.rstrip("\n") + "\n" + "\n".join(f"    {x}" for x in sym_lines) + "\n"
+    call_args = ", ".join(str(x) for x in [sym for sym, _ in sines] + list(s.qd) + list(s.params))
+    targets = [t for t, _ in outputs]
+    lines = ["@njit(cache=True)", "def mass_bias(q, qd, p, M_out, h_out):",
+             '    """Fill M_out (5x5) and h_out (5) of M(q) qdd + h(q, qd) = Gamma, exact (Kane),'
+             ' in place."""']
+    lines += [f"    {u}" for u in unpack]
+    lines += [f"    {sym} = {printer.doprint(val)}" for sym, val in sines]
+    lines.append("    r = mass_bias_terms(" + call_args + ")")
+    lines += [f"    {t} = r[{i}]" for i, t in enumerate(targets)]
+    lines += [f"    M_out[{j}, {i}] = M_out[{i}, {j}]" for i in range(5) for j in range(i + 1, 5)]
     header = _HEADER.format(
         doc="Exact equations of motion of the disk-rod-rotors system, (2.60) with exact h.",
         module="disk",
     )
-    return header + "\n" + body
+    return header + "\n" + terms + "\n\n" + "\n".join(lines) + "\n"
 
 
 def generate_crane_source(eq: crane_derivation.CraneEquations | None = None) -> str:

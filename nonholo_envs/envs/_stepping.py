@@ -25,17 +25,29 @@ OK, SINGULAR_LAYER, FAILED = 0, 1, 2
 
 
 @njit(cache=True, inline="always")
+def clip_torque(tau, tau_max):
+    """The motor's torque bound: ``tau`` clipped to [-tau_max, tau_max] (NaN stays NaN)."""
+    if tau > tau_max:
+        return tau_max
+    if tau < -tau_max:
+        return -tau_max
+    return tau
+
+
+@njit(cache=True, inline="always")
+def rotor_speed_cut(tau, omega, omega_max):
+    """The rotor-speed limit: torque that would push a rotor past ``omega_max`` is cut."""
+    if abs(omega) >= omega_max and tau * omega > 0.0:
+        return 0.0
+    return tau
+
+
+@njit(cache=True, inline="always")
 def _limit(tau, tau_max, omega_max, qd):
     for i in range(tau.shape[0]):
-        if tau[i] > tau_max[i]:
-            tau[i] = tau_max[i]
-        elif tau[i] < -tau_max[i]:
-            tau[i] = -tau_max[i]
-    # rotor-speed limit: torque that would push a rotor past its limit is cut
+        tau[i] = clip_torque(tau[i], tau_max[i])
     for j in range(2):
-        w = qd[3 + j]
-        if abs(w) >= omega_max[j] and tau[1 + j] * w > 0.0:
-            tau[1 + j] = 0.0
+        tau[1 + j] = rotor_speed_cut(tau[1 + j], qd[3 + j], omega_max[j])
 
 
 @njit(cache=True, inline="always")

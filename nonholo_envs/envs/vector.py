@@ -10,7 +10,9 @@ the same kwargs as ``gym.make`` and reproduces N single envs step for step.  Its
 * **step** advances every env in one numba ``prange`` call of the *same* compiled control
   interval the single env uses (:func:`nonholo_envs.envs._stepping.disk_env_step`: substep
   rule, layer at every RK4 stage, limits), each env with its own plant parameters, and then
-  computes observations, rewards, terminations and infos vectorised over the batch.
+  computes observations, rewards, terminations and infos vectorised over the batch.  For the
+  disk with the exact model the interval runs in SIMD lanes (:mod:`nonholo_envs.envs._lanes`),
+  bit for bit the scalar kernel's arithmetic, 4 envs per vector instruction.
 
 ``metadata["autoreset_mode"]`` is ``NEXT_STEP`` by default (Gymnasium's default) or
 ``SAME_STEP`` (``autoreset_mode=`` argument), with ``final_obs`` / ``final_info`` in the infos.
@@ -30,9 +32,10 @@ from numba import njit, prange
 
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import bounded_observation
+from nonholo_envs.envs._lanes import disk_step_lanes
 from nonholo_envs.envs.crane import CraneTransportEnv
 from nonholo_envs.envs.disk import DiskPointToPointEnv, DiskTrackEnv
-from nonholo_envs.envs.references import evaluate_references
+from nonholo_envs.envs.references import reference_batch
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants.disk import _balance_lean
 from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
@@ -145,11 +148,13 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._model = e0.plant._model
         self._nominal_model = e0.nominal._model
         self._torque = np.zeros((n, e0._torque.shape[0]))
+        self._reference_batch = None
 
     # -- subclass hooks ------------------------------------------------------------------
     def _load(self, i: int) -> None:
         """Copy template i's state (after its reset) into the batch arrays."""
         env = self.envs[i]
+        self._reference_batch = None
         self._Y[i] = env._y
         self._t[i] = env._t
         self._P[i] = env.plant._p
@@ -278,7 +283,9 @@ class _DiskVectorEnv(_BatchedVectorEnv):
             for i in np.nonzero(active)[0]:
                 env = self.envs[i]
                 dist[i] = env.np_random.normal(0.0, 1.0, 3) * env.torque_disturbance
-        status, nsub = self._integrate(_disk_step_batch, active, phys, e0._tau_max,
+        lanes = self._model == k.EXACT and self._nominal_model == k.EXACT
+        kernel = disk_step_lanes if lanes else _disk_step_batch
+        status, nsub = self._integrate(kernel, active, phys, e0._tau_max,
                                        e0._omega_max, e0.psi_min, dist, e0.dt,
                                        DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step)
         reason = self._terminations(n)
@@ -341,7 +348,9 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
     def _advance(self, active, a):
         e0 = self.envs[0]
         reason, nsub = self._physics(active, a * self.action_scale)
-        ref = evaluate_references([e.reference for e in self.envs], self._t)
+        if self._reference_batch is None:  # after a reset: the references may have changed
+            self._reference_batch = reference_batch([e.reference for e in self.envs])
+        ref = self._reference_batch(self._t)
         pos, vel, acc = self._contact_kinematics()
         ep, ev, ea = pos - ref[:, 0], vel - ref[:, 1], acc - ref[:, 2]
         err = np.hypot(ep[:, 0], ep[:, 1])

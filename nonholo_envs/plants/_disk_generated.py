@@ -10,42 +10,12 @@ from math import cos, sin
 from numba import njit
 
 
-@njit(cache=True)
-def mass_bias(q, qd, p, M_out, h_out):
-    """Fill M_out (5x5) and h_out (5) of M(q) qdd + h(q, qd) = Gamma, exact (Kane), in place."""
-    theta = q[0]
-    phi = q[1]
-    psi1 = q[2]
-    alpha1 = q[3]
-    alpha2 = q[4]
-    theta_d = qd[0]
-    phi_d = qd[1]
-    psi1_d = qd[2]
-    alpha1_d = qd[3]
-    alpha2_d = qd[4]
-    a = p[0]
-    g = p[1]
-    m_D = p[2]
-    m_R = p[3]
-    m_o1 = p[4]
-    m_o2 = p[5]
-    L12 = p[6]
-    L13 = p[7]
-    I_D1 = p[8]
-    I_D3 = p[9]
-    I_R1 = p[10]
-    I_R3 = p[11]
-    I_O1 = p[12]
-    I_O2 = p[13]
-    c_alpha1 = cos(alpha1)
-    c_alpha2 = cos(alpha2)
-    c_theta = cos(theta)
-    s_alpha1 = sin(alpha1)
-    s_alpha2 = sin(alpha2)
-    s_theta = sin(theta)
-    t0 = L12**2*m_o1
-    t1 = L13**2*m_o2
-    t2 = a**2
+@njit(cache=True, inline="always")
+def mass_bias_terms(c_alpha1, c_alpha2, c_theta, s_alpha1, s_alpha2, s_theta, theta_d, phi_d, psi1_d, alpha1_d, alpha2_d, a, g, m_D, m_R, m_o1, m_o2, L12, L13, I_D1, I_D3, I_R1, I_R3, I_O1, I_O2):
+    """M(q) (upper triangle, row by row) and h(q, qd) of (2.60), exact (Kane), from the sines and cosines of the angles, the rates and the parameters."""
+    t0 = (L12*L12)*m_o1
+    t1 = (L13*L13)*m_o2
+    t2 = (a*a)
     t3 = m_D*t2
     t4 = m_R*t2
     t5 = m_o1*t2
@@ -60,9 +30,9 @@ def mass_bias(q, qd, p, M_out, h_out):
     t14 = t10 + t13
     t15 = c_alpha2*c_theta
     t16 = I_O2*s_alpha2
-    t17 = c_theta**2
+    t17 = (c_theta*c_theta)
     t18 = I_O2*t17
-    t19 = c_alpha2**2
+    t19 = (c_alpha2*c_alpha2)
     t20 = s_alpha1*s_theta
     t21 = I_O1*(c_alpha1*c_theta - t20)
     t22 = I_D3 + t7
@@ -73,7 +43,7 @@ def mass_bias(q, qd, p, M_out, h_out):
     t27 = c_theta*phi_d
     t28 = c_theta*g
     t29 = a*t28
-    t30 = phi_d**2
+    t30 = (phi_d*phi_d)
     t31 = c_theta*t30
     t32 = s_theta*t31
     t33 = 2*c_alpha2
@@ -109,27 +79,85 @@ def mass_bias(q, qd, p, M_out, h_out):
     t63 = 2*phi_d
     t64 = t63*theta_d
     t65 = (1/2)*I_O2*phi_d*theta_d
-    t66 = theta_d**2
-    M_out[0, 0] = I_D1 + I_O1 + I_O2*s_alpha2**2 + I_R1 + t0 + t1 + t14 + t7
-    M_out[0, 1] = -t15*t16
-    M_out[0, 2] = 0
-    M_out[0, 3] = I_O1
-    M_out[0, 4] = 0
-    M_out[1, 1] = -I_D1*t17 + I_D1 + I_D3*t17 + I_O1*c_alpha1**2 + I_O1*t17 - I_O1 + I_O2 + I_R3*t17 + t0*t17 + t1*t17 + t10*t17 + t13*t17 + t17*t3 + t17*t4 + t17*t5 + t17*t6 + t18*t19 - t18 - 2*t20*t21
-    M_out[1, 2] = c_theta*(t12 + t22 + t9)
-    M_out[1, 3] = 0
-    M_out[1, 4] = -t23
-    M_out[2, 2] = t22
-    M_out[2, 3] = 0
-    M_out[2, 4] = 0
-    M_out[3, 3] = I_O1
-    M_out[3, 4] = 0
-    M_out[4, 4] = I_O2
-    h_out[0] = -I_D1*t32 + I_R3*t32 + m_D*t29 + m_R*t29 + m_o1*t29 + m_o2*t29 + phi_d*t25 + t0*t32 + t1*t32 + t10*t32 + t11*t28 + t12*t36 + t13*t32 - 1/2*t23*t31 + t24*t31 + t26*t27 + t28*t8 + t3*t32 + t3*t36 + t32*t4 + t32*t5 + t32*t6 + t33*t34*theta_d + t36*t4 + t36*t5 + t36*t6 + t36*t9 + t38 - t39*t44 + (1/2)*t39*t45 + t46*t49 + t46*t52
-    h_out[1] = 2*I_D1*c_theta*phi_d*s_theta*theta_d + (1/2)*I_O2*alpha2_d*phi_d*t50*t51 + (1/2)*I_O2*alpha2_d*t45*theta_d + I_O2*c_theta*phi_d*s_theta*theta_d + (1/4)*I_O2*t43*t66 + (1/4)*I_O2*t45*t66 - I_R3*t56 - alpha1_d*t37*t63 - c_alpha2*phi_d*t34 - c_theta*t53 - t0*t56 - t1*t56 - t12*t58 - t24*t55 - t25*theta_d - t37*t64 - 1/2*t39*t49 - t44*t53 - t49*t65 - t52*t65 - t57*t59 - t57*t60 - t57*t61 - t57*t62 - t58*t9
-    h_out[2] = -t35*theta_d*(I_D3 + t14 + t59 + t60 + t61 + t62)
-    h_out[3] = t38
-    h_out[4] = -t16*(-c_alpha2*t17*t30 + c_alpha2*t66 + t48*t64)
+    t66 = (theta_d*theta_d)
+    return (
+        I_D1 + I_O1 + I_O2*(s_alpha2*s_alpha2) + I_R1 + t0 + t1 + t14 + t7,  # M_out[0, 0]
+        -t15*t16,  # M_out[0, 1]
+        0.0,  # M_out[0, 2]
+        I_O1,  # M_out[0, 3]
+        0.0,  # M_out[0, 4]
+        -I_D1*t17 + I_D1 + I_D3*t17 + I_O1*(c_alpha1*c_alpha1) + I_O1*t17 - I_O1 + I_O2 + I_R3*t17 + t0*t17 + t1*t17 + t10*t17 + t13*t17 + t17*t3 + t17*t4 + t17*t5 + t17*t6 + t18*t19 - t18 - 2*t20*t21,  # M_out[1, 1]
+        c_theta*(t12 + t22 + t9),  # M_out[1, 2]
+        0.0,  # M_out[1, 3]
+        -t23,  # M_out[1, 4]
+        t22,  # M_out[2, 2]
+        0.0,  # M_out[2, 3]
+        0.0,  # M_out[2, 4]
+        I_O1,  # M_out[3, 3]
+        0.0,  # M_out[3, 4]
+        I_O2,  # M_out[4, 4]
+        -I_D1*t32 + I_R3*t32 + m_D*t29 + m_R*t29 + m_o1*t29 + m_o2*t29 + phi_d*t25 + t0*t32 + t1*t32 + t10*t32 + t11*t28 + t12*t36 + t13*t32 - 1/2*t23*t31 + t24*t31 + t26*t27 + t28*t8 + t3*t32 + t3*t36 + t32*t4 + t32*t5 + t32*t6 + t33*t34*theta_d + t36*t4 + t36*t5 + t36*t6 + t36*t9 + t38 - t39*t44 + (1/2)*t39*t45 + t46*t49 + t46*t52,  # h_out[0]
+        2*I_D1*c_theta*phi_d*s_theta*theta_d + (1/2)*I_O2*alpha2_d*phi_d*t50*t51 + (1/2)*I_O2*alpha2_d*t45*theta_d + I_O2*c_theta*phi_d*s_theta*theta_d + (1/4)*I_O2*t43*t66 + (1/4)*I_O2*t45*t66 - I_R3*t56 - alpha1_d*t37*t63 - c_alpha2*phi_d*t34 - c_theta*t53 - t0*t56 - t1*t56 - t12*t58 - t24*t55 - t25*theta_d - t37*t64 - 1/2*t39*t49 - t44*t53 - t49*t65 - t52*t65 - t57*t59 - t57*t60 - t57*t61 - t57*t62 - t58*t9,  # h_out[1]
+        -t35*theta_d*(I_D3 + t14 + t59 + t60 + t61 + t62),  # h_out[2]
+        t38,  # h_out[3]
+        -t16*(-c_alpha2*t17*t30 + c_alpha2*t66 + t48*t64),  # h_out[4]
+    )
+
+
+@njit(cache=True)
+def mass_bias(q, qd, p, M_out, h_out):
+    """Fill M_out (5x5) and h_out (5) of M(q) qdd + h(q, qd) = Gamma, exact (Kane), in place."""
+    theta = q[0]
+    phi = q[1]
+    psi1 = q[2]
+    alpha1 = q[3]
+    alpha2 = q[4]
+    theta_d = qd[0]
+    phi_d = qd[1]
+    psi1_d = qd[2]
+    alpha1_d = qd[3]
+    alpha2_d = qd[4]
+    a = p[0]
+    g = p[1]
+    m_D = p[2]
+    m_R = p[3]
+    m_o1 = p[4]
+    m_o2 = p[5]
+    L12 = p[6]
+    L13 = p[7]
+    I_D1 = p[8]
+    I_D3 = p[9]
+    I_R1 = p[10]
+    I_R3 = p[11]
+    I_O1 = p[12]
+    I_O2 = p[13]
+    c_alpha1 = cos(alpha1)
+    c_alpha2 = cos(alpha2)
+    c_theta = cos(theta)
+    s_alpha1 = sin(alpha1)
+    s_alpha2 = sin(alpha2)
+    s_theta = sin(theta)
+    r = mass_bias_terms(c_alpha1, c_alpha2, c_theta, s_alpha1, s_alpha2, s_theta, theta_d, phi_d, psi1_d, alpha1_d, alpha2_d, a, g, m_D, m_R, m_o1, m_o2, L12, L13, I_D1, I_D3, I_R1, I_R3, I_O1, I_O2)
+    M_out[0, 0] = r[0]
+    M_out[0, 1] = r[1]
+    M_out[0, 2] = r[2]
+    M_out[0, 3] = r[3]
+    M_out[0, 4] = r[4]
+    M_out[1, 1] = r[5]
+    M_out[1, 2] = r[6]
+    M_out[1, 3] = r[7]
+    M_out[1, 4] = r[8]
+    M_out[2, 2] = r[9]
+    M_out[2, 3] = r[10]
+    M_out[2, 4] = r[11]
+    M_out[3, 3] = r[12]
+    M_out[3, 4] = r[13]
+    M_out[4, 4] = r[14]
+    h_out[0] = r[15]
+    h_out[1] = r[16]
+    h_out[2] = r[17]
+    h_out[3] = r[18]
+    h_out[4] = r[19]
     M_out[1, 0] = M_out[0, 1]
     M_out[2, 0] = M_out[0, 2]
     M_out[3, 0] = M_out[0, 3]

@@ -197,21 +197,39 @@ def solve_disk_mass(M, b, x):
     m22, m33, m44 = M[2, 2], M[3, 3], M[4, 4]
     if not (m22 > 0.0 and m33 > 0.0 and m44 > 0.0):
         return solve_small(M, b, x)
-    r2, r3, r4 = M[1, 2] / m22, M[0, 3] / m33, M[1, 4] / m44
-    a00 = M[0, 0] - r3 * M[0, 3]
-    a01 = M[0, 1]
-    a11 = M[1, 1] - r2 * M[1, 2] - r4 * M[1, 4]
-    c0 = b[0] - r3 * b[3]
-    c1 = b[1] - r2 * b[2] - r4 * b[4]
-    det = a00 * a11 - a01 * a01
-    if not (a00 > 0.0 and det > 0.0 and np.isfinite(det)):
+    ok, x0, x1, x2, x3, x4 = disk_mass_schur(M[0, 0], M[0, 1], M[0, 3], M[1, 1], M[1, 2],
+                                             M[1, 4], m22, m33, m44, b[0], b[1], b[2], b[3],
+                                             b[4])
+    if not ok:
         return solve_small(M, b, x)
-    x[0] = (a11 * c0 - a01 * c1) / det
-    x[1] = (a00 * c1 - a01 * c0) / det
-    x[2] = (b[2] - M[1, 2] * x[1]) / m22
-    x[3] = (b[3] - M[0, 3] * x[0]) / m33
-    x[4] = (b[4] - M[1, 4] * x[1]) / m44
+    x[0] = x0
+    x[1] = x1
+    x[2] = x2
+    x[3] = x3
+    x[4] = x4
     return True
+
+
+@njit(cache=True, inline="always")
+def disk_mass_schur(m00, m01, m03, m11, m12, m14, m22, m33, m44, b0, b1, b2, b3, b4):
+    """(ok, x) of M x = b for M of (2.60) with its zeros (:func:`solve_disk_mass`), from the
+    nonzero upper-triangle entries, for positive ``m22``, ``m33``, ``m44``: two Schur
+    complements and a 2x2 system.  ``ok`` is False where that 2x2 system is not positive
+    definite (x is then meaningless).  Scalars in and out, so that the SIMD lane kernels of
+    :mod:`nonholo_envs.envs._lanes` inline the same arithmetic."""
+    r2 = m12 / m22
+    r3 = m03 / m33
+    r4 = m14 / m44
+    a00 = m00 - r3 * m03
+    a11 = m11 - r2 * m12 - r4 * m14
+    c0 = b0 - r3 * b3
+    c1 = b1 - r2 * b2 - r4 * b4
+    det = a00 * a11 - m01 * m01
+    ok = (a00 > 0.0) & (det > 0.0) & (det < np.inf)
+    d = det if ok else 1.0
+    x0 = (a11 * c0 - m01 * c1) / d
+    x1 = (a00 * c1 - m01 * c0) / d
+    return ok, x0, x1, (b2 - m12 * x1) / m22, (b3 - m03 * x0) / m33, (b4 - m14 * x1) / m44
 
 
 @njit(cache=True, inline="always")

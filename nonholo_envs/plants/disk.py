@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants._disk_generated import mass_bias_terms
 from nonholo_envs.plants._validation import (
     as_batch,
     as_batches,
@@ -152,6 +153,9 @@ def _energy_batch(model, Q, QD, p, out):  # noqa: N803
         out[i] = k.disk_energy(model, Q[i], QD[i], p)
 
 
+_H_THETA = 15  # h_theta's place in mass_bias_terms' result (after M's 15 upper-triangle entries)
+
+
 @njit(cache=True)
 def _balance_lean(model, p, turn_rate, psi1_rate, alpha1, alpha2):
     """Root of h_theta nearest pi/2 within +-1.4 rad (bracketed on a 0.1 rad grid, then the
@@ -165,8 +169,14 @@ def _balance_lean(model, p, turn_rate, psi1_rate, alpha1, alpha2):
     qd[1], qd[2] = turn_rate, psi1_rate
     M = np.empty((5, 5))
     h = np.empty(5)
+    c1, s1, c2, s2 = math.cos(alpha1), math.sin(alpha1), math.cos(alpha2), math.sin(alpha2)
 
     def h_theta(theta):
+        if model == k.EXACT:  # only h_theta's share of the generated arithmetic (same values)
+            return mass_bias_terms(c1, c2, math.cos(theta), s1, s2, math.sin(theta), 0.0,
+                                   turn_rate, psi1_rate, 0.0, 0.0, p[0], p[1], p[2], p[3], p[4],
+                                   p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
+                                   p[13])[_H_THETA]
         q[0] = theta
         k.disk_mass_bias(model, q, qd, p, M, h)
         return h[0]
