@@ -4,8 +4,9 @@ Prints, on this machine and in one process: Gymnasium's Pendulum-v1 and MuJoCo's
 InvertedDoublePendulum-v5 (if mujoco is installed: ``pip install -e ".[bench]"``) via gym.make;
 each nonholo task via gym.make (torque mode, default limits), a Gymnasium SyncVectorEnv of 64
 of them, and the batched env (``gym.make_vec``, vector_entry_point) for N = 64, 1024, 8192; and
-the compiled limit: the right-hand-side evaluations alone (the same states and substep counts,
-4 per RK4 substep, one parallel numba loop).  Everything is measured in interleaved rounds and
+the compiled limit: the right-hand-side evaluations alone (the batched env's SIMD lane
+right-hand side for the same states, blocks and substep counts, 4 per RK4 substep, one parallel
+numba loop).  Everything is measured in interleaved rounds and
 reported as medians (this machine's speed drifts by tens of percent over a minute).  The
 substep rule is the plant issue's: the accuracy is unchanged, only the bookkeeping differs.
 
@@ -22,7 +23,8 @@ import numpy as np
 from numba import njit, prange
 
 import nonholo_envs  # noqa: F401
-from nonholo_envs.envs import _stepping as st
+from nonholo_envs.envs import _lanes as lanes
+from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
 
 
 def single_rate(env_id: str, seconds: float, **kwargs) -> float:
@@ -54,63 +56,53 @@ def vector_rate(envs, seconds: float) -> float:
 
 
 @njit(cache=True, parallel=True)
-def _disk_rhs_only(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, nsub, out):
-    for i in prange(Y.shape[0]):
-        ws = st.disk_env_workspace()
-        dy = np.empty(13)
-        tau = np.empty(3)
-        dist = np.zeros(3)
-        acc = 0.0
-        y = Y[i].copy()
-        for j in range(4 * nsub[i]):
-            y[5] = Y[i, 5] + 1e-12 * j  # a new state each time: nothing can be hoisted
-            st.disk_env_rhs(y, mode, ACT[i], P[i], mp, PN[i], mn, tau_max, omega_max,
-                            psi_min, dist, dy, tau, ws)
-            acc += dy[5]
-        out[i] = acc
-
-
-@njit(cache=True, parallel=True)
-def _crane_rhs_only(Y, mode, ACT, P, mp, PN, mn, u_max, beta, nsub, out):
-    for i in prange(Y.shape[0]):
-        ws_nom, ws_plant = st.crane_env_workspace()
-        dy = np.empty(8)
-        u = np.empty(2)
-        v = np.empty(2)
-        acc = 0.0
-        y = Y[i].copy()
-        for j in range(4 * nsub[i]):
-            y[3] = Y[i, 3] + 1e-12 * j  # a new state each time: nothing can be hoisted
-            st.crane_env_rhs(y, mode, ACT[i], P[i], mp, PN[i], mn, u_max, beta, dy, u, v,
-                             ws_nom, ws_plant)
-            acc += dy[3]
-        out[i] = acc
+def _lane_rhs_only(Bs, n_max, plant, mode, C):
+    """4 right-hand sides per substep of every block, nothing else (no RK4 bookkeeping)."""
+    for blk in prange(Bs.shape[0]):
+        B = Bs[blk]
+        for _ in range(4 * n_max[blk]):
+            for ln in range(lanes.LANES):  # a new state each time: nothing can be hoisted
+                B[(lanes._YT + 5) * lanes.LANES + ln] += 1e-12
+            if plant == lanes.DISK:
+                lanes._disk_stage(B, mode, 0, C)
+            else:
+                lanes._crane_stage(B, mode, 0, C)
 
 
 def compiled_limit(envs, seconds: float) -> float:
-    """Env-steps/s if a step cost only its RHS evaluations (same states and substeps)."""
+    """Env-steps/s if a step cost only its right-hand-side evaluations: the SIMD lane
+    right-hand side of the batched env, for the same states, blocks and substep counts."""
     base = envs.unwrapped
     base.reset(seed=0)
     a = np.zeros(envs.action_space.shape)
-    _, _, _, _, info = envs.step(a.astype(np.float32))
-    nsub = np.asarray(info["substeps"], dtype=np.int64)
+    envs.step(a.astype(np.float32))
     e0 = base.envs[0]
-    out = np.empty(base.num_envs)
+    n = base.num_envs
     phys = a * base.action_scale
     if hasattr(e0, "_tau_max"):
-        def call():
-            _disk_rhs_only(base._Y, e0._mode, phys, base._P, e0.plant._model, base._PN,
-                           e0.nominal._model, e0._tau_max, e0._omega_max, e0.psi_min, nsub, out)
+        plant, rule, dist = lanes.DISK, DISK_SUBSTEP, np.zeros((n, 3))
+        C = np.array([*e0._tau_max, *e0._omega_max, e0.psi_min])
     else:
-        def call():
-            _crane_rhs_only(base._Y, e0._mode, phys, base._P, e0.plant._model, base._PN,
-                            e0.nominal._model, e0._u_max, e0.beta, nsub, out)
+        plant, rule, dist = lanes.CRANE, CRANE_SUBSTEP, np.zeros((n, 0))
+        C = np.array([*e0._u_max, *e0.beta])
+    order, counts = lanes.order_by_substeps(plant, base._Y, np.ones(n, dtype=bool), base.dt,
+                                            rule.h_max, rule.angle_step)
+    n_blocks = (n + lanes.LANES - 1) // lanes.LANES
+    Bs = np.zeros((n_blocks, lanes._ROWS * lanes.LANES))
+    n_max = np.array([lanes.fill_block(Bs[b], base._Y, phys, base._P, base._PN, dist, order,
+                                       counts, b * lanes.LANES,
+                                       min(n, (b + 1) * lanes.LANES), base.dt)
+                      for b in range(n_blocks)])
+
+    def call():
+        _lane_rhs_only(Bs, n_max, plant, e0._mode, C)
+
     call()
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds or n == 0:
+    reps, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds or reps == 0:
         call()
-        n += 1
-    return n * base.num_envs / (time.perf_counter() - t0)
+        reps += 1
+    return reps * n / (time.perf_counter() - t0)
 
 
 def main() -> None:

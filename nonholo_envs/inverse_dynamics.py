@@ -143,20 +143,36 @@ def inverse_dynamics_v(model, q, qd, v, p, u, ws):
     """Wheel torques u = E^{-1} (N v + f) of (6.20); False where cos(theta/2) = 0."""
     N, f, E, H, work = ws
     k.crane_reduced(model, q, qd, p, N, f, E, H, work)
-    r0 = N[0, 0] * v[0] + N[0, 1] * v[1] + f[0]
-    r1 = N[1, 0] * v[0] + N[1, 1] * v[1] + f[1]
-    det = E[0, 0] * E[1, 1] - E[0, 1] * E[1, 0]
-    if abs(det) < 1e-12:
-        return False
-    u[0] = (E[1, 1] * r0 - E[0, 1] * r1) / det
-    u[1] = (E[0, 0] * r1 - E[1, 0] * r0) / det
-    return True
+    ok, u0, u1 = wheel_torques_terms(N[0, 0], N[0, 1], N[1, 0], N[1, 1], f[0], f[1], E[0, 0],
+                                     E[0, 1], E[1, 0], E[1, 1], v[0], v[1])
+    if ok:
+        u[0] = u0
+        u[1] = u1
+    return ok
+
+
+@njit(cache=True, inline="always")
+def wheel_torques_terms(n00, n01, n10, n11, f0, f1, e00, e01, e10, e11, v0, v1):
+    """(ok, u) of (6.20) from the entries of N, f, E; ``ok`` False where |det E| < 1e-12
+    (u is then meaningless).  Shared with the SIMD lane kernels."""
+    r0 = n00 * v0 + n01 * v1 + f0
+    r1 = n10 * v0 + n11 * v1 + f1
+    det = e00 * e11 - e01 * e10
+    ok = not (abs(det) < 1e-12)
+    d = det if ok else 1.0
+    return ok, (e11 * r0 - e01 * r1) / d, (e00 * r1 - e10 * r0) / d
 
 
 @njit(cache=True, inline="always")
 def command_filter(v, delta, beta):
     """dv_i/dt = (delta_i - v_i) / beta_i, (6.23)."""
-    return (delta[0] - v[0]) / beta[0], (delta[1] - v[1]) / beta[1]
+    return command_filter_terms(v[0], v[1], delta[0], delta[1], beta[0], beta[1])
+
+
+@njit(cache=True, inline="always")
+def command_filter_terms(v0, v1, delta0, delta1, beta0, beta1):
+    """:func:`command_filter` on scalars (shared with the SIMD lane kernels)."""
+    return (delta0 - v0) / beta0, (delta1 - v1) / beta1
 
 
 # --------------------------------------------------------------------------------------------

@@ -195,3 +195,42 @@ def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
     assert np.count_nonzero(status != 0) == 1 + mode  # NaN; + sin(theta) ~ 0; + psi1'
     # only the lanes the scalar kernel fails on, plus the few leaving the fast path, go back
     assert np.count_nonzero(status != 0) <= handed <= 5
+
+
+@pytest.mark.parametrize("mode", [0, 1, 2])  # torque, v, delta
+def test_crane_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
+    """As above for the crane: mixed substep counts, randomised plants, idle envs, and a lane
+    the scalar kernel fails on (a NaN action)."""
+    from nonholo_envs.envs import _lanes
+    from nonholo_envs.envs.vector import _crane_step_batch
+    from nonholo_envs.plants import Crane
+    from nonholo_envs.sim import CRANE_SUBSTEP
+
+    rng = np.random.default_rng(10 + mode)
+    n = 2 * _lanes.LANES + 22
+    p = Crane()._p
+    Y = np.zeros((n, 8))
+    Y[:, 0] = rng.uniform(-2, 2, n)
+    Y[:, 1] = rng.uniform(0.5, 2.5, n)
+    Y[:, 2] = rng.uniform(-0.5, 0.5, n)
+    Y[:, 3:6] = rng.standard_normal((n, 3)) * rng.choice([0.1, 3.0, 20.0], (n, 1))
+    Y[:, 6:8] = rng.standard_normal((n, 2))
+    act = rng.standard_normal((n, 2)) * (2.0 if mode == 0 else 1.0)
+    P = p * rng.uniform(0.9, 1.1, (n, p.shape[0]))
+    PN = np.tile(p, (n, 1))
+    active = rng.random(n) > 0.05
+    act[7] = np.nan
+    active[7] = True
+    out = []
+    for kernel in (_crane_step_batch, _lanes.crane_step_lanes):
+        res = (Y.copy(), np.full(n, -1), np.zeros((n, 2)), np.zeros(n, dtype=np.int64))
+        handed = kernel(Y, mode, act, P, 0, PN, 0, np.array([3.0, 3.0]), np.array([0.2, 0.3]),
+                        0.05, CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step, active, *res)
+        out.append((res, handed))
+    (scalar, _), (lanes, handed) = out
+    for a, b in zip(scalar, lanes):
+        np.testing.assert_array_equal(a, b)
+    status = scalar[1][active]
+    assert len(np.unique(scalar[3][active])) > 3
+    assert np.count_nonzero(status != 0) == 1
+    assert 1 <= handed <= 3

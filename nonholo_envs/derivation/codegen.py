@@ -75,26 +75,6 @@ def _sines_once(exprs: list[sp.Expr]) -> tuple[list[sp.Expr], list[tuple[sp.Symb
     return [e.xreplace(names) for e in exprs], [(sym, f) for f, sym in names.items()]
 
 
-def _emit(
-    name: str,
-    args: str,
-    unpack: list[str],
-    outputs: list[tuple[str, sp.Expr]],
-    doc: str,
-) -> str:
-    printer = _Printer()
-    exprs, sines = _sines_once([e for _, e in outputs])
-    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic")
-    lines = ["@njit(cache=True)", f"def {name}({args}):", f'    """{doc}"""']
-    lines += [f"    {u}" for u in unpack]
-    lines += [f"    {sym} = {printer.doprint(val)}" for sym, val in sines]
-    for sym, val in replacements:
-        lines.append(f"    {sym} = {printer.doprint(val)}")
-    for (target, _), val in zip(outputs, reduced):
-        lines.append(f"    {target} = {printer.doprint(val)}")
-    return "\n".join(lines) + "\n"
-
-
 def _unpack(names, source: str) -> list[str]:
     return [f"{n} = {source}[{i}]" for i, n in enumerate(names)]
 
@@ -132,6 +112,34 @@ def _emit_terms(
     return "\n".join(lines) + "\n", [(sym, f) for sym, f in sines]
 
 
+def _terms_and_filler(
+    name: str,
+    arrays: str,
+    outputs: list[tuple[str, sp.Expr]],
+    syms,
+    param_names: tuple[str, ...],
+    sym_lines: list[str],
+    doc_terms: str,
+    doc_filler: str,
+) -> str:
+    """``{name}_terms`` (scalars in, the tuple of ``outputs`` out) and ``{name}``, which fills
+    the arrays ``arrays`` through it."""
+    terms, sines = _emit_terms(f"{name}_terms", outputs, list(syms.qd) + list(syms.params),
+                               doc_terms)
+    printer = _Printer()
+    unpack = (_unpack([str(v) for v in syms.q], "q") + _unpack([str(v) for v in syms.qd], "qd")
+              + _unpack(list(param_names), "p"))
+    call = ", ".join(str(x) for x in [sym for sym, _ in sines] + list(syms.qd)
+                     + list(syms.params))
+    lines = ["@njit(cache=True)", f"def {name}(q, qd, p, {arrays}):", f'    """{doc_filler}"""']
+    lines += [f"    {u}" for u in unpack]
+    lines += [f"    {sym} = {printer.doprint(val)}" for sym, val in sines]
+    lines.append(f"    r = {name}_terms({call})")
+    lines += [f"    {target} = r[{i}]" for i, (target, _) in enumerate(outputs)]
+    lines += [f"    {x}" for x in sym_lines]
+    return terms + "\n\n" + "\n".join(lines) + "\n"
+
+
 def generate_disk_source(eq: disk_derivation.DiskEquations | None = None) -> str:
     """Source of ``_disk_generated.py``: the exact M(q), h(q, qd) of (2.60) (from ``eq``, a
     :func:`~nonholo_envs.derivation.disk.derive_kane` result, if given).
@@ -140,7 +148,6 @@ def generate_disk_source(eq: disk_derivation.DiskEquations | None = None) -> str
     5 of h out) and ``mass_bias``, which fills arrays through it.
     """
     eq = disk_derivation.derive_kane() if eq is None else eq
-    s = eq.syms
     outputs: list[tuple[str, sp.Expr]] = []
     for i in range(5):
         for j in range(i, 5):
@@ -150,41 +157,28 @@ def generate_disk_source(eq: disk_derivation.DiskEquations | None = None) -> str
             outputs.append((f"M_out[{i}, {j}]", entry))
     for i in range(5):
         outputs.append((f"h_out[{i}]", _simplify(eq.bias[i])))
-    terms, sines = _emit_terms(
-        "mass_bias_terms",
-        outputs,
-        list(s.qd) + list(s.params),
+    body = _terms_and_filler(
+        "mass_bias", "M_out, h_out", outputs, eq.syms, disk_derivation.PARAM_NAMES,
+        [f"M_out[{j}, {i}] = M_out[{i}, {j}]" for i in range(5) for j in range(i + 1, 5)],
         "M(q) (upper triangle, row by row) and h(q, qd) of (2.60), exact (Kane), from the sines"
         " and cosines of the angles, the rates and the parameters.",
+        "Fill M_out (5x5) and h_out (5) of M(q) qdd + h(q, qd) = Gamma, exact (Kane), in place.",
     )
-    printer = _Printer()
-    unpack = (
-        _unpack([str(v) for v in s.q], "q")
-        + _unpack([str(v) for v in s.qd], "qd")
-        + _unpack(list(disk_derivation.PARAM_NAMES), "p")
-    )
-    call_args = ", ".join(str(x) for x in [sym for sym, _ in sines] + list(s.qd) + list(s.params))
-    targets = [t for t, _ in outputs]
-    lines = ["@njit(cache=True)", "def mass_bias(q, qd, p, M_out, h_out):",
-             '    """Fill M_out (5x5) and h_out (5) of M(q) qdd + h(q, qd) = Gamma, exact (Kane),'
-             ' in place."""']
-    lines += [f"    {u}" for u in unpack]
-    lines += [f"    {sym} = {printer.doprint(val)}" for sym, val in sines]
-    lines.append("    r = mass_bias_terms(" + call_args + ")")
-    lines += [f"    {t} = r[{i}]" for i, t in enumerate(targets)]
-    lines += [f"    M_out[{j}, {i}] = M_out[{i}, {j}]" for i in range(5) for j in range(i + 1, 5)]
     header = _HEADER.format(
         doc="Exact equations of motion of the disk-rod-rotors system, (2.60) with exact h.",
         module="disk",
     )
-    return header + "\n" + terms + "\n\n" + "\n".join(lines) + "\n"
+    return header + "\n" + body
 
 
 def generate_crane_source(eq: crane_derivation.CraneEquations | None = None) -> str:
     """Source of ``_crane_generated.py``: M(q), h(q, qd), B(q) of the crane (from ``eq``, a
-    :func:`~nonholo_envs.derivation.crane.derive_kane` result, if given)."""
+    :func:`~nonholo_envs.derivation.crane.derive_kane` result, if given).
+
+    Two functions: ``mass_bias_input_terms`` (scalars in, M's 6 upper-triangle entries, h's 3
+    and B's 6 out) and ``mass_bias_input``, which fills arrays through it.
+    """
     eq = crane_derivation.derive_kane() if eq is None else eq
-    s = eq.syms
     outputs: list[tuple[str, sp.Expr]] = []
     for i in range(3):
         for j in range(i, 3):
@@ -194,21 +188,15 @@ def generate_crane_source(eq: crane_derivation.CraneEquations | None = None) -> 
     for i in range(3):
         for j in range(2):
             outputs.append((f"B_out[{i}, {j}]", _simplify(eq.input_matrix[i, j])))
-    sym_lines = [f"M_out[{j}, {i}] = M_out[{i}, {j}]" for i in range(3) for j in range(i + 1, 3)]
-    unpack = (
-        _unpack([str(v) for v in s.q], "q")
-        + _unpack([str(v) for v in s.qd], "qd")
-        + _unpack(list(crane_derivation.PARAM_NAMES), "p")
-    )
-    body = _emit(
-        "mass_bias_input",
-        "q, qd, p, M_out, h_out, B_out",
-        unpack,
-        outputs,
+    body = _terms_and_filler(
+        "mass_bias_input", "M_out, h_out, B_out", outputs, eq.syms,
+        crane_derivation.PARAM_NAMES,
+        [f"M_out[{j}, {i}] = M_out[{i}, {j}]" for i in range(3) for j in range(i + 1, 3)],
+        "M(q) (upper triangle, row by row), h(q, qd) and B(q) (row by row) of the crane, exact"
+        " (Kane), from the sines and cosines of the angles, the rates and the parameters.",
         "Fill M_out (3x3), h_out (3), B_out (3x2) of M(q) qdd + h(q, qd) = B(q) u, exact (Kane),"
         " in place.",
     )
-    body = body.rstrip("\n") + "\n" + "\n".join(f"    {x}" for x in sym_lines) + "\n"
     header = _HEADER.format(
         doc="Exact equations of motion of the articulated crane (section 6.3).",
         module="crane",

@@ -1,25 +1,25 @@
-"""SIMD lane kernels: the disk's control interval for a block of ``LANES`` envs at once.
+"""SIMD lane kernels: a control interval of ``LANES`` envs at once, for both plants.
 
-The scalar kernel (:func:`nonholo_envs.envs._stepping.disk_env_step_into`) advances one env;
-called per env from a ``prange`` loop, each core does one env's arithmetic at a time and the
-vector units idle.  Here a block of ``LANES`` envs is laid out component by component
-(structure of arrays) in one flat buffer with compile-time row offsets, and every RK4 stage is a
-loop over the lanes whose body is the *same* scalar arithmetic the scalar kernel inlines
-(:func:`~nonholo_envs.plants._disk_generated.mass_bias_terms`,
-:func:`~nonholo_envs.plants._kernels.disk_mass_schur`,
-:func:`~nonholo_envs.inverse_dynamics.omega_F_terms`,
-:func:`~nonholo_envs.inverse_dynamics.gamma_terms`,
-:func:`~nonholo_envs.inverse_dynamics.auxiliary_nu_terms`, the limits of
-:mod:`~nonholo_envs.envs._stepping`), so LLVM's loop vectorizer runs it 4 lanes per
-instruction.  Without fast-math the vector instructions round exactly as the scalar ones: a
-lane's result is bit for bit the scalar kernel's (tested).
+The scalar kernels (:func:`nonholo_envs.envs._stepping.disk_env_step_into`,
+:func:`~nonholo_envs.envs._stepping.crane_env_step_into`) advance one env; called per env from
+a ``prange`` loop, each core does one env's arithmetic at a time and the vector units idle.
+Here a block of ``LANES`` envs is laid out component by component (structure of arrays) in
+one flat buffer with compile-time row offsets, and every RK4 stage is a loop over the lanes
+whose body is the *same* scalar arithmetic the scalar kernels inline (the generated
+``mass_bias_terms`` / ``mass_bias_input_terms``, :func:`~nonholo_envs.plants._kernels.
+disk_mass_schur`, :func:`~nonholo_envs.plants._kernels.crane_reduce_terms`,
+:func:`~nonholo_envs.plants._kernels.crane_qdd_terms`, the layers' ``*_terms`` functions of
+:mod:`nonholo_envs.inverse_dynamics` and the limits of :mod:`~nonholo_envs.envs._stepping`),
+so LLVM's loop vectorizer runs it 4 lanes per instruction.  Without fast-math the vector
+instructions round exactly as the scalar ones: a lane's result is bit for bit the scalar
+kernel's (tested).
 
-What the lanes do not handle they hand back: a lane whose layer turns singular (sin(theta) or
-psi1' near zero), whose mass-matrix solve leaves the fast path, or whose state turns
-non-finite is flagged and its whole control interval is recomputed by the scalar kernel, which
-then decides its status exactly as a single env does.  Only the exact plant with the exact
-nominal model has lanes (``model = nominal_model = EXACT``); :mod:`nonholo_envs.envs.vector`
-uses the scalar kernel otherwise.
+What the lanes do not handle they hand back: a lane whose layer turns singular, whose solve
+leaves the fast path, or whose state turns non-finite is flagged and its whole control
+interval is recomputed by the scalar kernel, which then decides its status exactly as a
+single env does.  Only the exact plant with the exact nominal model has lanes
+(``model = nominal_model = EXACT``); :mod:`nonholo_envs.envs.vector` uses the scalar kernels
+otherwise.
 
 Envs are sorted by substep count before they are cut into blocks, so a block's lanes mostly
 share one count; a lane with fewer substeps than its block's largest idles (masked) for the
@@ -37,13 +37,18 @@ from numba import njit, prange
 from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants._crane_generated import mass_bias_input_terms
 from nonholo_envs.plants._disk_generated import mass_bias_terms
-from nonholo_envs.sim import disk_omega_max, substep_count
+from nonholo_envs.sim import crane_omega_max, disk_omega_max, substep_count
 
 LANES = 64  # envs per block: the vector loops' trip count (a compile-time constant)
 
+DISK, CRANE = 0, 1
+
 # rows of a block's buffer (each row: LANES values, one per env).  All offsets are constants,
-# so that the vectorizer sees that loads and stores of different rows never overlap.
+# so that the vectorizer sees that loads and stores of different rows never overlap.  Sized
+# for the disk; the crane leaves the rows it does not need at zero (state 8, parameters 10,
+# action and torque 2, trig 4).
 _Y = 0  # current state (13)
 _YT = 13  # RK4 stage state (13), the input of every right-hand side
 _KD = 26  # derivative at the stage state (13), the output of every right-hand side
@@ -52,7 +57,7 @@ _ACT = 52  # physical action (3)
 _P = 55  # plant parameters (14)
 _PN = 69  # nominal parameters (14)
 _DIST = 83  # torque disturbance (3)
-_TRIG = 86  # sin, cos of theta, phi, alpha1, alpha2 at the stage state (8)
+_TRIG = 86  # disk: sin, cos of theta, phi, alpha1, alpha2; crane: of alpha, theta/2 (8)
 _TAU = 94  # actuator torque at the stage (3)
 _TAU_LAST = 97  # torque at the start of the last substep (3)
 _HS = 100  # substep length
@@ -64,8 +69,8 @@ _BIG = 1.7976931348623157e308  # largest double: |v| <= _BIG is False for inf an
 
 
 @njit(cache=True, inline="always")
-def _trig(B):
-    """sin and cos of the angles of the stage state (libm, lane by lane)."""
+def _disk_trig(B):
+    """sin and cos of the disk's angles at the stage state (libm, lane by lane)."""
     for ln in range(LANES):
         th = B[_YT * LANES + ln]
         ph = B[(_YT + 1) * LANES + ln]
@@ -82,7 +87,7 @@ def _trig(B):
 
 
 @njit(cache=True, inline="always")
-def _terms(B, ln, prow, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d, a2_d):
+def _disk_terms(B, ln, prow, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d, a2_d):
     """M, h of (2.60) for lane ``ln`` with the parameters in rows ``prow``.."""
     return mass_bias_terms(
         c_a1, c_a2, c_th, s_a1, s_a2, s_th, th_d, ph_d, ps_d, a1_d, a2_d,
@@ -94,7 +99,7 @@ def _terms(B, ln, prow, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1
 
 
 @njit(cache=True, inline="always")
-def _rhs_lane(B, ln, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
+def _disk_rhs_lane(B, ln, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
     """:func:`~nonholo_envs.envs._stepping.disk_env_rhs` of lane ``ln``: the stage state's
     derivative to ``_KD``, the torque to ``_TAU``; flags the lane where the scalar kernel
     would leave its fast path.  ``sub`` is the substep index (lanes past
@@ -134,14 +139,16 @@ def _rhs_lane(B, ln, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
             v0 = act0
             v2 = u3
         bad = bad | (abs(s_th) < 1e-12)
-        n = _terms(B, ln, _PN, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d, a2_d)
+        n = _disk_terms(B, ln, _PN, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d,
+                        a2_d)
         o01, o02, o10, o11, o20, o21, o22, f0, f1, f2 = idl.omega_F_terms(
             n[0], n[1], n[5], n[6], n[9], n[12], n[14], n[15], n[16], n[17], n[18], n[19], s_th)
         t0, t1, t2 = idl.gamma_terms(o01, o02, o10, o11, o20, o21, o22, f0, f1, f2, v0, v1, v2)
     t0 = st.clip_torque(t0, tm0)
     t1 = st.rotor_speed_cut(st.clip_torque(t1, tm1), a1_d, om1)
     t2 = st.rotor_speed_cut(st.clip_torque(t2, tm2), a2_d, om2)
-    m = _terms(B, ln, _P, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d, a2_d)
+    m = _disk_terms(B, ln, _P, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d,
+                    a2_d)
     b2 = (t0 + B[_DIST * LANES + ln]) - m[17]
     b3 = (t1 + B[(_DIST + 1) * LANES + ln]) - m[18]
     b4 = (t2 + B[(_DIST + 2) * LANES + ln]) - m[19]
@@ -163,24 +170,124 @@ def _rhs_lane(B, ln, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
     B[_TAU * LANES + ln] = t0
     B[(_TAU + 1) * LANES + ln] = t1
     B[(_TAU + 2) * LANES + ln] = t2
+    _flag(B, ln, sub, bad)
+
+
+@njit(cache=True, inline="always")
+def _flag(B, ln, sub, bad):
+    """Mark lane ``ln`` for the scalar kernel if ``bad`` while it is still in its substeps."""
     active = sub < B[_NSUB * LANES + ln]
     B[_BAD * LANES + ln] = 1.0 if bad & active else B[_BAD * LANES + ln]
 
 
 @njit(cache=True, error_model="numpy")
-def _stage(B, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
-    """The right-hand side at every lane's stage state: trig, then the vectorised arithmetic
-    (a loop per action mode, so that the mode is a constant in each)."""
-    _trig(B)
+def _disk_stage(B, mode, sub, C):
+    """The disk's right-hand side at every lane's stage state: trig, then the vectorised
+    arithmetic (a loop per action mode, so that the mode is a constant in each).  ``C``:
+    (tau_max (3), omega_max (2), psi_min)."""
+    tm0, tm1, tm2, om1, om2, psi_min = C[0], C[1], C[2], C[3], C[4], C[5]
+    _disk_trig(B)
     if mode == st.DISK_TORQUE:
         for ln in range(LANES):
-            _rhs_lane(B, ln, st.DISK_TORQUE, sub, tm0, tm1, tm2, om1, om2, psi_min)
+            _disk_rhs_lane(B, ln, st.DISK_TORQUE, sub, tm0, tm1, tm2, om1, om2, psi_min)
     elif mode == st.DISK_U:
         for ln in range(LANES):
-            _rhs_lane(B, ln, st.DISK_U, sub, tm0, tm1, tm2, om1, om2, psi_min)
+            _disk_rhs_lane(B, ln, st.DISK_U, sub, tm0, tm1, tm2, om1, om2, psi_min)
     else:
         for ln in range(LANES):
-            _rhs_lane(B, ln, st.DISK_NU, sub, tm0, tm1, tm2, om1, om2, psi_min)
+            _disk_rhs_lane(B, ln, st.DISK_NU, sub, tm0, tm1, tm2, om1, om2, psi_min)
+
+
+@njit(cache=True, inline="always")
+def _crane_trig(B):
+    """sin and cos of the crane's alpha and theta/2 at the stage state."""
+    for ln in range(LANES):
+        half = 0.5 * B[(_YT + 1) * LANES + ln]
+        al = B[(_YT + 2) * LANES + ln]
+        B[_TRIG * LANES + ln] = sin(al)
+        B[(_TRIG + 1) * LANES + ln] = cos(al)
+        B[(_TRIG + 2) * LANES + ln] = sin(half)
+        B[(_TRIG + 3) * LANES + ln] = cos(half)
+
+
+@njit(cache=True, inline="always")
+def _crane_terms(B, ln, prow, s_al, c_al, s_h, c_h, x_d, th_d, al_d):
+    """M, h, B of the crane for lane ``ln`` with the parameters in rows ``prow``.."""
+    return mass_bias_input_terms(
+        c_al, c_h, s_al, s_h, x_d, th_d, al_d,
+        B[prow * LANES + ln], B[(prow + 1) * LANES + ln], B[(prow + 2) * LANES + ln],
+        B[(prow + 3) * LANES + ln], B[(prow + 4) * LANES + ln], B[(prow + 5) * LANES + ln],
+        B[(prow + 6) * LANES + ln], B[(prow + 7) * LANES + ln], B[(prow + 8) * LANES + ln],
+        B[(prow + 9) * LANES + ln])
+
+
+@njit(cache=True, inline="always")
+def _crane_rhs_lane(B, ln, mode, sub, um0, um1, be0, be1):
+    """:func:`~nonholo_envs.envs._stepping.crane_env_rhs` of lane ``ln`` (see
+    :func:`_disk_rhs_lane`)."""
+    x_d = B[(_YT + 3) * LANES + ln]
+    th_d = B[(_YT + 4) * LANES + ln]
+    al_d = B[(_YT + 5) * LANES + ln]
+    s_al = B[_TRIG * LANES + ln]
+    c_al = B[(_TRIG + 1) * LANES + ln]
+    s_h = B[(_TRIG + 2) * LANES + ln]
+    c_h = B[(_TRIG + 3) * LANES + ln]
+    act0 = B[_ACT * LANES + ln]
+    act1 = B[(_ACT + 1) * LANES + ln]
+    bad = False
+    dv0 = 0.0
+    dv1 = 0.0
+    if mode == st.CRANE_TORQUE:
+        u0 = act0
+        u1 = act1
+    else:
+        if mode == st.CRANE_V:
+            v0 = act0
+            v1 = act1
+        else:
+            v0 = B[(_YT + 6) * LANES + ln]
+            v1 = B[(_YT + 7) * LANES + ln]
+            dv0, dv1 = idl.command_filter_terms(v0, v1, act0, act1, be0, be1)
+        n = _crane_terms(B, ln, _PN, s_al, c_al, s_h, c_h, x_d, th_d, al_d)
+        r = k.crane_reduce_terms(n[0], n[1], n[2], n[3], n[4], n[5], n[6], n[7], n[8])
+        ok_layer, u0, u1 = idl.wheel_torques_terms(r[0], r[1], r[2], r[3], r[4], r[5], n[9],
+                                                   n[10], n[11], n[12], v0, v1)
+        bad = bad | (not ok_layer)
+    u0 = st.clip_torque(u0, um0)
+    u1 = st.clip_torque(u1, um1)
+    m = _crane_terms(B, ln, _P, s_al, c_al, s_h, c_h, x_d, th_d, al_d)
+    r = k.crane_reduce_terms(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
+    ok, a0, a1, a2 = k.crane_qdd_terms(r[0], r[1], r[2], r[3], r[4], r[5], m[9], m[10], m[11],
+                                       m[12], r[6], r[7], r[8], u0, u1)
+    bad = bad | (not ok)
+    B[_KD * LANES + ln] = x_d
+    B[(_KD + 1) * LANES + ln] = th_d
+    B[(_KD + 2) * LANES + ln] = al_d
+    B[(_KD + 3) * LANES + ln] = a0
+    B[(_KD + 4) * LANES + ln] = a1
+    B[(_KD + 5) * LANES + ln] = a2
+    B[(_KD + 6) * LANES + ln] = dv0
+    B[(_KD + 7) * LANES + ln] = dv1
+    B[_TAU * LANES + ln] = u0
+    B[(_TAU + 1) * LANES + ln] = u1
+    _flag(B, ln, sub, bad)
+
+
+@njit(cache=True, error_model="numpy")
+def _crane_stage(B, mode, sub, C):
+    """The crane's right-hand side at every lane's stage state.  ``C``: (u_max (2),
+    beta (2))."""
+    um0, um1, be0, be1 = C[0], C[1], C[2], C[3]
+    _crane_trig(B)
+    if mode == st.CRANE_TORQUE:
+        for ln in range(LANES):
+            _crane_rhs_lane(B, ln, st.CRANE_TORQUE, sub, um0, um1, be0, be1)
+    elif mode == st.CRANE_V:
+        for ln in range(LANES):
+            _crane_rhs_lane(B, ln, st.CRANE_V, sub, um0, um1, be0, be1)
+    else:
+        for ln in range(LANES):
+            _crane_rhs_lane(B, ln, st.CRANE_DELTA, sub, um0, um1, be0, be1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -224,70 +331,111 @@ def _after_stage(B, stage, sub):
 
 
 @njit(cache=True)
-def _disk_block(B, n_max, mode, tau_max, omega_max, psi_min):
+def _block(B, n_max, plant, mode, C):
     """The control interval of one block's lanes (RK4, ``n_max`` substeps at most)."""
-    tm0, tm1, tm2 = tau_max[0], tau_max[1], tau_max[2]
-    om1, om2 = omega_max[0], omega_max[1]
     for sub in range(n_max):
         for stage in range(1, 5):
-            _stage(B, mode, sub, tm0, tm1, tm2, om1, om2, psi_min)
+            if plant == DISK:
+                _disk_stage(B, mode, sub, C)
+            else:
+                _crane_stage(B, mode, sub, C)
             _after_stage(B, stage, sub)
 
 
-@njit(cache=True, parallel=True)
-def disk_step_lanes(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, DIST, dt, h_max,
-                    angle_step, active, Y_out, status, torque, nsub):
-    """Drop-in for the scalar batch kernel of :mod:`nonholo_envs.envs.vector` (same
-    arguments and outputs), for ``mp = mn = EXACT``: blocks of ``LANES`` envs in parallel.
-    Returns how many envs were handed to the scalar kernel."""
+@njit(cache=True)
+def order_by_substeps(plant, Y, active, dt, h_max, angle_step):
+    """The active envs sorted by their substep count (the substep rule of
+    :mod:`nonholo_envs.sim`), and those counts: (order, counts)."""
     idx = np.nonzero(active)[0]
-    m = idx.shape[0]
-    counts = np.empty(m, dtype=np.int64)
-    for j in range(m):
-        counts[j] = substep_count(dt, disk_omega_max(Y[idx[j]]), h_max, angle_step)
+    counts = np.empty(idx.shape[0], dtype=np.int64)
+    for j in range(idx.shape[0]):
+        w = disk_omega_max(Y[idx[j]]) if plant == DISK else crane_omega_max(Y[idx[j]])
+        counts[j] = substep_count(dt, w, h_max, angle_step)
     perm = np.argsort(counts, kind="mergesort")
-    order = idx[perm]
-    counts = counts[perm]
+    return idx[perm], counts[perm]
+
+
+@njit(cache=True)
+def fill_block(B, Y, ACT, P, PN, DIST, order, counts, lo, hi, dt):
+    """Load envs ``order[lo:hi]`` (``counts``: their substep counts) into the zeroed block
+    buffer ``B``; idle padding lanes repeat the last env.  Returns the block's largest count."""
+    n_max = 0
+    for ln in range(LANES):
+        j = min(lo + ln, hi - 1)
+        i = order[j]
+        n = counts[j] if lo + ln < hi else 0
+        n_max = max(n_max, n)
+        for c in range(Y.shape[1]):
+            B[(_Y + c) * LANES + ln] = Y[i, c]
+            B[(_YT + c) * LANES + ln] = Y[i, c]
+        for c in range(ACT.shape[1]):
+            B[(_ACT + c) * LANES + ln] = ACT[i, c]
+        for c in range(DIST.shape[1]):
+            B[(_DIST + c) * LANES + ln] = DIST[i, c]
+        for c in range(P.shape[1]):
+            B[(_P + c) * LANES + ln] = P[i, c]
+            B[(_PN + c) * LANES + ln] = PN[i, c]
+        B[_HS * LANES + ln] = dt / counts[j]
+        B[_NSUB * LANES + ln] = n
+    return n_max
+
+
+@njit(cache=True, parallel=True)
+def _step_lanes(plant, Y, mode, ACT, P, mp, PN, mn, C, DIST, dt, h_max, angle_step, active,
+                Y_out, status, torque, nsub):
+    """Blocks of ``LANES`` envs in parallel; returns how many envs went to the scalar
+    kernel."""
+    order, counts = order_by_substeps(plant, Y, active, dt, h_max, angle_step)
+    m = order.shape[0]
     n_blocks = (m + LANES - 1) // LANES
     handed = np.zeros(n_blocks, dtype=np.int64)
     for blk in prange(n_blocks):
         B = np.zeros(_ROWS * LANES)
         lo = blk * LANES
         hi = min(m, lo + LANES)
-        n_max = 0
-        for ln in range(LANES):
-            j = min(lo + ln, hi - 1)  # idle padding lanes repeat the block's last env
-            i = order[j]
-            n = counts[j] if lo + ln < hi else 0
-            n_max = max(n_max, n)
-            for c in range(13):
-                B[(_Y + c) * LANES + ln] = Y[i, c]
-                B[(_YT + c) * LANES + ln] = Y[i, c]
-            for c in range(3):
-                B[(_ACT + c) * LANES + ln] = ACT[i, c]
-                B[(_DIST + c) * LANES + ln] = DIST[i, c]
-            for c in range(14):
-                B[(_P + c) * LANES + ln] = P[i, c]
-                B[(_PN + c) * LANES + ln] = PN[i, c]
-            B[_HS * LANES + ln] = dt / counts[j]
-            B[_NSUB * LANES + ln] = n
-        _disk_block(B, n_max, mode, tau_max, omega_max, psi_min)
+        n_max = fill_block(B, Y, ACT, P, PN, DIST, order, counts, lo, hi, dt)
+        _block(B, n_max, plant, mode, C)
         for ln in range(hi - lo):
             i = order[lo + ln]
             if B[_BAD * LANES + ln] != 0.0:  # the scalar kernel (called, not inlined: rare)
                 handed[blk] += 1
-                y_new, s, tau_last, n = st.disk_env_step(Y[i], mode, ACT[i], P[i], mp, PN[i], mn,
-                                                         tau_max, omega_max, psi_min, DIST[i],
-                                                         dt, h_max, angle_step)
+                if plant == DISK:
+                    y_new, s, last, n = st.disk_env_step(Y[i], mode, ACT[i], P[i], mp, PN[i],
+                                                         mn, C[0:3], C[3:5], C[5], DIST[i], dt,
+                                                         h_max, angle_step)
+                else:
+                    y_new, s, last, n = st.crane_env_step(Y[i], mode, ACT[i], P[i], mp, PN[i],
+                                                          mn, C[0:2], C[2:4], dt, h_max,
+                                                          angle_step)
                 Y_out[i] = y_new
                 status[i] = s
-                torque[i] = tau_last
+                torque[i] = last
                 nsub[i] = n
             else:
-                for c in range(13):
+                for c in range(Y.shape[1]):
                     Y_out[i, c] = B[(_Y + c) * LANES + ln]
-                for c in range(3):
+                for c in range(torque.shape[1]):
                     torque[i, c] = B[(_TAU_LAST + c) * LANES + ln]
                 status[i] = st.OK
                 nsub[i] = counts[lo + ln]
     return handed.sum()
+
+
+@njit(cache=True)
+def disk_step_lanes(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, DIST, dt, h_max,
+                    angle_step, active, Y_out, status, torque, nsub):
+    """Drop-in for the disk's scalar batch kernel of :mod:`nonholo_envs.envs.vector` (same
+    arguments and outputs) for ``mp = mn = EXACT``.  Returns how many envs were handed to
+    the scalar kernel."""
+    C = np.array([tau_max[0], tau_max[1], tau_max[2], omega_max[0], omega_max[1], psi_min])
+    return _step_lanes(DISK, Y, mode, ACT, P, mp, PN, mn, C, DIST, dt, h_max, angle_step,
+                       active, Y_out, status, torque, nsub)
+
+
+@njit(cache=True)
+def crane_step_lanes(Y, mode, ACT, P, mp, PN, mn, u_max, beta, dt, h_max, angle_step, active,
+                     Y_out, status, torque, nsub):
+    """Drop-in for the crane's scalar batch kernel (see :func:`disk_step_lanes`)."""
+    C = np.array([u_max[0], u_max[1], beta[0], beta[1]])
+    return _step_lanes(CRANE, Y, mode, ACT, P, mp, PN, mn, C, np.zeros((Y.shape[0], 0)), dt,
+                       h_max, angle_step, active, Y_out, status, torque, nsub)

@@ -191,10 +191,7 @@ def crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom, w
         if not idl.inverse_dynamics_v(mn, q, qd, v, pn, u, ws_nom):
             return SINGULAR_LAYER
     for i in range(2):
-        if u[i] > u_max[i]:
-            u[i] = u_max[i]
-        elif u[i] < -u_max[i]:
-            u[i] = -u_max[i]
+        u[i] = clip_torque(u[i], u_max[i])
     qdd = ws_plant
     if not k.crane_accelerations(mp, q, qd, u, pp, qdd[0], qdd[1]):
         return FAILED

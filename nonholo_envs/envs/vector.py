@@ -11,8 +11,8 @@ the same kwargs as ``gym.make`` and reproduces N single envs step for step.  Its
   interval the single env uses (:func:`nonholo_envs.envs._stepping.disk_env_step`: substep
   rule, layer at every RK4 stage, limits), each env with its own plant parameters, and then
   computes observations, rewards, terminations and infos vectorised over the batch.  For the
-  disk with the exact model the interval runs in SIMD lanes (:mod:`nonholo_envs.envs._lanes`),
-  bit for bit the scalar kernel's arithmetic, 4 envs per vector instruction.
+  exact models the interval runs in SIMD lanes (:mod:`nonholo_envs.envs._lanes`), bit for bit
+  the scalar kernel's arithmetic, 4 envs per vector instruction.
 
 ``metadata["autoreset_mode"]`` is ``NEXT_STEP`` by default (Gymnasium's default) or
 ``SAME_STEP`` (``autoreset_mode=`` argument), with ``final_obs`` / ``final_info`` in the infos.
@@ -32,7 +32,7 @@ from numba import njit, prange
 
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import bounded_observation
-from nonholo_envs.envs._lanes import disk_step_lanes
+from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
 from nonholo_envs.envs.crane import CraneTransportEnv
 from nonholo_envs.envs.disk import DiskPointToPointEnv, DiskTrackEnv
 from nonholo_envs.envs.references import reference_batch
@@ -460,8 +460,10 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         task = e0.task
         n = self.num_envs
         phys = a * self.action_scale
-        status, nsub = self._integrate(_crane_step_batch, active, phys, e0._u_max, e0.beta,
-                                       e0.dt, CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step)
+        lanes = self._model == k.EXACT and self._nominal_model == k.EXACT
+        kernel = crane_step_lanes if lanes else _crane_step_batch
+        status, nsub = self._integrate(kernel, active, phys, e0._u_max, e0.beta, e0.dt,
+                                       CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step)
         ok = active & (status == st.OK)
         if self._mode == st.CRANE_V:
             self._v_held[ok] = phys[ok]

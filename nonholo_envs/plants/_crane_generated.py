@@ -10,6 +10,47 @@ from math import cos, sin
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def mass_bias_input_terms(c_alpha, c_theta_1_2, s_alpha, s_theta_1_2, x_d, theta_d, alpha_d, M, m, m0, m_D, l, L, a, g, I_D, I_R):
+    """M(q) (upper triangle, row by row), h(q, qd) and B(q) (row by row) of the crane, exact (Kane), from the sines and cosines of the angles, the rates and the parameters."""
+    t0 = 2*m_D
+    t1 = I_D/(a*a)
+    t2 = 2*t1
+    t3 = L*M
+    t4 = c_alpha*t3
+    t5 = (l*l)
+    t6 = 2*t5
+    t7 = M*t6
+    t8 = m0*t6
+    t9 = (c_theta_1_2*c_theta_1_2)
+    t10 = 4*t5*t9
+    t11 = s_alpha*t3
+    t12 = l*s_theta_1_2
+    t13 = (alpha_d*alpha_d)
+    t14 = 4*g
+    t15 = c_theta_1_2*l
+    t16 = t15*(theta_d*theta_d)
+    t17 = 1/a
+    t18 = (1/2)*t15*t17
+    return (
+        M + 2*m + m0 + t0 + t2,  # M_out[0, 0]
+        0.0,  # M_out[0, 1]
+        t4,  # M_out[0, 2]
+        (1/2)*I_R + (1/8)*m*t5 + (1/8)*m_D*t10 + (1/8)*t1*t10 - 1/8*t7*t9 + (1/8)*t7 - 1/8*t8*t9 + (1/8)*t8,  # M_out[1, 1]
+        -1/2*t11*t12,  # M_out[1, 2]
+        (L*L)*M,  # M_out[2, 2]
+        -t11*t13,  # h_out[0]
+        -1/8*t12*(M*t14 - M*t16 + m*t14 + m0*t14 - m0*t16 + t0*t16 + 4*t13*t4 + t16*t2),  # h_out[1]
+        -t11*(-g + (1/4)*t16),  # h_out[2]
+        t17,  # B_out[0, 0]
+        t17,  # B_out[0, 1]
+        -t18,  # B_out[1, 0]
+        t18,  # B_out[1, 1]
+        0.0,  # B_out[2, 0]
+        0.0,  # B_out[2, 1]
+    )
+
+
 @njit(cache=True)
 def mass_bias_input(q, qd, p, M_out, h_out, B_out):
     """Fill M_out (3x3), h_out (3), B_out (3x2) of M(q) qdd + h(q, qd) = B(q) u, exact (Kane), in place."""
@@ -33,40 +74,22 @@ def mass_bias_input(q, qd, p, M_out, h_out, B_out):
     c_theta_1_2 = cos((1/2)*theta)
     s_alpha = sin(alpha)
     s_theta_1_2 = sin((1/2)*theta)
-    t0 = 2*m_D
-    t1 = I_D/(a*a)
-    t2 = 2*t1
-    t3 = L*M
-    t4 = c_alpha*t3
-    t5 = (l*l)
-    t6 = 2*t5
-    t7 = M*t6
-    t8 = m0*t6
-    t9 = (c_theta_1_2*c_theta_1_2)
-    t10 = 4*t5*t9
-    t11 = s_alpha*t3
-    t12 = l*s_theta_1_2
-    t13 = (alpha_d*alpha_d)
-    t14 = 4*g
-    t15 = c_theta_1_2*l
-    t16 = t15*(theta_d*theta_d)
-    t17 = 1/a
-    t18 = (1/2)*t15*t17
-    M_out[0, 0] = M + 2*m + m0 + t0 + t2
-    M_out[0, 1] = 0
-    M_out[0, 2] = t4
-    M_out[1, 1] = (1/2)*I_R + (1/8)*m*t5 + (1/8)*m_D*t10 + (1/8)*t1*t10 - 1/8*t7*t9 + (1/8)*t7 - 1/8*t8*t9 + (1/8)*t8
-    M_out[1, 2] = -1/2*t11*t12
-    M_out[2, 2] = (L*L)*M
-    h_out[0] = -t11*t13
-    h_out[1] = -1/8*t12*(M*t14 - M*t16 + m*t14 + m0*t14 - m0*t16 + t0*t16 + 4*t13*t4 + t16*t2)
-    h_out[2] = -t11*(-g + (1/4)*t16)
-    B_out[0, 0] = t17
-    B_out[0, 1] = t17
-    B_out[1, 0] = -t18
-    B_out[1, 1] = t18
-    B_out[2, 0] = 0
-    B_out[2, 1] = 0
+    r = mass_bias_input_terms(c_alpha, c_theta_1_2, s_alpha, s_theta_1_2, x_d, theta_d, alpha_d, M, m, m0, m_D, l, L, a, g, I_D, I_R)
+    M_out[0, 0] = r[0]
+    M_out[0, 1] = r[1]
+    M_out[0, 2] = r[2]
+    M_out[1, 1] = r[3]
+    M_out[1, 2] = r[4]
+    M_out[2, 2] = r[5]
+    h_out[0] = r[6]
+    h_out[1] = r[7]
+    h_out[2] = r[8]
+    B_out[0, 0] = r[9]
+    B_out[0, 1] = r[10]
+    B_out[1, 0] = r[11]
+    B_out[1, 1] = r[12]
+    B_out[2, 0] = r[13]
+    B_out[2, 1] = r[14]
     M_out[1, 0] = M_out[0, 1]
     M_out[2, 0] = M_out[0, 2]
     M_out[2, 1] = M_out[1, 2]

@@ -315,14 +315,24 @@ def crane_exact_reduced(q, qd, p, N, f, E, H, work):
     """N, f, E, (H1, H2, G) of (6.15)-(6.16) from the exact M, h, B (Schur complement on alpha)."""
     M, h, B = work
     crane_exact_mass_bias_input(q, qd, p, M, h, B)
-    H[0] = -M[2, 0] / M[2, 2]
-    H[1] = -M[2, 1] / M[2, 2]
-    H[2] = -h[2] / M[2, 2]
+    (N[0, 0], N[0, 1], N[1, 0], N[1, 1], f[0], f[1], H[0], H[1],
+     H[2]) = crane_reduce_terms(M[0, 0], M[0, 1], M[0, 2], M[1, 1], M[1, 2], M[2, 2], h[0], h[1],
+                                h[2])
     for i in range(2):
         for j in range(2):
-            N[i, j] = M[i, j] + M[i, 2] * H[j]
             E[i, j] = B[i, j]
-        f[i] = h[i] + M[i, 2] * H[2]
+
+
+@njit(cache=True, inline="always")
+def crane_reduce_terms(m00, m01, m02, m11, m12, m22, h0, h1, h2):
+    """(N, f) of (6.15) and (H1, H2, G) of (6.16) from the upper triangle of the symmetric M and
+    from h, by the Schur complement on alpha: (n00, n01, n10, n11, f0, f1, H0, H1, H2).
+    Scalars in and out (shared with the SIMD lane kernels)."""
+    H0 = -m02 / m22
+    H1 = -m12 / m22
+    H2 = -h2 / m22
+    return (m00 + m02 * H0, m01 + m02 * H1, m01 + m12 * H0, m11 + m12 * H1,
+            h0 + m02 * H2, h1 + m12 * H2, H0, H1, H2)
 
 
 @njit(cache=True, inline="always")
@@ -345,15 +355,28 @@ def crane_accelerations(model, q, qd, u, p, qdd, ws):
     """(xdd, thetadd, alphadd) from N q'' = E u - f and (6.16); False if singular."""
     N, f, E, H, work = ws
     crane_reduced(model, q, qd, p, N, f, E, H, work)
-    r0 = E[0, 0] * u[0] + E[0, 1] * u[1] - f[0]
-    r1 = E[1, 0] * u[0] + E[1, 1] * u[1] - f[1]
-    det = N[0, 0] * N[1, 1] - N[0, 1] * N[1, 0]
-    if det == 0.0 or not np.isfinite(det):
+    ok, a0, a1, a2 = crane_qdd_terms(N[0, 0], N[0, 1], N[1, 0], N[1, 1], f[0], f[1], E[0, 0],
+                                     E[0, 1], E[1, 0], E[1, 1], H[0], H[1], H[2], u[0], u[1])
+    if not ok:
         return False
-    qdd[0] = (N[1, 1] * r0 - N[0, 1] * r1) / det
-    qdd[1] = (N[0, 0] * r1 - N[1, 0] * r0) / det
-    qdd[2] = H[0] * qdd[0] + H[1] * qdd[1] + H[2]
+    qdd[0] = a0
+    qdd[1] = a1
+    qdd[2] = a2
     return True
+
+
+@njit(cache=True, inline="always")
+def crane_qdd_terms(n00, n01, n10, n11, f0, f1, e00, e01, e10, e11, H0, H1, H2, u0, u1):
+    """(ok, xdd, thetadd, alphadd) from N q'' = E u - f and (6.16); ``ok`` False where det N
+    is zero or not finite.  Scalars in and out (shared with the SIMD lane kernels)."""
+    r0 = e00 * u0 + e01 * u1 - f0
+    r1 = e10 * u0 + e11 * u1 - f1
+    det = n00 * n11 - n01 * n10
+    ok = (det != 0.0) & (abs(det) < np.inf)
+    d = det if ok else 1.0
+    a0 = (n11 * r0 - n01 * r1) / d
+    a1 = (n00 * r1 - n10 * r0) / d
+    return ok, a0, a1, H0 * a0 + H1 * a1 + H2
 
 
 @njit(cache=True)
