@@ -234,3 +234,35 @@ def test_crane_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
     assert len(np.unique(scalar[3][active])) > 3
     assert np.count_nonzero(status != 0) == 1
     assert 1 <= handed <= 3
+
+
+def test_batched_info_merge_equals_gymnasiums_add_info():
+    """_add_infos (the batched envs' merge of reset infos) equals Gymnasium's _add_info called
+    env by env: same keys in the same order, dtypes, values and masks."""
+    venv = DiskTrackVectorEnv(num_envs=5, episode_seconds=1.0)
+    pairs = [
+        (1, {"time": 0.0, "n": 3, "ok": True, "torque": np.array([1.0, 2.0]), "obj": "a",
+             "nested": {"x": 1.5}, "flag": np.bool_(True), "f32": np.float32(2.5)}),
+        (3, {"time": 1.0, "n": 4, "ok": False, "torque": np.array([3.0, 4.0]), "obj": None,
+             "nested": {"x": 2.5}, "flag": np.bool_(False), "f32": np.float32(1.5),
+             "mixed": 1}),
+        (4, {"time": 2, "n": 5, "ok": True, "torque": np.array([5.0, 6.0]), "obj": (1, 2),
+             "nested": {"x": 3.5, "y": "z"}, "mixed": 2.0}),
+    ]
+    start = {"time": np.arange(5.0), "_time": np.zeros(5, dtype=bool)}
+    ref = {k: v.copy() for k, v in start.items()}
+    for i, info in pairs:
+        ref = venv._add_info(ref, info, i)
+    got = venv._add_infos({k: v.copy() for k, v in start.items()}, pairs)
+    assert list(got) == list(ref)
+
+    def same(a, b):
+        if isinstance(a, dict):
+            assert list(a) == list(b)
+            for key in a:
+                same(a[key], b[key])
+        else:
+            assert a.dtype == b.dtype and a.shape == b.shape
+            assert list(a.ravel()) == list(b.ravel())
+
+    same(got, ref)

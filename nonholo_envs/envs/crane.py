@@ -207,7 +207,8 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         params = randomized_params(self.base_params, self.randomize, self.np_random)
-        self.plant = Crane(params, model=self.model)
+        if params is not self.plant.params:  # a new (randomised) plant; else keep the one
+            self.plant = Crane(params, model=self.model)
         spec = (options or {}).get("initial_state", "near_thesis")
         y = np.zeros(8)
         y[1] = 1.45
@@ -277,12 +278,14 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         return self._observation(), float(reward), terminated, truncated, info
 
     def _observation(self) -> np.ndarray:
-        y, task = self._y, self.task
-        v = y[6:8] if self._mode == st.CRANE_DELTA else self._v_held
+        task = self.task
+        x, th, al, xd, thd, ald, v0, v1 = self._y.tolist()  # Python floats: cheaper than numpy's
+        if self._mode != st.CRANE_DELTA:
+            v0, v1 = self._v_held.tolist()
+        s0, s1 = self.action_scale.tolist()
         obs = np.array([
-            (y[0] - task.x_f) / task.x_f, y[3] / 2.0, y[1], y[4], y[2] / task.gamma1,
-            y[5] / task.gamma2, v[0] / self.action_scale[0], v[1] / self.action_scale[1],
-            (self.t_f - self._t) / self.t_f,
+            (x - task.x_f) / task.x_f, xd / 2.0, th, thd, al / task.gamma1, ald / task.gamma2,
+            v0 / s0, v1 / s1, (self.t_f - self._t) / self.t_f,
         ])
         return bounded_observation(obs)
 

@@ -232,10 +232,12 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
             for key, (vals, mask) in out["info"].items():
                 infos[key] = vals
                 infos["_" + key] = mask & active
+        reset_infos = []
         for i in np.nonzero(resetting)[0]:
             self._obs[i], info = self.envs[i].reset()
             self._load(i)
-            infos = self._add_info(infos, info, i)
+            reset_infos.append((i, info))
+        infos = self._add_infos(infos, reset_infos)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             for i in np.nonzero(terms | truncs)[0]:
                 final = {key: vals[i] for key, vals in infos.items()
@@ -251,6 +253,40 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
                 infos = self._add_info(infos, info, i)
         self._autoreset = terms | truncs
         return self._obs.copy(), rewards, terms, truncs, infos
+
+    def _add_infos(self, infos: dict[str, Any], pairs: list[tuple[int, dict]]) -> dict[str, Any]:
+        """``_add_info(infos, info, i)`` for every (i, info) of ``pairs`` in order, with one
+        array assignment per key where the values are plain (Gymnasium's rules for the new
+        arrays' dtypes: from the first value)."""
+        by_key: dict[str, list] = {}
+        for i, info in pairs:
+            for key, value in info.items():
+                by_key.setdefault(key, []).append((i, value))
+        for key, entries in by_key.items():
+            first = entries[0][1]
+            if key == "final_obs" or len(entries) == 1 or any(
+                    isinstance(v, dict) or type(v) is not type(first) for _, v in entries):
+                for i, value in entries:
+                    infos = self._add_info(infos, {key: value}, i)
+                continue
+            idx = np.array([i for i, _ in entries])
+            numeric = type(first) in (int, float, bool) or isinstance(first, np.number)
+            if key not in infos:
+                if numeric:
+                    infos[key] = np.zeros(self.num_envs, dtype=type(first))
+                elif isinstance(first, np.ndarray):
+                    infos[key] = np.zeros((self.num_envs, *first.shape), dtype=first.dtype)
+                else:
+                    infos[key] = np.full(self.num_envs, fill_value=None, dtype=object)
+            if numeric or isinstance(first, np.ndarray):
+                infos[key][idx] = [v for _, v in entries]
+            else:
+                for i, value in entries:
+                    infos[key][i] = value
+            mask = infos.get(f"_{key}", np.zeros(self.num_envs, dtype=np.bool_))
+            mask[idx] = True
+            infos[key], infos[f"_{key}"] = infos[key], mask
+        return infos
 
     def close_extras(self, **kwargs: Any) -> None:
         for env in self.envs:
