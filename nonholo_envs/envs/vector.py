@@ -381,6 +381,29 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
 
     env_class = DiskTrackEnv
 
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        super().__init__(num_envs, **kwargs)
+        # per env: the (turn rate, speed) and lean of the last steady-turn solve, reused as
+        # DiskTrackEnv._lean_target does while the rates agree to 1e-14 (a circle)
+        self._lean_cache = np.full((self.num_envs, 3), np.nan)
+
+    def _load(self, i: int) -> None:
+        super()._load(i)
+        self._lean_cache[i] = np.nan  # the plant may be new
+
+    def _steady_turn_lean(self, moving, turn, speed, spin):
+        """balance_lean of each moving env (NaN where there is none), solved only where the
+        rates moved by more than the single env's cache tolerance."""
+        c = self._lean_cache
+        same = ((np.abs(turn - c[:, 0]) <= 1e-14 * np.abs(c[:, 0]))
+                & (np.abs(speed - c[:, 1]) <= 1e-14 * c[:, 1]))
+        solve = moving & ~same
+        if np.any(solve):
+            lean = np.empty(int(solve.sum()))
+            _balance_lean_batch(self._model, self._P[solve], turn[solve], spin[solve], lean)
+            c[solve] = np.column_stack([turn[solve], speed[solve], lean])
+        return c[:, 2]
+
     def _advance(self, active, a):
         e0 = self.envs[0]
         reason, nsub = self._physics(active, a * self.action_scale)
@@ -406,8 +429,7 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
             turn[moving] = (ref[moving, 1, 0] * ref[moving, 2, 1]
                             - ref[moving, 1, 1] * ref[moving, 2, 0]) / speed[moving] ** 2
             spin = np.where(moving, speed / self._P[:, 0], 0.0)
-            lean = np.empty(self.num_envs)
-            _balance_lean_batch(self._model, self._P, turn, spin, lean)
+            lean = self._steady_turn_lean(moving, turn, speed, spin)
             target = np.where(moving & np.isfinite(lean), lean, math.pi / 2)
         lean_r = np.exp(-(((self._Y[:, 0] - target) / 0.2) ** 2))
         eff = self._effort(a)
