@@ -11,12 +11,14 @@ import numpy as np
 OBS_BOUND = 100.0
 
 
-def bounded_observation(obs: np.ndarray) -> np.ndarray:
-    """NaN -> 0 and clipped to [-OBS_BOUND, OBS_BOUND], as float32 (any shape)."""
-    if obs.ndim == 1 and obs.shape[0] <= 64:  # one env's observation: Python beats 4 ufuncs
-        b = OBS_BOUND
+def bounded_observation(obs: np.ndarray | list[float]) -> np.ndarray:
+    """NaN -> 0 and clipped to [-OBS_BOUND, OBS_BOUND], as float32 (any shape; a list of
+    floats is one env's observation)."""
+    if isinstance(obs, list) or (obs.ndim == 1 and obs.shape[0] <= 64):
+        b = OBS_BOUND  # one env's observation: Python beats 4 ufuncs on a few numbers
         return np.array([0.0 if v != v else (b if v > b else (-b if v < -b else v))
-                         for v in obs.tolist()], dtype=np.float32)
+                         for v in (obs if isinstance(obs, list) else obs.tolist())],
+                        dtype=np.float32)
     out = np.minimum(np.maximum(obs, -OBS_BOUND), OBS_BOUND).astype(np.float32)
     nan = np.isnan(out)  # maximum/minimum propagate NaN
     if nan.any():

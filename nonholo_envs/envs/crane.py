@@ -283,11 +283,10 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         if self._mode != st.CRANE_DELTA:
             v0, v1 = self._v_held.tolist()
         s0, s1 = self.action_scale.tolist()
-        obs = np.array([
+        return bounded_observation([
             (x - task.x_f) / task.x_f, xd / 2.0, th, thd, al / task.gamma1, ald / task.gamma2,
             v0 / s0, v1 / s1, (self.t_f - self._t) / self.t_f,
         ])
-        return bounded_observation(obs)
 
     def _draw(self, side, trace) -> None:
         """Side view of the crane and the x, alpha traces."""

@@ -149,6 +149,7 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._nominal_model = e0.nominal._model
         self._torque = np.zeros((n, e0._torque.shape[0]))
         self._reference_batch = None
+        self._plants: list = [None] * n  # the plant object each row of _P was loaded from
 
     # -- subclass hooks ------------------------------------------------------------------
     def _load(self, i: int) -> None:
@@ -157,9 +158,15 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._reference_batch = None
         self._Y[i] = env._y
         self._t[i] = env._t
-        self._P[i] = env.plant._p
+        if env.plant is not self._plants[i]:  # a new (randomised) plant at this reset
+            self._plants[i] = env.plant
+            self._P[i] = env.plant._p
+            self._new_plant(i)
         self._torque[i] = env._torque
         self._elapsed[i] = 0
+
+    def _new_plant(self, i: int) -> None:
+        """Hook: env i's template has a new plant (per-plant batch arrays to refresh)."""
 
     def _integrate(self, kernel, active: np.ndarray, phys: np.ndarray, *args):
         """One control interval of every active env with the batch ``kernel``
@@ -511,7 +518,10 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         env = self.envs[i]
         self._v_held[i] = env._v_held
         self._violations[i] = env._violations
-        self._theta_range[i] = (env.plant.params.theta_s, env.plant.params.theta_o)
+
+    def _new_plant(self, i: int) -> None:
+        params = self.envs[i].plant.params
+        self._theta_range[i] = (params.theta_s, params.theta_o)
 
     def _advance(self, active, a):
         e0 = self.envs[0]
