@@ -41,7 +41,8 @@ from nonholo_envs.plants._crane_generated import mass_bias_input_terms
 from nonholo_envs.plants._disk_generated import mass_bias_terms
 from nonholo_envs.sim import crane_omega_max, disk_omega_max, substep_count
 
-LANES = 64  # envs per block: the vector loops' trip count (a compile-time constant)
+LANES = 32  # envs per block: the vector loops' trip count (a compile-time constant); 32
+# rather than 64 so that N = 64 envs (the training default) still fill both cores
 
 DISK, CRANE = 0, 1
 
