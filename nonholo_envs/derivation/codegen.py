@@ -89,10 +89,11 @@ def _emit_terms(
     outputs: list[tuple[str, sp.Expr]],
     arg_syms: list[sp.Symbol],
     doc: str,
-) -> tuple[str, list[sp.Symbol]]:
+) -> tuple[str, list[tuple[sp.Symbol, sp.Expr]]]:
     """A pure function of scalars (the sines and cosines of the angles, then ``arg_syms``)
     returning the tuple of ``outputs``: the one body of arithmetic that both the array kernels
-    and the SIMD lane kernels inline.  Returns (source, its sine/cosine arguments)."""
+    and the SIMD lane kernels inline.  Returns (source, its (sine/cosine symbol, function)
+    arguments)."""
     printer = _Printer()
     exprs, sines = _sines_once([e for _, e in outputs])
     trig = [sym for sym, _ in sines]

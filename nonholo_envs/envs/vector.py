@@ -292,7 +292,7 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
                     infos[key][i] = value
             mask = infos.get(f"_{key}", np.zeros(self.num_envs, dtype=np.bool_))
             mask[idx] = True
-            infos[key], infos[f"_{key}"] = infos[key], mask
+            infos[f"_{key}"] = mask
         return infos
 
     def close_extras(self, **kwargs: Any) -> None:
@@ -394,9 +394,8 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
         # DiskTrackEnv._lean_target does while the rates agree to 1e-14 (a circle)
         self._lean_cache = np.full((self.num_envs, 3), np.nan)
 
-    def _load(self, i: int) -> None:
-        super()._load(i)
-        self._lean_cache[i] = np.nan  # the plant may be new
+    def _new_plant(self, i: int) -> None:
+        self._lean_cache[i] = np.nan
 
     def _steady_turn_lean(self, moving, turn, speed, spin):
         """balance_lean of each moving env (NaN where there is none), solved only where the
