@@ -151,19 +151,20 @@ def random_smooth_batch(refs: list[RandomSmooth], ts: np.ndarray) -> np.ndarray:
 
 def evaluate_references(refs: list, ts: np.ndarray) -> np.ndarray:
     """``refs[i](ts[i])`` for every i, shape (N, 4, 2), vectorised where the kinds allow."""
-    return reference_batch(refs)(ts)
+    return reference_batch(refs)[0](ts)
 
 
-def reference_batch(refs: list) -> Callable[[np.ndarray], np.ndarray]:
-    """The function ``ts -> evaluate_references(refs, ts)``, with the choice of vectorised
-    path made once (the batched envs keep it until an env resets)."""
+def reference_batch(refs: list) -> tuple[Callable[[np.ndarray], np.ndarray], object | None]:
+    """(``ts -> evaluate_references(refs, ts)``, the reference all of ``refs`` are the same
+    as, or None), with the choice of vectorised path made once (the batched envs keep it
+    while their references stay the same)."""
     refs = list(refs)
     first = refs[0]
     if hasattr(first, "same_as") and all(first.same_as(r) for r in refs):
-        return first.batch
+        return first.batch, first
     if all(type(r) is RandomSmooth for r in refs):
-        return lambda ts: random_smooth_batch(refs, ts)
-    return lambda ts: np.stack([r(float(t)) for r, t in zip(refs, ts)])
+        return (lambda ts: random_smooth_batch(refs, ts)), None
+    return (lambda ts: np.stack([r(float(t)) for r, t in zip(refs, ts)])), None
 
 
 class _Checked:

@@ -93,10 +93,10 @@ class SB3VecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         for env in self._targets(indices):
             setattr(env, attr_name, value)
-        self.venv.unwrapped._reference_batch = None  # a reference may have been replaced
+        self.venv.unwrapped.templates_changed()
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        self.venv.unwrapped._reference_batch = None
+        self.venv.unwrapped.templates_changed()
         return [getattr(env, method_name)(*method_args, **method_kwargs)
                 for env in self._targets(indices)]
 

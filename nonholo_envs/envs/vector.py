@@ -148,14 +148,12 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._model = e0.plant._model
         self._nominal_model = e0.nominal._model
         self._torque = np.zeros((n, e0._torque.shape[0]))
-        self._reference_batch = None
         self._plants: list = [None] * n  # the plant object each row of _P was loaded from
 
     # -- subclass hooks ------------------------------------------------------------------
     def _load(self, i: int) -> None:
         """Copy template i's state (after its reset) into the batch arrays."""
         env = self.envs[i]
-        self._reference_batch = None
         self._Y[i] = env._y
         self._t[i] = env._t
         if env.plant is not self._plants[i]:  # a new (randomised) plant at this reset
@@ -167,6 +165,10 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
 
     def _new_plant(self, i: int) -> None:
         """Hook: env i's template has a new plant (per-plant batch arrays to refresh)."""
+
+    def templates_changed(self) -> None:
+        """Drop what the batch keeps from its templates between resets (call after setting
+        their attributes, as :class:`SB3VecEnv`'s ``set_attr`` and ``env_method`` do)."""
 
     def _integrate(self, kernel, active: np.ndarray, phys: np.ndarray, *args):
         """One control interval of every active env with the batch ``kernel``
@@ -393,9 +395,21 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
         # per env: the (turn rate, speed) and lean of the last steady-turn solve, reused as
         # DiskTrackEnv._lean_target does while the rates agree to 1e-14 (a circle)
         self._lean_cache = np.full((self.num_envs, 3), np.nan)
+        # the references' batch evaluator, and the reference all envs share (None if not)
+        self._reference_batch = None
+        self._shared_reference = None
 
     def _new_plant(self, i: int) -> None:
         self._lean_cache[i] = np.nan
+
+    def _load(self, i: int) -> None:
+        super()._load(i)
+        if self._shared_reference is None or not self._shared_reference.same_as(
+                self.envs[i].reference):
+            self._reference_batch = None  # the references are no longer all the same
+
+    def templates_changed(self) -> None:
+        self._reference_batch = None
 
     def _steady_turn_lean(self, moving, turn, speed, spin):
         """balance_lean of each moving env (NaN where there is none), solved only where the
@@ -413,8 +427,9 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
     def _advance(self, active, a):
         e0 = self.envs[0]
         reason, nsub = self._physics(active, a * self.action_scale)
-        if self._reference_batch is None:  # after a reset: the references may have changed
-            self._reference_batch = reference_batch([e.reference for e in self.envs])
+        if self._reference_batch is None:
+            self._reference_batch, self._shared_reference = reference_batch(
+                [e.reference for e in self.envs])
         ref = self._reference_batch(self._t)
         pos, vel, acc = self._contact_kinematics()
         ep, ev, ea = pos - ref[:, 0], vel - ref[:, 1], acc - ref[:, 2]
