@@ -155,8 +155,7 @@ def _disk_rhs_lane(B, ln, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
     b4 = (t2 + B[(_DIST + 2) * LANES + ln]) - m[19]
     ok, x0, x1, x2, x3, x4 = k.disk_mass_schur(m[0], m[1], m[3], m[5], m[6], m[8], m[9], m[12],
                                                m[14], -m[15], -m[16], b2, b3, b4)
-    piv = (m[9] > 0.0) & (m[12] > 0.0) & (m[14] > 0.0)
-    bad = bad | (not (ok & piv))
+    bad = bad | (not ok)
     a = B[_P * LANES + ln]
     for i in range(5):
         B[(_KD + i) * LANES + ln] = B[(_YT + 5 + i) * LANES + ln]

@@ -328,6 +328,11 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         raise NotImplementedError
 
 
+#: The steady-turn lean is reused while the reference's turn rate and speed agree with the
+#: ones it was solved for to this relative tolerance (a circle: equal up to rounding).
+LEAN_CACHE_RTOL = 1e-14
+
+
 class DiskTrackEnv(_DiskEnv):
     """Chapter 3's task: the contact point tracks a ground reference, the disk kept balanced.
 
@@ -446,8 +451,8 @@ class DiskTrackEnv(_DiskEnv):
             return math.pi / 2
         turn_rate = float(ref[1, 0] * ref[2, 1] - ref[1, 1] * ref[2, 0]) / speed**2
         plant, rates, target = getattr(self, "_lean_target_cache", (None, (0.0, 0.0), None))
-        if (plant is self.plant and abs(turn_rate - rates[0]) <= 1e-14 * abs(rates[0])
-                and abs(speed - rates[1]) <= 1e-14 * rates[1]):
+        if (plant is self.plant and abs(turn_rate - rates[0]) <= LEAN_CACHE_RTOL * abs(rates[0])
+                and abs(speed - rates[1]) <= LEAN_CACHE_RTOL * rates[1]):
             return target  # a circle: the same turn, up to rounding of the reference
         try:
             target = self.plant.balance_lean(turn_rate, speed / self.plant.params.a)

@@ -149,15 +149,10 @@ def random_smooth_batch(refs: list[RandomSmooth], ts: np.ndarray) -> np.ndarray:
     return out
 
 
-def evaluate_references(refs: list, ts: np.ndarray) -> np.ndarray:
-    """``refs[i](ts[i])`` for every i, shape (N, 4, 2), vectorised where the kinds allow."""
-    return reference_batch(refs)[0](ts)
-
-
 def reference_batch(refs: list) -> tuple[Callable[[np.ndarray], np.ndarray], object | None]:
-    """(``ts -> evaluate_references(refs, ts)``, the reference all of ``refs`` are the same
-    as, or None), with the choice of vectorised path made once (the batched envs keep it
-    while their references stay the same)."""
+    """(``ts -> array (N, 4, 2)`` of ``refs[i](ts[i])`` for every i, vectorised where the kinds
+    allow; the reference all of ``refs`` are the same as, or None), with the choice of path
+    made once (the batched envs keep it while their references stay the same)."""
     refs = list(refs)
     first = refs[0]
     if hasattr(first, "same_as") and all(first.same_as(r) for r in refs):

@@ -34,7 +34,7 @@ from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import bounded_observation
 from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
 from nonholo_envs.envs.crane import CraneTransportEnv
-from nonholo_envs.envs.disk import DiskPointToPointEnv, DiskTrackEnv
+from nonholo_envs.envs.disk import LEAN_CACHE_RTOL, DiskPointToPointEnv, DiskTrackEnv
 from nonholo_envs.envs.references import reference_batch
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants.disk import _balance_lean
@@ -393,7 +393,7 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
         super().__init__(num_envs, **kwargs)
         # per env: the (turn rate, speed) and lean of the last steady-turn solve, reused as
-        # DiskTrackEnv._lean_target does while the rates agree to 1e-14 (a circle)
+        # DiskTrackEnv._lean_target does while the rates agree to LEAN_CACHE_RTOL
         self._lean_cache = np.full((self.num_envs, 3), np.nan)
         # the references' batch evaluator, and the reference all envs share (None if not)
         self._reference_batch = None
@@ -415,8 +415,8 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
         """balance_lean of each moving env (NaN where there is none), solved only where the
         rates moved by more than the single env's cache tolerance."""
         c = self._lean_cache
-        same = ((np.abs(turn - c[:, 0]) <= 1e-14 * np.abs(c[:, 0]))
-                & (np.abs(speed - c[:, 1]) <= 1e-14 * c[:, 1]))
+        same = ((np.abs(turn - c[:, 0]) <= LEAN_CACHE_RTOL * np.abs(c[:, 0]))
+                & (np.abs(speed - c[:, 1]) <= LEAN_CACHE_RTOL * c[:, 1]))
         solve = moving & ~same
         if np.any(solve):
             lean = np.empty(int(solve.sum()))

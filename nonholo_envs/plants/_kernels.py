@@ -194,12 +194,9 @@ def solve_disk_mass(M, b, x):
             or M[1, 0] != M[0, 1] or M[3, 0] != M[0, 3] or M[2, 1] != M[1, 2]
             or M[4, 1] != M[1, 4]):
         return solve_small(M, b, x)
-    m22, m33, m44 = M[2, 2], M[3, 3], M[4, 4]
-    if not (m22 > 0.0 and m33 > 0.0 and m44 > 0.0):
-        return solve_small(M, b, x)
     ok, x0, x1, x2, x3, x4 = disk_mass_schur(M[0, 0], M[0, 1], M[0, 3], M[1, 1], M[1, 2],
-                                             M[1, 4], m22, m33, m44, b[0], b[1], b[2], b[3],
-                                             b[4])
+                                             M[1, 4], M[2, 2], M[3, 3], M[4, 4], b[0], b[1],
+                                             b[2], b[3], b[4])
     if not ok:
         return solve_small(M, b, x)
     x[0] = x0
@@ -213,10 +210,14 @@ def solve_disk_mass(M, b, x):
 @njit(cache=True, inline="always")
 def disk_mass_schur(m00, m01, m03, m11, m12, m14, m22, m33, m44, b0, b1, b2, b3, b4):
     """(ok, x) of M x = b for M of (2.60) with its zeros (:func:`solve_disk_mass`), from the
-    nonzero upper-triangle entries, for positive ``m22``, ``m33``, ``m44``: two Schur
-    complements and a 2x2 system.  ``ok`` is False where that 2x2 system is not positive
+    nonzero upper-triangle entries: two Schur complements and a 2x2 system.  ``ok`` is False
+    where a pivot ``m22``, ``m33``, ``m44`` is not positive or the 2x2 system is not positive
     definite (x is then meaningless).  Scalars in and out, so that the SIMD lane kernels of
     :mod:`nonholo_envs.envs._lanes` inline the same arithmetic."""
+    piv = (m22 > 0.0) & (m33 > 0.0) & (m44 > 0.0)
+    m22 = m22 if piv else 1.0  # no division by zero on the path the caller discards
+    m33 = m33 if piv else 1.0
+    m44 = m44 if piv else 1.0
     r2 = m12 / m22
     r3 = m03 / m33
     r4 = m14 / m44
@@ -225,7 +226,7 @@ def disk_mass_schur(m00, m01, m03, m11, m12, m14, m22, m33, m44, b0, b1, b2, b3,
     c0 = b0 - r3 * b3
     c1 = b1 - r2 * b2 - r4 * b4
     det = a00 * a11 - m01 * m01
-    ok = (a00 > 0.0) & (det > 0.0) & (det < np.inf)
+    ok = piv & (a00 > 0.0) & (det > 0.0) & (det < np.inf)
     d = det if ok else 1.0
     x0 = (a11 * c0 - m01 * c1) / d
     x1 = (a00 * c1 - m01 * c0) / d
