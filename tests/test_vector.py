@@ -68,6 +68,41 @@ def test_batched_env_reproduces_single_envs_through_autoresets(env_id, kwargs, m
     assert ended >= 2  # the autoreset path ran
 
 
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_crane_autoreset_is_batched_and_equals_the_templates_reset(mode):
+    """The crane's autoreset draws each env's start from its own np_random without calling
+    the template's reset, and gives what SyncVectorEnv's resets give (params included)."""
+    n, kwargs = 4, {"action_mode": "torque", "t_f": 0.5}
+    batched = gym.make_vec("nonholo/CraneTransport-v0", num_envs=n, autoreset_mode=mode,
+                           vectorization_mode="vector_entry_point", **kwargs)
+    sync = gym.make_vec("nonholo/CraneTransport-v0", num_envs=n, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": mode}, **kwargs)
+    np.testing.assert_array_equal(batched.reset(seed=3)[0], sync.reset(seed=3)[0])
+
+    def no_reset(**kwargs):
+        raise AssertionError("the template's reset ran")
+
+    for env in batched.unwrapped.envs:
+        env.reset = no_reset
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(35):
+        a = rng.uniform(-0.3, 0.3, batched.action_space.shape).astype(np.float32)
+        (ob, rb, tb, trb, ib), (os_, rs, ts, trs, is_) = batched.step(a), sync.step(a)
+        np.testing.assert_array_equal(ob, os_)
+        np.testing.assert_array_equal(rb, rs)
+        np.testing.assert_array_equal(tb | trb, ts | trs)
+        _compare_infos(ib, is_)
+        if "params" in is_:
+            np.testing.assert_array_equal(ib["_params"], is_["_params"])
+            assert list(ib["params"][is_["_params"]]) == list(is_["params"][is_["_params"]])
+        if mode == AutoresetMode.SAME_STEP and "final_obs" in is_:
+            np.testing.assert_array_equal(ib["_final_obs"], is_["_final_obs"])
+            _compare_infos(ib["final_info"], is_["final_info"])
+        ended += int(np.sum(ts | trs))
+    assert ended >= 2 * n  # every env reset at least twice
+
+
 def test_make_vec_defaults_to_the_batched_env_and_its_spaces():
     envs = gym.make_vec("nonholo/DiskTrack-v0", num_envs=4)
     assert isinstance(envs.unwrapped, DiskTrackVectorEnv)

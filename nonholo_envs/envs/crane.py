@@ -34,6 +34,17 @@ DEFAULT_ACTION_SCALE = {
     "delta": (2.0, 1.0),  # commands of (6.23), same units as v
 }
 
+#: section 6.7's start: theta = 1.45 rad; "near_thesis" adds N(0, 0.01^2) to theta and
+#: draws alpha from N(0, 0.002^2)
+THESIS_THETA = 1.45
+NEAR_THESIS_STD = (0.01, 0.002)
+
+
+def near_thesis_start(z: np.ndarray) -> tuple[Any, Any]:
+    """(theta, alpha) of the "near_thesis" start from standard normals ``z`` (..., 2)
+    (``np_random.standard_normal(2)`` per reset; the batched env gathers them)."""
+    return THESIS_THETA + NEAR_THESIS_STD[0] * z[..., 0], NEAR_THESIS_STD[1] * z[..., 1]
+
 
 @dataclass(frozen=True)
 class CraneLimits:
@@ -211,11 +222,10 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
             self.plant = Crane(params, model=self.model)
         spec = (options or {}).get("initial_state", "near_thesis")
         y = np.zeros(8)
-        y[1] = 1.45
+        y[1] = THESIS_THETA
         if isinstance(spec, str):
             if spec == "near_thesis":
-                y[1] += self.np_random.normal(0, 0.01)
-                y[2] = self.np_random.normal(0, 0.002)
+                y[1], y[2] = near_thesis_start(self.np_random.standard_normal(2))
             elif spec != "thesis":
                 raise ValueError(f"unknown initial_state {spec!r}; allowed: 'near_thesis', "
                                  "'thesis' or an array of 6 or 8 physical states")

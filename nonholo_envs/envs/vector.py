@@ -6,7 +6,10 @@ the same kwargs as ``gym.make`` and reproduces N single envs step for step.  Its
 
 * **reset** runs the single env's own ``reset`` on a per-env template (so parameter
   randomisation, references and initial states come from that env's seeded ``np_random``
-  exactly as in ``gym.make``), then copies the state into the batch arrays;
+  exactly as in ``gym.make``), then copies the state into the batch arrays.  The crane's
+  autoresets without randomisation are batched instead: each env's start is drawn from its
+  template's ``np_random`` as the template's reset would draw it, and state, observations and
+  infos are set for all of them at once;
 * **step** advances every env in one numba ``prange`` call of the *same* compiled control
   interval the single env uses (:func:`nonholo_envs.envs._stepping.disk_env_step`: substep
   rule, layer at every RK4 stage, limits), each env with its own plant parameters, and then
@@ -33,7 +36,7 @@ from numba import njit, prange
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import bounded_observation
 from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
-from nonholo_envs.envs.crane import CraneTransportEnv
+from nonholo_envs.envs.crane import CraneTransportEnv, near_thesis_start
 from nonholo_envs.envs.disk import LEAN_CACHE_RTOL, DiskPointToPointEnv, DiskTrackEnv
 from nonholo_envs.envs.references import reference_batch
 from nonholo_envs.plants import _kernels as k
@@ -85,12 +88,15 @@ def _crane_step_batch(Y, mode, ACT, P, mp, PN, mn, u_max, beta, dt, h_max, angle
 def _disk_psi_dd_batch(model, Y, TAU, P, out, ok):
     """psi1'' of each plant under its last torque (what the single env's contact acceleration
     uses, :meth:`DiskRodRotors.accelerations`)."""
-    for i in prange(Y.shape[0]):
+    n_env = Y.shape[0]
+    size = (n_env + _CHUNKS - 1) // _CHUNKS
+    for c in prange(_CHUNKS):
         M = np.empty((5, 5))
         h = np.empty(5)
         qdd = np.empty(5)
-        ok[i] = k.disk_accelerations(model, Y[i, 0:5], Y[i, 5:10], TAU[i], P[i], qdd, M, h)
-        out[i] = qdd[2]
+        for i in range(c * size, min(n_env, (c + 1) * size)):
+            ok[i] = k.disk_accelerations(model, Y[i, 0:5], Y[i, 5:10], TAU[i], P[i], qdd, M, h)
+            out[i] = qdd[2]
 
 
 @njit(cache=True, parallel=True)
@@ -241,14 +247,10 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
             for key, (vals, mask) in out["info"].items():
                 infos[key] = vals
                 infos["_" + key] = mask & active
-        reset_infos = []
-        for i in np.nonzero(resetting)[0]:
-            self._obs[i], info = self.envs[i].reset()
-            self._load(i)
-            reset_infos.append((i, info))
-        infos = self._add_infos(infos, reset_infos)
+        infos = self._reset_ended(np.nonzero(resetting)[0], infos)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
-            for i in np.nonzero(terms | truncs)[0]:
+            ended = np.nonzero(terms | truncs)[0]
+            for i in ended:
                 final = {key: vals[i] for key, vals in infos.items()
                          if not key.startswith("_") and key not in ("final_obs", "final_info")
                          and infos["_" + key][i]}
@@ -257,11 +259,19 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
                     infos["_" + key][i] = False
                 infos = self._add_info(infos, {"final_obs": self._obs[i].copy(),
                                                "final_info": final}, i)
-                self._obs[i], info = self.envs[i].reset()
-                self._load(i)
-                infos = self._add_info(infos, info, i)
+            infos = self._reset_ended(ended, infos)
         self._autoreset = terms | truncs
         return self._obs.copy(), rewards, terms, truncs, infos
+
+    def _reset_ended(self, idx: np.ndarray, infos: dict[str, Any]) -> dict[str, Any]:
+        """Autoreset the envs ``idx`` (their templates' ``reset()``, then :meth:`_load`) and
+        merge their reset infos into ``infos``, as SyncVectorEnv does env by env."""
+        pairs = []
+        for i in idx:
+            self._obs[i], info = self.envs[i].reset()
+            self._load(i)
+            pairs.append((i, info))
+        return self._add_infos(infos, pairs)
 
     def _add_infos(self, infos: dict[str, Any], pairs: list[tuple[int, dict]]) -> dict[str, Any]:
         """``_add_info(infos, info, i)`` for every (i, info) of ``pairs`` in order, with one
@@ -278,24 +288,31 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
                 for i, value in entries:
                     infos = self._add_info(infos, {key: value}, i)
                 continue
-            idx = np.array([i for i, _ in entries])
-            numeric = type(first) in (int, float, bool) or isinstance(first, np.number)
-            if key not in infos:
-                if numeric:
-                    infos[key] = np.zeros(self.num_envs, dtype=type(first))
-                elif isinstance(first, np.ndarray):
-                    infos[key] = np.zeros((self.num_envs, *first.shape), dtype=first.dtype)
-                else:
-                    infos[key] = np.full(self.num_envs, fill_value=None, dtype=object)
-            if numeric or isinstance(first, np.ndarray):
-                infos[key][idx] = [v for _, v in entries]
-            else:
-                for i, value in entries:
-                    infos[key][i] = value
-            mask = infos.get(f"_{key}", np.zeros(self.num_envs, dtype=np.bool_))
-            mask[idx] = True
-            infos[f"_{key}"] = mask
+            self._add_info_column(infos, key, np.array([i for i, _ in entries]),
+                                  [v for _, v in entries])
         return infos
+
+    def _add_info_column(self, infos: dict[str, Any], key: str, idx: np.ndarray,
+                         values) -> None:
+        """``infos[key][idx] = values`` and its mask, for values of one plain type (a number,
+        an array of one shape, or an object), creating the arrays as ``_add_info`` does."""
+        first = values[0]
+        numeric = type(first) in (int, float, bool) or isinstance(first, np.number)
+        if key not in infos:
+            if numeric:
+                infos[key] = np.zeros(self.num_envs, dtype=type(first))
+            elif isinstance(first, np.ndarray):
+                infos[key] = np.zeros((self.num_envs, *first.shape), dtype=first.dtype)
+            else:
+                infos[key] = np.full(self.num_envs, fill_value=None, dtype=object)
+        if numeric or isinstance(first, np.ndarray):
+            infos[key][idx] = values
+        else:
+            for i, value in zip(idx, values):
+                infos[key][i] = value
+        mask = infos.get(f"_{key}", np.zeros(self.num_envs, dtype=np.bool_))
+        mask[idx] = True
+        infos[f"_{key}"] = mask
 
     def close_extras(self, **kwargs: Any) -> None:
         for env in self.envs:
@@ -537,6 +554,48 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         params = self.envs[i].plant.params
         self._theta_range[i] = (params.theta_s, params.theta_o)
 
+    def _reset_ended(self, idx: np.ndarray, infos: dict[str, Any]) -> dict[str, Any]:
+        """Autoreset, batched where a template's ``reset()`` would only draw the
+        "near_thesis" start: each env's two normals from its own ``np_random`` (the same
+        stream and values as the template's reset), then state, observation and infos for all
+        of them at once.  Templates that randomise their plant reset themselves."""
+        fast = [i for i in idx if self._resets_near_thesis(i)]
+        if len(fast) < len(idx):
+            infos = super()._reset_ended(np.setdiff1d(idx, fast), infos)
+        if not fast:
+            return infos
+        rows = np.array(fast)
+        z = np.array([self.envs[i].np_random.standard_normal(2) for i in fast])
+        self._Y[rows] = 0.0
+        self._Y[rows, 1], self._Y[rows, 2] = near_thesis_start(z)
+        self._t[rows] = 0.0
+        self._elapsed[rows] = 0
+        self._torque[rows] = 0.0
+        self._v_held[rows] = 0.0
+        self._violations[rows] = 0
+        self._obs[rows] = self._observations(rows)
+        k_ = len(fast)
+        self._add_info_column(infos, "time", rows, np.zeros(k_))
+        self._add_info_column(infos, "torque", rows, np.zeros((k_, 2)))
+        self._add_info_column(infos, "params", rows, [self.envs[i].plant.params for i in fast])
+        return infos
+
+    def _resets_near_thesis(self, i: int) -> bool:
+        env = self.envs[i]
+        return (type(env) is CraneTransportEnv and not env.randomize
+                and env.plant is self._plants[i] and env.plant.params is env.base_params)
+
+    def _observations(self, rows) -> np.ndarray:
+        """The observations (CraneTransportEnv's table) of the batch rows ``rows``."""
+        task, e0 = self.envs[0].task, self.envs[0]
+        y = self._Y[rows]
+        v = y[:, 6:8] if self._mode == st.CRANE_DELTA else self._v_held[rows]
+        obs = np.stack([(y[:, 0] - task.x_f) / task.x_f, y[:, 3] / 2.0, y[:, 1], y[:, 4],
+                        y[:, 2] / task.gamma1, y[:, 5] / task.gamma2,
+                        v[:, 0] / self.action_scale[0], v[:, 1] / self.action_scale[1],
+                        (e0.t_f - self._t[rows]) / e0.t_f], -1)
+        return self._obs_clip(obs)
+
     def _advance(self, active, a):
         e0 = self.envs[0]
         task = e0.task
@@ -570,12 +629,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         bonus = np.where(truncated, 10.0 * in_af
                          + 5.0 * np.exp(-((np.abs(y[:, 0] - task.x_f) / 0.5) ** 2)), 0.0)
         reward = reward + bonus
-        v = y[:, 6:8] if self._mode == st.CRANE_DELTA else self._v_held
-        obs = np.stack([(y[:, 0] - task.x_f) / task.x_f, y[:, 3] / 2.0, y[:, 1], y[:, 4],
-                        y[:, 2] / task.gamma1, y[:, 5] / task.gamma2,
-                        v[:, 0] / self.action_scale[0], v[:, 1] / self.action_scale[1],
-                        (e0.t_f - self._t) / e0.t_f], -1)
-        self._obs[active] = self._obs_clip(obs)[active]
+        self._obs[active] = self._observations(active)
         info = {"time": (self._t.copy(), active.copy()),
                 "torque": (self._torque.copy(), active.copy()),
                 "substeps": (nsub, active.copy()), "cost": (cost, active.copy()),
