@@ -274,7 +274,9 @@ def test_envs_pickle_and_run_in_subprocesses():
     "kwargs,match",
     [
         ({"foo": 1}, "unknown argument.*'foo'.*allowed: reference, lean_target, "
-                     "max_tracking_error, action_mode"),
+                     "max_tracking_error, rotor_penalty, action_mode"),
+        ({"rotor_penalty": (0.3, -1.0)}, r"rotor_penalty must be None or \(w_torque, w_speed\)"),
+        ({"rotor_penalty": 0.3}, r"rotor_penalty must be None or \(w_torque, w_speed\)"),
         ({"action_mode": "v"}, "unknown action_mode 'v'; allowed: 'torque', 'u', 'nu'"),
         ({"reference": "spiral"}, "unknown reference 'spiral'; allowed: 'circle'"),
         ({"params": CraneParams()}, "params must be a DiskParams"),
@@ -289,6 +291,26 @@ def test_envs_pickle_and_run_in_subprocesses():
 def test_bad_constructor_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make("nonholo/DiskTrack-v0", **kwargs)
+
+
+def test_rotor_penalty_subtracts_the_rotor_torque_and_speed_term():
+    kwargs = {"action_mode": "torque"}
+    plain = gym.make("nonholo/DiskTrack-v0", **kwargs)
+    pen = gym.make("nonholo/DiskTrack-v0", rotor_penalty=(0.3, 0.5), **kwargs)
+    plain.reset(seed=4)
+    pen.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        a = rng.uniform(-1, 1, 3).astype(np.float32)
+        _, r0, *_ = plain.step(a)
+        _, r1, _, _, info = pen.step(a)
+        tau = info["torque"][1:3] / 5.0  # default rotor torque bounds
+        rates = pen.unwrapped.physical_state()["qd"][3:5] / 400.0  # default speed bound
+        expected = 0.3 * np.mean(tau**2) + 0.5 * np.mean(rates**2)
+        assert info["penalty_rotor"] == pytest.approx(expected, rel=1e-12)
+        assert r1 == pytest.approx(r0 - expected, abs=1e-12)
+    assert info["penalty_rotor"] > 1e-4  # the random torques spun the rotors up
+    assert "penalty_rotor" not in plain.step(a)[4]
 
 
 def test_bad_actions_and_options():

@@ -14,6 +14,8 @@ CASES = [
     ("nonholo/DiskTrack-v0", {"action_mode": "nu", "episode_seconds": 1.0}),
     ("nonholo/DiskTrack-v0", {"action_mode": "torque", "reference": "random",
                               "randomize": {"m_D": 0.2, "a": 0.1}, "episode_seconds": 1.5}),
+    ("nonholo/DiskTrack-v0", {"action_mode": "nu", "rotor_penalty": (0.3, 0.5),
+                              "episode_seconds": 1.0}),
     ("nonholo/DiskTrack-v0", {"action_mode": "u", "max_tracking_error": 1.0,
                               "torque_disturbance": (1.0, 0.5, 0.5)}),
     ("nonholo/DiskPointToPoint-v0", {"action_mode": "nu", "t_f": 1.0}),

@@ -4,20 +4,23 @@
 # env_kwargs hold each task's natural action mode; override with --action-mode (nonholo) or
 # --env-kwargs action_mode:"'torque'" (rl-zoo3).
 nonholo/DiskTrack-v0:
+  # the rotor penalty makes rotor 1's wind-up (a lean held off the steady turn's) cost at
+  # once; with it and lr 1e-3 PPO reaches the success bar in ~15 minutes on 2 cores
   env_kwargs:
     action_mode: nu
     max_tracking_error: 5.0
-  n_envs: 8
-  n_timesteps: !!float 1e6
+    rotor_penalty: [0.3, 0.5]
+  n_envs: 64
+  n_timesteps: !!float 12e6
   policy: MlpPolicy
   normalize: "dict(norm_obs=True, norm_reward=False)"
-  n_steps: 256
-  batch_size: 256
-  gamma: 0.98
+  n_steps: 128
+  batch_size: 2048
+  gamma: 0.99
   gae_lambda: 0.95
-  n_epochs: 10
+  n_epochs: 5
   ent_coef: 0.0
-  learning_rate: !!float 3e-4
+  learning_rate: lin_1e-3
   clip_range: 0.2
   policy_kwargs: "dict(log_std_init=-2.0, ortho_init=False, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 

@@ -333,6 +333,24 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
 LEAN_CACHE_RTOL = 1e-14
 
 
+def _check_rotor_penalty(weights) -> tuple[float, float] | None:
+    if weights is None:
+        return None
+    w = np.asarray(weights, dtype=np.float64)
+    if w.shape != (2,) or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError(f"rotor_penalty must be None or (w_torque, w_speed), two finite "
+                         f"weights >= 0; got {weights!r}")
+    return float(w[0]), float(w[1])
+
+
+def rotor_penalty_term(weights: tuple[float, float], scales, torque, rates):
+    """DiskTrack's ``rotor_penalty`` term: w_torque mean((Gamma_alpha / bound)^2) + w_speed
+    mean((alpha_dot / scale)^2), for one env (arrays (2,)) or a batch (arrays (N, 2))."""
+    tau, rate = np.asarray(torque) / scales[0], np.asarray(rates) / scales[1]
+    return (weights[0] * np.mean(tau * tau, axis=-1)
+            + weights[1] * np.mean(rate * rate, axis=-1))
+
+
 class DiskTrackEnv(_DiskEnv):
     """Chapter 3's task: the contact point tracks a ground reference, the disk kept balanced.
 
@@ -385,6 +403,14 @@ class DiskTrackEnv(_DiskEnv):
     ``reward_track``, ``reward_lean``, ``effort_factor``, ``tracking_error`` (m) and
     ``lean_target`` (rad, theta_t - pi/2).
 
+    ``rotor_penalty=(w_torque, w_speed)`` (default None: no term) subtracts a training term
+    ``w_torque mean((Gamma_alpha_i / bound_i)^2) + w_speed mean((alpha_i_dot / scale)^2)``
+    (the rotor torques over their bounds, 5 N m without limits; the rotor rates over the
+    observation's scale), reported as ``info["penalty_rotor"]``.  It tells the policy at
+    once what rotor 1 winding up costs: a lean held off the steady turn's drives rotor 1 at
+    a constant rate to its speed bound, and the disk falls seconds later.  ``is_success`` does
+    not depend on it; with it the reward can be negative.
+
     ## Starting state
     ``"near_reference"`` (default): contact point within N(0, 0.1 m) of the reference at t = 0,
     heading and rolling speed matched to the reference velocity (noise 0.05 rad, 2%), turn rate
@@ -412,7 +438,7 @@ class DiskTrackEnv(_DiskEnv):
     nominal_params=None, model="exact", nominal_model=None, limits=DiskLimits(), dt=0.02,
     lean_limit=pi/4, randomize=None, action_scale=None, episode_seconds=20.0,
     torque_disturbance=None, lean_target="steady_turn", max_tracking_error=None,
-    render_mode=None)``.
+    rotor_penalty=None, render_mode=None)``.
 
     ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``, ``"random"`` (seeded per
     reset) or a callable ``t -> array (4, 2)`` (position, velocity, acceleration, jerk).
@@ -429,8 +455,13 @@ class DiskTrackEnv(_DiskEnv):
     n_task_obs = 12
 
     def __init__(self, reference="circle", lean_target: str = "steady_turn",
-                 max_tracking_error: float | None = None, **kwargs) -> None:
+                 max_tracking_error: float | None = None,
+                 rotor_penalty: tuple[float, float] | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
+        self.rotor_penalty = _check_rotor_penalty(rotor_penalty)
+        self._rotor_scales = (
+            np.array(self.limits.torque[1:3] if self.limits else (5.0, 5.0), dtype=np.float64),
+            self._omega_scale)
         self.max_tracking_error = (None if max_tracking_error is None
                                    else check_positive("max_tracking_error", max_tracking_error))
         make_reference(reference, np.random.default_rng(0))  # validate now
@@ -491,10 +522,14 @@ class DiskTrackEnv(_DiskEnv):
         lean = math.exp(-(((self._y[0] - target) / 0.2) ** 2))
         eff = self._effort_factor(a)
         self._last_error = err
-        return (0.7 * track + 0.3 * lean) * eff, {
-            "reward_track": track, "reward_lean": lean, "effort_factor": eff,
-            "tracking_error": err, "lean_target": target - math.pi / 2,
-        }
+        terms = {"reward_track": track, "reward_lean": lean, "effort_factor": eff,
+                 "tracking_error": err, "lean_target": target - math.pi / 2}
+        reward = (0.7 * track + 0.3 * lean) * eff
+        if self.rotor_penalty is not None:
+            terms["penalty_rotor"] = float(rotor_penalty_term(
+                self.rotor_penalty, self._rotor_scales, self._torque[1:3], self._y[8:10]))
+            reward -= terms["penalty_rotor"]
+        return reward, terms
 
     def _success(self, terminated, truncated):
         return bool(not terminated and self._last_error < 0.25)

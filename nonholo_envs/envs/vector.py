@@ -37,7 +37,12 @@ from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import bounded_observation
 from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
 from nonholo_envs.envs.crane import CraneTransportEnv, near_thesis_start
-from nonholo_envs.envs.disk import LEAN_CACHE_RTOL, DiskPointToPointEnv, DiskTrackEnv
+from nonholo_envs.envs.disk import (
+    LEAN_CACHE_RTOL,
+    DiskPointToPointEnv,
+    DiskTrackEnv,
+    rotor_penalty_term,
+)
 from nonholo_envs.envs.references import reference_batch
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants.disk import _balance_lean
@@ -474,10 +479,14 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
         reward = (0.7 * track + 0.3 * lean_r) * eff
         truncated = ~terminated & (self._t >= e0.episode_seconds - 1e-9)
         info = self._common_info(active, reason, nsub)
-        for key, val in (("reward_track", track), ("reward_lean", lean_r),
-                         ("effort_factor", eff), ("tracking_error", err),
-                         ("lean_target", target - math.pi / 2),
-                         ("is_success", ~terminated & (err < 0.25))):
+        terms = [("reward_track", track), ("reward_lean", lean_r), ("effort_factor", eff),
+                 ("tracking_error", err), ("lean_target", target - math.pi / 2)]
+        if e0.rotor_penalty is not None:
+            penalty = rotor_penalty_term(e0.rotor_penalty, e0._rotor_scales,
+                                         self._torque[:, 1:3], self._Y[:, 8:10])
+            reward = reward - penalty
+            terms.append(("penalty_rotor", penalty))
+        for key, val in (*terms, ("is_success", ~terminated & (err < 0.25))):
             info[key] = (val, active.copy())
         return {"reward": reward, "terminated": terminated, "truncated": truncated,
                 "info": info}
@@ -558,7 +567,8 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         """Autoreset, batched where a template's ``reset()`` would only draw the
         "near_thesis" start: each env's two normals from its own ``np_random`` (the same
         stream and values as the template's reset), then state, observation and infos for all
-        of them at once.  Templates that randomise their plant reset themselves."""
+        of them at once (the templates, which the batch never steps, are left as they are).
+        Templates that randomise their plant reset themselves."""
         fast = [i for i in idx if self._resets_near_thesis(i)]
         if len(fast) < len(idx):
             infos = super()._reset_ended(np.setdiff1d(idx, fast), infos)
@@ -574,9 +584,8 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         self._v_held[rows] = 0.0
         self._violations[rows] = 0
         self._obs[rows] = self._observations(rows)
-        k_ = len(fast)
-        self._add_info_column(infos, "time", rows, np.zeros(k_))
-        self._add_info_column(infos, "torque", rows, np.zeros((k_, 2)))
+        self._add_info_column(infos, "time", rows, np.zeros(len(fast)))
+        self._add_info_column(infos, "torque", rows, np.zeros((len(fast), 2)))
         self._add_info_column(infos, "params", rows, [self.envs[i].plant.params for i in fast])
         return infos
 
