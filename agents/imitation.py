@@ -99,6 +99,9 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
     venv.obs_rms.var = X.var(axis=0).astype(np.float64) + 1e-6
     venv.obs_rms.count = float(len(X))
     ppo_kwargs = algo_kwargs(hp)
+    # one env here: a minibatch larger than its rollout would only draw SB3's warning
+    ppo_kwargs["batch_size"] = min(int(ppo_kwargs.get("batch_size", 64)),
+                                   int(ppo_kwargs.get("n_steps", 2048)))
     ppo_kwargs["policy_kwargs"] = {**ppo_kwargs.get("policy_kwargs", {}), "log_std_init": -3.0}
     if net_arch is not None:
         arch = [int(n) for n in net_arch]
