@@ -9,7 +9,6 @@ agents the one they were trained in); the scenario sets the plant.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -18,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from agents._io import save_figure, write_json, write_text
 from nonholo_envs.envs.references import Circle
 
 #: Table 5.1 cases 1-6 (the plant's values; every policy keeps its nominal DiskParams())
@@ -194,24 +194,27 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
         ANALYTIC_POLICIES,
         NATURAL_MODE,
         LearnedPolicy,
+        check_policy_spec,
         load_policy,
         zoo_path,
     )
 
+    if env_id not in nonholo_envs.ENV_IDS:
+        raise ValueError(f"unknown env id {env_id!r}; registered: "
+                         f"{', '.join(nonholo_envs.ENV_IDS)}")
     if episodes <= 0:
         raise ValueError("episodes must be > 0")
     if not policies:
         raise ValueError("give at least one policy")
+    for spec in policies:  # every name checked before any policy runs
+        check_policy_spec(spec, env_id)
     base = {**scenario_kwargs(env_id, scenario), **(env_kwargs or {})}
     seeds = list(range(seed, seed + episodes))
     rows, all_records = [], {}
     for spec in policies:
         kwargs = dict(base)
         if spec in ANALYTIC_POLICIES:
-            modes = NATURAL_MODE.get(env_id, {})
-            if spec not in modes:
-                raise ValueError(f"policy {spec!r} has no controller for {env_id}")
-            kwargs.setdefault("action_mode", modes[spec])
+            kwargs.setdefault("action_mode", NATURAL_MODE[env_id][spec])
         else:
             path = zoo_path(spec[4:]) if spec.startswith("zoo:") else Path(spec)
             trained = LearnedPolicy(path).env_kwargs
@@ -236,11 +239,10 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
                   f"Episodes: seeds {seeds[0]}-{seeds[-1]} ({episodes}); the same initial "
                   f"states, references and plant for every policy.\n\n")
         body = header + table + "\n\n" + "\n".join(f"![{f.stem}]({f.name})" for f in figures)
-        (out / "report.md").write_text(body + "\n")
-        (out / "report.json").write_text(json.dumps(
-            {"env_id": env_id, "scenario": scenario, "seeds": seeds, "rows": rows,
-             "episodes": {k: [_scalars(r) for r in v] for k, v in all_records.items()}},
-            indent=2, default=str) + "\n")
+        write_text(out / "report.md", body + "\n")
+        write_json(out / "report.json",
+                   {"env_id": env_id, "scenario": scenario, "seeds": seeds, "rows": rows,
+                    "episodes": {k: [_scalars(r) for r in v] for k, v in all_records.items()}})
     return rows, table
 
 
@@ -295,9 +297,9 @@ def _figures(env_id: str, records: dict[str, list[EpisodeRecord]], out: Path,
 
 
 def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
     import matplotlib.pyplot as plt
 
+    fig.tight_layout()
+    save_figure(fig, path)
     plt.close(fig)
     return path

@@ -18,7 +18,6 @@ compare``, ``nonholo ship`` and ``nonholo train --resume`` take it like any othe
 
 from __future__ import annotations
 
-import json
 import shlex
 import sys
 import time
@@ -56,21 +55,24 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
             action_mode: str | None = None, episodes: int = 40, seed: int = 0,
             noise: float = 0.1, epochs: int = 40, dagger: int = 0,
             net_arch: list[int] | None = None, lr_schedule: str = "constant",
-            env_kwargs: dict[str, Any] | None = None, command: str | None = None) -> Path:
+            env_kwargs: dict[str, Any] | None = None, command: str | None = None,
+            overwrite: bool = False) -> Path:
     """Clone ``teacher`` into an SB3 PPO policy (then ``dagger`` DAgger rounds of
     ``episodes`` student episodes each); write the run directory ``out``.
 
     ``net_arch`` (hidden layer sizes of the policy and value networks) overrides the
     hyperparameter file's; ``lr_schedule`` is "constant" (Adam at 1e-3) or "cosine"
-    (annealed to 1e-5 over each fit)."""
+    (annealed to 1e-5 over each fit).  A directory that already holds a run is refused as
+    ``out`` unless ``overwrite``."""
     import gymnasium as gym
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     import nonholo_envs  # noqa: F401
+    from agents._io import write_json
     from agents.policies import analytic_policy
-    from agents.train import algo_kwargs, load_hyperparams, run_versions
+    from agents.train import algo_kwargs, load_hyperparams, prepare_run_dir, run_versions
 
     if episodes <= 0 or epochs <= 0 or not (noise >= 0) or dagger < 0:
         raise ValueError("episodes and epochs must be > 0, noise >= 0 and dagger >= 0")
@@ -85,7 +87,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
     if action_mode is not None:
         kwargs["action_mode"] = action_mode
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_run_dir(out, continuing=False, overwrite=overwrite)
     torch.manual_seed(seed)
     torch.set_num_threads(1)
     t0 = time.time()
@@ -160,12 +162,13 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
         "training": f"behaviour cloning of '{teacher}'" + (f" with {dagger} DAgger rounds"
                                                            if dagger else ""),
         "env_kwargs": kwargs, "seed": seed, "n_envs": 1, "timesteps": len(X),
-        "timesteps_this_run": len(X), "wall_time_s": round(wall, 1), "interrupted": False,
+        "timesteps_this_run": len(X), "target_timesteps": len(X), "status": "finished",
+        "wall_time_s": round(wall, 1), "interrupted": False,
         "residual": None, "resumed_from": None, "normalize": True,
         "teacher": teacher, "teacher_success_rate": float(np.mean(successes)),
         "episodes": episodes, "noise": noise, "epochs": epochs, "dagger_rounds": rounds,
         "net_arch": net_arch, "lr_schedule": lr_schedule,
         "final_mse": final_mse, "versions": run_versions(),
     }
-    (out / "run.json").write_text(json.dumps(record, indent=2) + "\n")
+    write_json(out / "run.json", record)
     return out

@@ -15,9 +15,13 @@ Policy specs (``nonholo compare --policies``):
 
 from __future__ import annotations
 
+import hashlib
 import json
 import pickle
+import re
+import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -100,8 +104,13 @@ class LearnedPolicy:
         self.path = Path(path)
         if not self.path.exists():
             raise ValueError(f"no model file at {self.path}")
-        run = self.path.with_name("run.json")
-        self.run = json.loads(run.read_text()) if run.exists() else {}
+        self.run = read_run(self.path)
+        if not self.run:
+            on = ("the statistics beside it" if stats_path(self.path).exists()
+                  else "raw observations")
+            warnings.warn(f"{self.path} has no run.json beside it: its action mode, action "
+                          f"scale and normalisation are unknown; evaluated in the env's "
+                          f"mode, on {on}", stacklevel=2)
         algo = self.run.get("algo")
         classes = {"ppo": PPO, "sac": SAC}
         order = [classes[algo]] if algo in classes else [PPO, SAC]
@@ -114,9 +123,9 @@ class LearnedPolicy:
                 err = e
         else:
             raise ValueError(f"{self.path} is not a PPO or SAC model: {err}")
-        stats = stats_path(self.path)
+        stats = checked_stats_path(self.path, self.run)
         self._norm = None
-        if stats.exists():
+        if stats is not None:
             with open(stats, "rb") as f:
                 vn = pickle.load(f)
             self._norm = (vn.obs_rms.mean, np.sqrt(vn.obs_rms.var + vn.epsilon), vn.clip_obs)
@@ -189,13 +198,105 @@ def stats_path(model: Path) -> Path:
     return model.with_name("vecnormalize.pkl")
 
 
+def read_run(model: str | Path) -> dict[str, Any]:
+    """The ``run.json`` beside a model file (``{}`` if there is none)."""
+    path = Path(model).with_name("run.json")
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def checked_stats_path(model: str | Path, run: dict[str, Any] | None = None) -> Path | None:
+    """The VecNormalize statistics of a model file (:func:`agents.policies.stats_path`);
+    ValueError naming the missing file when its run normalised observations (``run.json``
+    beside it) and the statistics are not there.  None for a run without normalisation."""
+    run = read_run(model) if run is None else run
+    stats = stats_path(Path(model))
+    if run.get("normalize") and not stats.exists():
+        raise ValueError(f"{model} was trained on normalised observations but its statistics "
+                         f"{stats} are missing: without them it would act on raw "
+                         f"observations")
+    return stats if stats.exists() else None
+
+
+#: a shipped agent's name: letters, digits, ".", "_" and "-", not starting with "."
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+def check_agent_name(name: str) -> str:
+    """``name`` if it names a folder directly inside ``agents/zoo``; else ValueError (no path
+    separators, no "..", no absolute paths: a name never reaches outside the zoo)."""
+    if not isinstance(name, str) or not _NAME.fullmatch(name) or ".." in name:
+        raise ValueError(f"agent name {name!r} must be letters, digits, '.', '_' and '-' "
+                         f"(a folder of agents/zoo, not a path)")
+    return name
+
+
 def zoo_path(name: str) -> Path:
-    """``agents/zoo/NAME/model.zip``; ValueError naming the shipped agents if absent."""
-    path = ZOO_DIR / name / "model.zip"
+    """``agents/zoo/NAME/model.zip``, its files verified against the agent's checksum
+    manifest; ValueError naming the shipped agents if absent."""
+    path = ZOO_DIR / check_agent_name(name) / "model.zip"
     if not path.exists():
         have = sorted(p.parent.name for p in ZOO_DIR.glob("*/model.zip"))
         raise ValueError(f"no shipped agent {name!r}; shipped: {', '.join(have) or 'none'}")
+    verify_manifest(path.parent)
     return path
+
+
+#: the files of a shipped agent its manifest covers (the pickles and the record they need)
+MANIFEST_FILES = ("model.zip", "vecnormalize.pkl", "run.json")
+
+
+def write_manifest(agent_dir: Path) -> Path:
+    """Write ``SHA256SUMS`` (``sha256sum`` format) of the agent's :data:`MANIFEST_FILES`."""
+    lines = [f"{_sha256(agent_dir / f)}  {f}" for f in MANIFEST_FILES
+             if (agent_dir / f).exists()]
+    path = agent_dir / "SHA256SUMS"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def verify_manifest(agent_dir: Path) -> None:
+    """ValueError unless every file of the agent's ``SHA256SUMS`` has its checksum (a changed
+    or replaced pickle is never loaded) and the manifest covers its model and statistics."""
+    path = agent_dir / "SHA256SUMS"
+    if not path.exists():
+        raise ValueError(f"shipped agent {agent_dir.name!r} has no SHA256SUMS manifest: "
+                         f"refusing to load its pickles")
+    listed = {}
+    for line in path.read_text().splitlines():
+        digest, _, fname = line.partition("  ")
+        listed[fname] = digest
+    for fname in MANIFEST_FILES:
+        if (agent_dir / fname).exists() and fname not in listed:
+            raise ValueError(f"shipped agent {agent_dir.name!r}: {fname} is not in its "
+                             f"SHA256SUMS manifest")
+    for fname, digest in listed.items():
+        if _sha256(agent_dir / check_agent_name(fname)) != digest:
+            raise ValueError(f"shipped agent {agent_dir.name!r}: {fname} does not match its "
+                             f"SHA256SUMS checksum (changed or replaced); not loading it")
+
+
+def _sha256(path: Path) -> str:
+    if not path.is_file():
+        raise ValueError(f"{path} is missing")
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def check_policy_spec(spec: str, env_id: str) -> None:
+    """ValueError unless ``spec`` names a policy for ``env_id`` (see the module doc), so that
+    a list of policies is checked before any of them runs."""
+    if spec in ANALYTIC_POLICIES:
+        if spec not in NATURAL_MODE.get(env_id, {}):
+            raise ValueError(f"policy {spec!r} has no controller for {env_id}; its analytic "
+                             f"policies: {', '.join(NATURAL_MODE.get(env_id, {})) or 'none'}")
+    elif spec.startswith("zoo:"):
+        zoo_path(spec[4:])
+    elif spec.endswith(".zip"):
+        if not Path(spec).is_file():
+            raise ValueError(f"no model file at {spec}")
+    else:
+        raise ValueError(f"unknown policy {spec!r}; allowed: "
+                         f"{', '.join(map(repr, ANALYTIC_POLICIES))}, 'zoo:NAME' or a path to "
+                         f"a model .zip")
 
 
 def load_policy(spec: str, env):

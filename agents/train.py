@@ -16,14 +16,18 @@ import ast
 import json
 import platform
 import shlex
+import shutil
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.policies import stats_path
+from agents._io import write_json
+from agents.policies import checked_stats_path, read_run, stats_path
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac")
@@ -60,21 +64,63 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     return dict(table[env_id])
 
 
+#: the names a hyperparameter expression may use (rl-zoo3's convention for ``policy_kwargs``
+#: and ``normalize``), evaluated with no builtins and no attribute starting with "_"
+_EXPR_NAMES = ("nn", "th", "dict", "list", "tuple", "float", "int", "bool", "True", "False",
+               "None")
+
+
+def safe_eval(text: str, key: str) -> Any:
+    """A hyperparameter string such as ``"dict(net_arch=[256, 256], activation_fn=nn.Tanh)"``
+    evaluated as rl-zoo3 does, but only from literals, calls and the names of
+    :data:`_EXPR_NAMES` (a YAML file from elsewhere cannot run code through it)."""
+    import torch
+    from torch import nn
+
+    try:
+        tree = ast.parse(text, mode="eval")
+    except SyntaxError as err:
+        raise ValueError(f"hyperparameter {key}={text!r} is not a Python expression: "
+                         f"{err.msg}") from None
+    allowed = (ast.Expression, ast.Call, ast.Name, ast.Attribute, ast.Constant, ast.Dict,
+               ast.List, ast.Tuple, ast.keyword, ast.Load, ast.UnaryOp, ast.USub, ast.UAdd)
+    for node in ast.walk(tree):
+        bad = (not isinstance(node, allowed)
+               or (isinstance(node, ast.Name) and node.id not in _EXPR_NAMES)
+               or (isinstance(node, ast.Attribute) and node.attr.startswith("_")))
+        if bad:
+            raise ValueError(f"hyperparameter {key}={text!r}: only literals, calls and the "
+                             f"names {', '.join(_EXPR_NAMES)} (and their public attributes) "
+                             f"are allowed")
+    scope = {"__builtins__": {}, "nn": nn, "th": torch, "dict": dict, "list": list,
+             "tuple": tuple, "float": float, "int": int, "bool": bool}
+    return eval(compile(tree, key, "eval"), scope)  # noqa: S307 - checked above
+
+
+def linear_schedule(start: float):
+    """rl-zoo3's ``lin_X``: X times the progress remaining, never below 0 (the last rollout
+    of a run overshoots the requested total, where SB3's progress goes negative)."""
+    def schedule(progress_remaining: float) -> float:
+        return max(progress_remaining, 0.0) * start
+
+    return schedule
+
+
 def algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
     """The algorithm's constructor arguments from an rl-zoo3 entry (strings evaluated as
-    rl-zoo3 does: ``policy_kwargs`` as a Python expression, ``lin_X`` as a linear schedule)."""
+    rl-zoo3 does, safely: ``policy_kwargs`` as an expression (:func:`safe_eval`), ``lin_X`` as
+    a linear schedule (:func:`linear_schedule`))."""
     kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS}
-    for key in ("policy_kwargs",):
-        if isinstance(kwargs.get(key), str):  # rl-zoo3's convention: a Python expression
-            import torch
-            from torch import nn
-
-            kwargs[key] = eval(kwargs[key], {"nn": nn, "th": torch, "dict": dict})
+    if isinstance(kwargs.get("policy_kwargs"), str):
+        kwargs["policy_kwargs"] = safe_eval(kwargs["policy_kwargs"], "policy_kwargs")
     for key in ("learning_rate", "clip_range"):  # rl-zoo3's "lin_0.001" schedules
         val = kwargs.get(key)
         if isinstance(val, str) and val.startswith("lin_"):
-            start = float(val[4:])
-            kwargs[key] = lambda progress, s=start: progress * s
+            try:
+                kwargs[key] = linear_schedule(float(val[4:]))
+            except ValueError:
+                raise ValueError(f"hyperparameter {key}={val!r}: expected lin_<number>, "
+                                 f"e.g. lin_1e-3") from None
     return kwargs
 
 
@@ -123,24 +169,163 @@ def run_versions() -> dict[str, str]:
             "nonholo_envs": getattr(nonholo_envs, "__version__", "0")}
 
 
-def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
+#: what a run directory holds (refused as an ``out`` of a new run unless ``overwrite``)
+RUN_FILES = ("model.zip", "run.json", "vecnormalize.pkl", "replay_buffer.pkl", "checkpoints",
+             "best", "eval", "tb")
+
+
+def model_steps(model: Path) -> int:
+    """The step count of a model file of a run: from a checkpoint's name, else its
+    ``run.json``."""
+    parts = model.stem.rsplit("_", 2)
+    if len(parts) == 3 and parts[2] == "steps" and parts[1].isdigit():
+        return int(parts[1])
+    return int(read_run(model).get("timesteps", 0))
+
+
+def latest_model(run_dir: str | Path) -> Path:
+    """The newest model of a run directory: ``model.zip`` or the checkpoint with the most
+    steps, whichever is further on (a run killed without its final save has only the
+    checkpoints)."""
+    run_dir = Path(run_dir)
+    found = [p for p in [run_dir / "model.zip", *run_dir.glob("checkpoints/model_*_steps.zip")]
+             if p.exists()]
+    if not found:
+        raise ValueError(f"{run_dir} holds no model.zip and no checkpoints/model_N_steps.zip: "
+                         f"nothing to resume")
+    return max(found, key=lambda p: (model_steps(p), p.name == "model.zip"))
+
+
+def _run_dir_of(model: Path) -> Path:
+    return model.parent.parent if model.parent.name in ("checkpoints", "best") else model.parent
+
+
+def prepare_run_dir(out: Path, continuing: bool, overwrite: bool) -> None:
+    """Refuse to train into a directory that holds another run, unless ``overwrite`` (which
+    removes that run's files) or the run is the one being resumed."""
+    held = [name for name in RUN_FILES if (out / name).exists()]
+    if held and not continuing:
+        if not overwrite:
+            raise ValueError(f"{out} already holds a training run ({', '.join(held)}): pass "
+                             f"--resume {out} to continue it, --overwrite to replace it, or "
+                             f"another --out")
+        for name in held:
+            path = out / name
+            shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+
+
+class _StopOnSignal:
+    """SIGTERM and SIGINT (what a scheduler, Ray or Ctrl-C sends) ask ``learn`` to stop at the
+    next env step, so the run is saved whole; a second signal interrupts at once."""
+
+    def __init__(self) -> None:
+        self.requested: str | None = None
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _StopOnSignal:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        if self.requested is not None:
+            raise KeyboardInterrupt
+        self.requested = signal.Signals(signum).name
+        print(f"{self.requested}: saving the run at the next step (again to stop at once)",
+              file=sys.stderr, flush=True)
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+def _callbacks(stopper: _StopOnSignal, on_policy: bool):
+    """The callback that stops ``learn`` when ``stopper`` asks, and records the last rollout
+    boundary: an on-policy model stopped mid-rollout is saved with the step count it was
+    trained on, so that ``--resume`` ends where an uninterrupted run ends."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class StopOnSignal(BaseCallback):
+        boundary = 0
+
+        def _on_training_start(self) -> None:
+            self.boundary = self.model.num_timesteps
+
+        def _on_rollout_start(self) -> None:
+            if on_policy:
+                self.boundary = self.model.num_timesteps
+
+        def _on_step(self) -> bool:
+            return stopper.requested is None
+
+    return StopOnSignal()
+
+
+def _save_run_files(venv, out: Path, record: dict[str, Any]):
+    """A callback (EvalCallback's ``callback_on_new_best``) that writes the statistics and
+    the run record beside ``best/best_model.zip``, so that it loads on its own."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    class SaveBeside(BaseCallback):
+        def _on_step(self) -> bool:
+            if isinstance(venv, VecNormalize):
+                venv.save(str(out / "vecnormalize.pkl"))
+            write_json(out / "run.json", {**record, "timesteps": int(self.model.num_timesteps),
+                                           "model": "best by evaluation"})
+            return True
+
+    return SaveBeside()
+
+
+def _restore_evaluations(callback, path: Path) -> None:
+    """Give a resumed run's EvalCallback the evaluations so far (``eval/evaluations.npz``),
+    so that it appends to them and ``best/`` is replaced only by a better model."""
+    if not path.exists():
+        return
+    data = np.load(path)
+    callback.evaluations_timesteps = [int(t) for t in data["timesteps"]]
+    callback.evaluations_results = [list(r) for r in data["results"]]
+    callback.evaluations_length = [list(r) for r in data["ep_lengths"]]
+    if "successes" in data:
+        callback.evaluations_successes = [list(r) for r in data["successes"]]
+    if len(data["results"]):
+        callback.best_mean_reward = float(np.max(np.mean(data["results"], axis=1)))
+
+
+def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *,
           action_mode: str | None = None, timesteps: int | None = None, seed: int = 0,
           n_envs: int | None = None, env_kwargs: dict[str, Any] | None = None,
           conf: str | Path | None = None, hyperparams: dict[str, Any] | None = None,
           residual: str | None = None,
           residual_scale: float = 0.3, resume: str | Path | None = None,
-          eval_freq: int = 20_000, eval_episodes: int = 5, checkpoint_freq: int = 50_000,
-          progress_bar: bool = True, command: str | None = None, verbose: int = 0,
-          vec_env: str = "batched") -> Path:
+          overwrite: bool = False,
+          eval_freq: int | None = None, eval_episodes: int | None = None,
+          checkpoint_freq: int | None = None, progress_bar: bool = True,
+          command: str | None = None, verbose: int = 0, vec_env: str = "batched") -> Path:
     """Train ``algo`` on ``env_id`` and write the run directory ``out`` (see the module doc).
 
     ``conf`` is the rl-zoo3 YAML file (default ``agents/hyperparams/ALGO.yml``) and
     ``hyperparams`` overrides its entries (rl-zoo3's ``--hyperparams``).
     ``action_mode`` and ``env_kwargs`` override the YAML's ``env_kwargs``; ``residual`` names
     an analytic controller ("thesis" or "lean") whose action the agent's is added to
-    (:class:`agents.residual.ResidualAction`); ``resume`` is a checkpoint ``.zip`` whose step
-    count the run continues; ``vec_env`` is "batched" (default) or "dummy"
-    (:func:`make_vec_env`).  Returns the run directory.
+    (:class:`agents.residual.ResidualAction`); ``timesteps`` is the run's total (default the
+    entry's ``n_timesteps``).
+
+    ``resume`` is a run directory (its newest model: :func:`latest_model`) or a model file of
+    a run: training continues from its step count up to the total, with the run's own
+    hyperparameters and env kwargs (the arguments given here override them), into ``out``
+    (None: the resumed run's directory); ``eval_freq`` (default 20,000 steps),
+    ``eval_episodes`` (5) and ``checkpoint_freq`` (50,000) default to the resumed run's.  A
+    directory that already holds a run is refused as ``out`` unless it is the one resumed or
+    ``overwrite`` is set (its files are removed).
+
+    SIGTERM, SIGINT and exceptions never lose the run: the model, its statistics and
+    ``run.json`` (``"status"``: finished, interrupted or failed) are saved, then an exception
+    is re-raised.  ``vec_env`` is "batched" (default) or "dummy" (:func:`make_vec_env`).
+    Returns the run directory.
     """
     import torch
     from stable_baselines3 import PPO, SAC
@@ -151,34 +336,76 @@ def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
     )
     from stable_baselines3.common.vec_env import VecNormalize
 
-    hp = load_hyperparams(algo, env_id, conf)
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo {algo!r}; allowed: {', '.join(ALGOS)}")
+    prev: dict[str, Any] = {}
+    if resume is not None:
+        resume = Path(resume)
+        if resume.is_dir():
+            resume = latest_model(resume)
+        elif not resume.exists():
+            raise ValueError(f"nothing to resume at {resume}: give a run directory or a model "
+                             f".zip")
+        prev = read_run(resume)
+        if prev and (prev.get("env_id"), prev.get("algo")) != (env_id, algo):
+            raise ValueError(f"{resume} is a {prev.get('algo')} run on {prev.get('env_id')}, "
+                             f"not {algo} on {env_id}")
+    out = _run_dir_of(resume) if out is None and resume is not None else Path(out or "runs/run")
+    continuing = resume is not None and _run_dir_of(resume).resolve() == out.resolve()
+    if continuing and overwrite:
+        raise ValueError("--overwrite would delete the run that --resume continues")
+    if prev.get("hyperparams"):
+        hp = dict(prev["hyperparams"])
+    else:
+        hp = load_hyperparams(algo, env_id, conf)
     hp.update(hyperparams or {})
-    kwargs = dict(hp.get("env_kwargs") or {})
+    kwargs = dict(prev["env_kwargs"]) if "env_kwargs" in prev else dict(
+        hp.get("env_kwargs") or {})
     kwargs.update(env_kwargs or {})
     if action_mode is not None:
         kwargs["action_mode"] = action_mode
-    n_envs = int(n_envs or hp.get("n_envs", 1))
-    timesteps = int(timesteps or float(hp["n_timesteps"]))
+    n_envs = int(n_envs if n_envs is not None else prev.get("n_envs", hp.get("n_envs", 1)))
+    if timesteps is None:
+        timesteps = prev.get("target_timesteps") or float(hp["n_timesteps"])
+    timesteps = int(timesteps)
     if timesteps <= 0 or n_envs <= 0:
-        raise ValueError("timesteps and n_envs must be > 0")
+        raise ValueError(f"timesteps and n_envs must be > 0, got {timesteps} and {n_envs}")
+    schedule = {"eval_freq": 20_000, "eval_episodes": 5, "checkpoint_freq": 50_000}
+    for key, given in (("eval_freq", eval_freq), ("eval_episodes", eval_episodes),
+                       ("checkpoint_freq", checkpoint_freq)):
+        schedule[key] = int(given if given is not None else prev.get(key, schedule[key]))
+        if schedule[key] <= 0:
+            raise ValueError(f"{key} must be > 0, got {schedule[key]}")
+    eval_freq, eval_episodes, checkpoint_freq = schedule.values()
+    if residual is None and prev.get("residual"):
+        residual, residual_scale = prev["residual"]["controller"], prev["residual"]["scale"]
     wrapper_kwargs = {"controller": residual, "scale": residual_scale} if residual else None
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_run_dir(out, continuing, overwrite)
     torch.set_num_threads(1)
 
-    venv = make_vec_env(env_id, n_envs, seed, kwargs, wrapper_kwargs, vec_env)
-    eval_venv = make_vec_env(env_id, 1, seed + 10_000, kwargs, wrapper_kwargs, vec_env)
     normalize = hp.get("normalize", False)
-    norm_kwargs = eval(normalize, {"dict": dict}) if isinstance(normalize, str) else {}
+    norm_kwargs = safe_eval(normalize, "normalize") if isinstance(normalize, str) else {}
     cls = {"ppo": PPO, "sac": SAC}[algo]
+    start_steps = 0
     if resume is not None:
-        resume = Path(resume)
-        stats = stats_path(resume)
+        stats = checked_stats_path(resume, prev)
+        if normalize and stats is None:
+            raise ValueError(f"{resume} has no VecNormalize statistics beside it "
+                             f"({stats_path(resume).name}) and its hyperparameters normalise "
+                             f"observations: nothing to resume them from")
+        start_steps = model_steps(resume) if prev else 0
+    train_seed = seed + start_steps  # a resumed run does not replay the first episodes
+    venv = make_vec_env(env_id, n_envs, train_seed, kwargs, wrapper_kwargs, vec_env)
+    eval_venv = make_vec_env(env_id, 1, seed + 10_000, kwargs, wrapper_kwargs, vec_env)
+    if resume is not None:
         if normalize:
             venv = VecNormalize.load(str(stats), venv)
             eval_venv = VecNormalize.load(str(stats), eval_venv)
         model = cls.load(str(resume), env=venv, tensorboard_log=str(out / "tb"),
                          device="cpu")
+        buffer = resume.with_name("replay_buffer.pkl")
+        if algo == "sac" and buffer.exists() and resume.name == "model.zip":
+            model.load_replay_buffer(str(buffer))
     else:
         if normalize:
             venv = VecNormalize(venv, **norm_kwargs)
@@ -188,40 +415,78 @@ def train(env_id: str, algo: str = "ppo", out: str | Path = "runs/run", *,
     if normalize:
         eval_venv.training = False
         eval_venv.norm_reward = False
-    callbacks = CallbackList([
-        CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"),
-                           name_prefix="model", save_vecnormalize=bool(normalize)),
-        EvalCallback(eval_venv, n_eval_episodes=eval_episodes,
-                     eval_freq=max(eval_freq // n_envs, 1), best_model_save_path=str(out / "best"),
-                     log_path=str(out / "eval"), deterministic=True, verbose=0),
-    ])
-    start_steps = model.num_timesteps
-    t0 = time.time()
-    interrupted = False
-    try:
-        model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=progress_bar,
-                    reset_num_timesteps=resume is None, tb_log_name=algo)
-    except KeyboardInterrupt:
-        interrupted = True
-        print("interrupted: saving the model", file=sys.stderr)
-    wall = time.time() - t0
-    model.save(str(out / "model.zip"))
-    if normalize:
-        venv.save(str(out / "vecnormalize.pkl"))
+    start_steps = int(model.num_timesteps)
     record = {
         "command": command or " ".join(shlex.quote(a) for a in sys.argv),
         "env_id": env_id, "algo": algo, "env_kwargs": _jsonable(kwargs), "seed": seed,
         "n_envs": n_envs, "vec_env": "dummy" if wrapper_kwargs else vec_env,
-        "timesteps": int(model.num_timesteps),
-        "timesteps_this_run": int(model.num_timesteps - start_steps),
-        "wall_time_s": round(wall, 1), "interrupted": interrupted,
+        "status": "running", "timesteps": start_steps, "target_timesteps": timesteps,
+        "timesteps_this_run": 0, "wall_time_s": 0.0, "interrupted": False,
         "residual": wrapper_kwargs, "resumed_from": str(resume) if resume else None,
-        "normalize": bool(normalize), "hyperparams": _jsonable(hp), "versions": run_versions(),
+        "normalize": bool(normalize), "hyperparams": _jsonable(hp), **schedule,
+        "versions": run_versions(),
     }
-    (out / "run.json").write_text(json.dumps(record, indent=2) + "\n")
-    venv.close()
-    eval_venv.close()
+    if prev.get("resumed_from") and continuing:
+        record["resumed_from"] = [*_as_list(prev["resumed_from"]), str(resume)]
+    for where in (out, out / "checkpoints"):  # every model file has its run.json beside it
+        write_json(where / "run.json", record)
+    stopper = _StopOnSignal()
+    eval_cb = EvalCallback(eval_venv, n_eval_episodes=eval_episodes,
+                           eval_freq=max(eval_freq // n_envs, 1),
+                           best_model_save_path=str(out / "best"), log_path=str(out / "eval"),
+                           deterministic=True, verbose=0,
+                           callback_on_new_best=_save_run_files(venv, out / "best", record))
+    _restore_evaluations(eval_cb, out / "eval" / "evaluations.npz")
+    stop_cb = _callbacks(stopper, on_policy=algo == "ppo")
+    callbacks = CallbackList([
+        stop_cb,
+        CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"),
+                           name_prefix="model", save_vecnormalize=bool(normalize)),
+        eval_cb,
+    ])
+    t0 = time.time()
+    status, error = "finished", None
+    try:
+        with stopper:
+            if timesteps > start_steps:
+                model.learn(total_timesteps=timesteps - start_steps, callback=callbacks,
+                            progress_bar=progress_bar, reset_num_timesteps=False,
+                            tb_log_name=algo)
+        if stopper.requested:
+            status = "interrupted"
+    except KeyboardInterrupt:
+        status = "interrupted"
+    except BaseException as err:
+        status, error = "failed", f"{type(err).__name__}: {err}"
+        raise
+    finally:
+        if status != "finished" and algo == "ppo" and model.num_timesteps > stop_cb.boundary:
+            model.num_timesteps = stop_cb.boundary  # the steps the saved policy learned from
+        if status != "finished":
+            print(f"{status}: saving the run in {out} at {model.num_timesteps} steps "
+                  f"(continue it with --resume {out})", file=sys.stderr)
+        model.save(str(out / "model.zip"))
+        if normalize:
+            venv.save(str(out / "vecnormalize.pkl"))
+        if algo == "sac" and status != "finished":
+            model.save_replay_buffer(str(out / "replay_buffer.pkl"))
+        record.update({"status": status, "timesteps": int(model.num_timesteps),
+                       "timesteps_this_run": int(model.num_timesteps - start_steps),
+                       "wall_time_s": round(time.time() - t0, 1),
+                       "interrupted": status != "finished"})
+        if stopper.requested:
+            record["signal"] = stopper.requested
+        if error:
+            record["error"] = error
+        for where in (out, out / "checkpoints"):
+            write_json(where / "run.json", record)
+        venv.close()
+        eval_venv.close()
     return out
+
+
+def _as_list(value) -> list:
+    return value if isinstance(value, list) else [value]
 
 
 def _jsonable(obj):

@@ -11,12 +11,12 @@ a shipped agent's card; anyone can rerun it.
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 from typing import Any
 
+from agents._io import write_bytes, write_json, write_text
 from agents.compare import compare
-from agents.policies import NATURAL_MODE, ZOO_DIR, zoo_path
+from agents.policies import NATURAL_MODE, ZOO_DIR, check_agent_name, write_manifest, zoo_path
 
 CARD_SEED = 1000
 
@@ -60,23 +60,32 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
                   f"{seed + episodes - 1}, deterministic actions:", "", res["table"], ""]
     if notes:
         lines += ["## Notes", "", notes, ""]
-    path.write_text("\n".join(lines))
-    (ZOO_DIR / name / "card.json").write_text(json.dumps(
-        [{k: v for k, v in r.items() if k != "table"} for r in results], indent=2,
-        default=str) + "\n")
+    write_text(path, "\n".join(lines))
+    write_json(ZOO_DIR / name / "card.json",
+               [{k: v for k, v in r.items() if k != "table"} for r in results])
     return path
 
 
 def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_SEED,
          scenarios: tuple[str, ...] = ("nominal",), notes: str = "") -> Path:
-    """Copy a run into ``agents/zoo/NAME`` and write its card."""
+    """Copy a run into ``agents/zoo/NAME`` (``NAME``: a folder name, never a path), write its
+    checksum manifest (``SHA256SUMS``, which ``zoo:NAME`` verifies before loading) and its
+    card."""
     run_dir = Path(run_dir)
+    check_agent_name(name)
     for needed in ("model.zip", "run.json"):
-        if not (run_dir / needed).exists():
-            raise ValueError(f"{run_dir} has no {needed}: not a finished `nonholo train` run")
+        if not (run_dir / needed).is_file():
+            raise ValueError(f"{run_dir} has no {needed}: not a `nonholo train` run")
+    run = json.loads((run_dir / "run.json").read_text())
+    if run.get("status", "finished") != "finished":
+        raise ValueError(f"{run_dir} is a {run['status']} run: finish it with "
+                         f"`nonholo train ... --resume {run_dir}` before shipping it")
+    if run.get("normalize") and not (run_dir / "vecnormalize.pkl").is_file():
+        raise ValueError(f"{run_dir} normalised its observations but has no vecnormalize.pkl")
     dest = ZOO_DIR / name
     dest.mkdir(parents=True, exist_ok=True)
     for fname in ("model.zip", "vecnormalize.pkl", "run.json"):
-        if (run_dir / fname).exists():
-            shutil.copy2(run_dir / fname, dest / fname)
+        if (run_dir / fname).is_file():
+            write_bytes(dest / fname, (run_dir / fname).read_bytes())
+    write_manifest(dest)
     return write_card(name, episodes, seed, scenarios, notes)

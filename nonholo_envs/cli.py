@@ -16,9 +16,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
+import signal
 import sys
 from pathlib import Path
+
+#: exit status of a user error (argparse's too)
+USAGE_ERROR = 2
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -42,7 +47,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     chapters = list(CHAPTERS) if args.chapter == "all" else [args.chapter]
     for chapter in chapters:
         kwargs = {"model": "exact" if chapter == "ch6" else args.model,
-                  "angle_step": args.angle_step or DEFAULT_ANGLE_STEP}
+                  "angle_step": (DEFAULT_ANGLE_STEP if args.angle_step is None
+                                 else args.angle_step)}
         if args.seconds is not None:
             kwargs["t_end"] = args.seconds
         numbers = CHAPTERS[chapter](out, **kwargs)
@@ -75,17 +81,23 @@ def _bench(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     from agents.train import parse_key_values, train
 
-    out = args.out or f"runs/{args.env.split('/')[-1]}-{args.algo}-seed{args.seed}"
+    out = args.out
+    if out is None and args.resume is None:
+        out = f"runs/{args.env.split('/')[-1]}-{args.algo}-seed{args.seed}"
     path = train(args.env, args.algo, out, action_mode=args.action_mode,
                  timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
                  env_kwargs=parse_key_values(args.env_kwargs), conf=args.conf,
                  hyperparams=parse_key_values(args.hyperparams),
                  residual=args.residual, residual_scale=args.residual_scale,
-                 resume=args.resume, eval_freq=args.eval_freq,
+                 resume=args.resume, overwrite=args.overwrite, eval_freq=args.eval_freq,
                  eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
                  progress_bar=not args.no_progress, vec_env=args.vec_env,
                  command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
-    print(f"wrote {path / 'model.zip'} and {path / 'run.json'}")
+    record = json.loads((path / "run.json").read_text())
+    print(f"wrote {path / 'model.zip'} and {path / 'run.json'} ({record['status']}, "
+          f"{record['timesteps']:,} of {record['target_timesteps']:,} steps)")
+    if record["status"] == "interrupted":  # the shell's convention: 128 + the signal
+        return 128 + int(getattr(signal, record.get("signal") or "SIGINT"))
     return 0
 
 
@@ -111,7 +123,7 @@ def _imitate(args: argparse.Namespace) -> int:
                    episodes=args.episodes, seed=args.seed, noise=args.noise,
                    epochs=args.epochs, dagger=args.dagger, lr_schedule=args.lr_schedule,
                    net_arch=args.net_arch,
-                   env_kwargs=parse_key_values(args.env_kwargs),
+                   env_kwargs=parse_key_values(args.env_kwargs), overwrite=args.overwrite,
                    command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
     print(f"wrote {path / 'model.zip'} and {path / 'run.json'}")
     return 0
@@ -151,15 +163,45 @@ def _layer_sizes(text: str) -> list[int]:
     return sizes
 
 
+def _number(kind: type, minimum: float, strict: bool):
+    """An argparse type: a ``kind`` (int or float) > ``minimum`` (>= if not ``strict``)."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        ok = value is not None and value == value and (value > minimum if strict
+                                                        else value >= minimum)
+        if not ok:
+            what = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"expected {what} {'>' if strict else '>='} "
+                                             f"{minimum:g}, got {text!r}")
+        return value
+
+    parse.__name__ = kind.__name__  # argparse names the type in its messages
+    return parse
+
+
+POSITIVE_INT = _number(int, 0, True)
+COUNT = _number(int, 0, False)
+POSITIVE = _number(float, 0.0, True)
+NONNEGATIVE = _number(float, 0.0, False)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nonholo``."""
+    from agents.compare import SCENARIOS
     from agents.policies import ANALYTIC_POLICIES
+    from nonholo_envs import ENV_IDS
+
+    env_ids = list(ENV_IDS)
 
     parser = argparse.ArgumentParser(prog="nonholo", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="simulate both plants and write out/demo.png")
     demo.add_argument("--out", default="out", help="output directory (default: out)")
-    demo.add_argument("--seconds", type=float, default=10.0, help="simulated time (default 10)")
+    demo.add_argument("--seconds", type=POSITIVE, default=10.0,
+                      help="simulated time (default 10)")
     demo.set_defaults(func=_demo)
     rep = sub.add_parser("reproduce", help="reproduce the dissertation's numerical studies")
     rep.add_argument("chapter", choices=["ch3", "ch4", "ch5", "ch6", "all"],
@@ -168,9 +210,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--model", choices=["thesis", "exact"], default="thesis",
                      help="disk model: the printed equations (default) or the exact ones; "
                           "the crane (ch6) is always exact")
-    rep.add_argument("--seconds", type=float, default=None,
+    rep.add_argument("--seconds", type=POSITIVE, default=None,
                      help="simulated time (default: 10 s ch3, t_f = 10 s ch4 and ch6, 30 s ch5)")
-    rep.add_argument("--angle-step", type=float, default=None,
+    rep.add_argument("--angle-step", type=POSITIVE, default=None,
                      help="substep rule angle bound in rad (default 0.2)")
     rep.set_defaults(func=_reproduce)
     bench = sub.add_parser("bench", help="steps/s against Gymnasium peers, single and batched; "
@@ -181,14 +223,16 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="shorter timings, N <= 1024")
     bench.set_defaults(func=_bench)
     tr = sub.add_parser("train", help="train a PPO or SAC agent (Stable-Baselines3)")
-    tr.add_argument("env", help="registered id, e.g. nonholo/DiskTrack-v0")
+    tr.add_argument("env", choices=env_ids, metavar="ENV", help="registered id, e.g. "
+                    "nonholo/DiskTrack-v0")
     tr.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
     tr.add_argument("--action-mode", default=None,
                     help="action mode (default: the hyperparameter file's env_kwargs)")
-    tr.add_argument("--timesteps", type=int, default=None,
-                    help="total timesteps (default: n_timesteps of the hyperparameters)")
+    tr.add_argument("--timesteps", type=POSITIVE_INT, default=None,
+                    help="the run's total timesteps (default: n_timesteps of the "
+                         "hyperparameters; a resumed run trains the remainder)")
     tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--n-envs", type=int, default=None)
+    tr.add_argument("--n-envs", type=POSITIVE_INT, default=None)
     tr.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE",
                     help="extra env kwargs, rl-zoo3 style, e.g. reference:line")
     tr.add_argument("-conf", "--conf-file", dest="conf", default=None,
@@ -197,46 +241,58 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override entries of the YAML file, e.g. n_steps:512")
     tr.add_argument("--residual", choices=list(ANALYTIC_POLICIES), default=None,
                     help="learn a residual on top of this analytic controller")
-    tr.add_argument("--residual-scale", type=float, default=0.3)
-    tr.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
-    tr.add_argument("--eval-freq", type=int, default=20_000)
-    tr.add_argument("--eval-episodes", type=int, default=5)
-    tr.add_argument("--checkpoint-freq", type=int, default=50_000)
-    tr.add_argument("--out", default=None, help="run directory (default runs/ENV-ALGO-seedS)")
+    tr.add_argument("--residual-scale", type=POSITIVE, default=0.3)
+    tr.add_argument("--resume", default=None, metavar="RUN_DIR_OR_ZIP",
+                    help="continue a run: its directory (newest model) or a model .zip")
+    tr.add_argument("--overwrite", action="store_true",
+                    help="replace the run already in --out (else it is refused)")
+    tr.add_argument("--eval-freq", type=POSITIVE_INT, default=None,
+                    help="steps between evaluations on separately seeded envs (default "
+                         "20000, or the resumed run's)")
+    tr.add_argument("--eval-episodes", type=POSITIVE_INT, default=None,
+                    help="episodes per evaluation (default 5, or the resumed run's)")
+    tr.add_argument("--checkpoint-freq", type=POSITIVE_INT, default=None,
+                    help="steps between checkpoints (default 50000, or the resumed run's)")
+    tr.add_argument("--out", default=None, help="run directory (default runs/ENV-ALGO-seedS, "
+                                                "or the resumed run's)")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.add_argument("--vec-env", choices=["batched", "dummy"], default="batched",
                     help="batched: all envs in one compiled call (default); dummy: SB3's "
                          "DummyVecEnv of gym.make envs")
     tr.set_defaults(func=_train)
     cmp_ = sub.add_parser("compare", help="analytic and learned policies on the same episodes")
-    cmp_.add_argument("env", help="registered id, e.g. nonholo/DiskTrack-v0")
+    cmp_.add_argument("env", choices=env_ids, metavar="ENV", help="registered id, e.g. "
+                      "nonholo/DiskTrack-v0")
     cmp_.add_argument("--policies", default="thesis,lean",
                       help="comma-separated: thesis, lean, plan-lqr, zoo:NAME, "
                            "path/to/model.zip")
-    cmp_.add_argument("--episodes", type=int, default=10)
+    cmp_.add_argument("--episodes", type=POSITIVE_INT, default=10)
     cmp_.add_argument("--seed", type=int, default=0, help="first episode seed")
-    cmp_.add_argument("--scenario", default="nominal",
+    cmp_.add_argument("--scenario", default="nominal", choices=SCENARIOS, metavar="SCENARIO",
                       help="nominal, table5.1-case1..6, rotor-limits or disturbed")
     cmp_.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
     cmp_.add_argument("--out", default="out/compare", help="output directory")
     cmp_.set_defaults(func=_compare)
     im = sub.add_parser("imitate", help="behaviour-clone an analytic controller into an SB3 "
                                         "PPO policy")
-    im.add_argument("env", help="registered id")
+    im.add_argument("env", choices=env_ids, metavar="ENV", help="registered id")
     im.add_argument("--teacher", choices=list(ANALYTIC_POLICIES), default="lean")
     im.add_argument("--action-mode", default=None)
-    im.add_argument("--episodes", type=int, default=40)
+    im.add_argument("--episodes", type=POSITIVE_INT, default=40)
     im.add_argument("--seed", type=int, default=0)
-    im.add_argument("--noise", type=float, default=0.1,
+    im.add_argument("--noise", type=NONNEGATIVE, default=0.1,
                     help="std of the perturbation of executed actions (labels stay clean)")
-    im.add_argument("--epochs", type=int, default=40)
-    im.add_argument("--dagger", type=int, default=0,
+    im.add_argument("--epochs", type=POSITIVE_INT, default=40)
+    im.add_argument("--dagger", type=COUNT, default=0,
                     help="DAgger rounds: student episodes labelled by the teacher")
     im.add_argument("--net-arch", type=_layer_sizes, default=None, metavar="N,N,...",
                     help="hidden layer sizes (default: the hyperparameter file's)")
     im.add_argument("--lr-schedule", choices=["constant", "cosine"], default="constant")
     im.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
-    im.add_argument("--out", default=None)
+    im.add_argument("--out", default=None, help="run directory (default "
+                                                "runs/ENV-bc-TEACHER-seedS)")
+    im.add_argument("--overwrite", action="store_true",
+                    help="replace the run already in --out (else it is refused)")
     im.set_defaults(func=_imitate)
     for name, func, helptext in (("ship", _ship, "copy a training run into agents/zoo/NAME "
                                   "and write its card"),
@@ -245,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "ship":
             p.add_argument("run", help="run directory of `nonholo train`")
         p.add_argument("name", help="agent name in agents/zoo")
-        p.add_argument("--episodes", type=int, default=100)
+        p.add_argument("--episodes", type=POSITIVE_INT, default=100)
         p.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
         p.add_argument("--scenarios", default="nominal",
                        help="comma-separated scenarios (see nonholo compare)")
@@ -256,13 +312,25 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``nonholo`` console script."""
+    """Entry point of the ``nonholo`` console script.
+
+    A user error (a bad argument, value or file) prints one line, ``nonholo COMMAND: error:
+    ...``, and returns 2; ``NONHOLO_DEBUG=1`` shows the traceback instead.  Ctrl-C returns
+    130 with nothing lost (``train`` saves its run first)."""
+    import gymnasium as gym
+
     args = build_parser().parse_args(argv)
-    if (getattr(args, "seconds", None) or 1.0) <= 0:
-        build_parser().error("--seconds must be > 0")
-    if (getattr(args, "angle_step", None) or 1.0) <= 0:
-        build_parser().error("--angle-step must be > 0")
-    return args.func(args)
+    try:
+        return args.func(args)
+    except (ValueError, OSError, gym.error.Error) as err:
+        if os.environ.get("NONHOLO_DEBUG"):
+            raise
+        text = " ".join(str(err).split()) or type(err).__name__
+        print(f"nonholo {args.command}: error: {text}", file=sys.stderr)
+        return USAGE_ERROR
+    except KeyboardInterrupt:
+        print(f"nonholo {args.command}: interrupted", file=sys.stderr)
+        return 128 + int(signal.SIGINT)
 
 
 if __name__ == "__main__":

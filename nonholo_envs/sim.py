@@ -63,14 +63,23 @@ DISK_SUBSTEP = SubstepRule(h_max=1e-3, angle_step=0.05)
 CRANE_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.02)
 
 
+#: The most RK4 substeps one control interval of an environment may take: the bound on the
+#: work of one ``step()``.  With :data:`DISK_SUBSTEP` at dt = 20 ms it admits rates up to
+#: 62,500 rad/s (the default rotor bound is 400 rad/s); an env whose state needs more ends its
+#: episode with ``info["termination"] = "substep_limit"``, and a reset into such a state is
+#: refused.  :func:`rollout` is not bounded (its caller chose the horizon).
+MAX_SUBSTEPS = 25_000
+
+
 @njit(cache=True)
 def substep_count(dt, omega_max, h_max, angle_step):
-    """n = ceil(dt / h) with h = min(h_max, angle_step / omega_max): the substep rule."""
+    """n = ceil(dt / h) with h = min(h_max, angle_step / omega_max): the substep rule
+    (capped at 2**62 so that absurd rates still give a defined integer)."""
     h = h_max
     if omega_max * h > angle_step:
         h = angle_step / omega_max
-    n = int(math.ceil(dt / h - 1e-9))
-    return max(n, 1)
+    q = min(math.ceil(dt / h - 1e-9), 4.0e18)
+    return max(int(q), 1)
 
 
 @njit(cache=True)

@@ -35,16 +35,17 @@ def test_ppo_smoke_run_writes_model_statistics_and_record(ppo_run):
         assert (ppo_run / name).exists(), name
     record = json.loads((ppo_run / "run.json").read_text())
     assert record["timesteps"] == 512 and record["seed"] == 0 and record["algo"] == "ppo"
+    assert record["status"] == "finished" and record["target_timesteps"] == 512
     assert record["env_kwargs"]["action_mode"] == "nu"  # from agents/hyperparams/ppo.yml
     assert {"torch", "stable_baselines3", "gymnasium"} <= set(record["versions"])
     assert record["wall_time_s"] > 0 and record["command"]
     assert sorted(p.name for p in (ppo_run / "checkpoints").iterdir()) == [
         "model_256_steps.zip", "model_512_steps.zip", "model_vecnormalize_256_steps.pkl",
-        "model_vecnormalize_512_steps.pkl"]
+        "model_vecnormalize_512_steps.pkl", "run.json"]
 
 
 def test_resume_continues_the_step_count(ppo_run, tmp_path):
-    train("nonholo/DiskTrack-v0", "ppo", tmp_path, timesteps=256, hyperparams=SMALL_PPO,
+    train("nonholo/DiskTrack-v0", "ppo", tmp_path, timesteps=512, hyperparams=SMALL_PPO,
           resume=ppo_run / "checkpoints" / "model_256_steps.zip", eval_freq=10_000,
           checkpoint_freq=10_000, progress_bar=False, env_kwargs={"episode_seconds": 2.0})
     record = json.loads((tmp_path / "run.json").read_text())
@@ -192,8 +193,9 @@ def test_compare_command_line(tmp_path, capsys):
                  "--episodes", "1", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "| lean | torque |" in out and (tmp_path / "report.md").exists()
-    with pytest.raises(ValueError, match="unknown scenario"):
+    with pytest.raises(SystemExit):  # argparse: one usage line, exit 2
         main(["compare", "nonholo/DiskTrack-v0", "--scenario", "stormy", "--out", str(tmp_path)])
+    assert "invalid choice: 'stormy'" in capsys.readouterr().err
 
 
 def test_behaviour_cloning_writes_a_loadable_run(tmp_path):

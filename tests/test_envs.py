@@ -28,7 +28,7 @@ ENV_MODES = [
     ("nonholo/CraneTransport-v0", "delta"),
 ]
 TERMINATIONS = {"fallen", "singular_lean", "singular_rolling", "integration_failure",
-                "out_of_range", "singular", "lost_reference"}
+                "out_of_range", "singular", "lost_reference", "substep_limit"}
 
 
 @pytest.mark.parametrize("env_id,mode", ENV_MODES)

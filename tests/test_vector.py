@@ -179,8 +179,10 @@ def test_sb3_vec_env_matches_dummy_vec_env_and_trains():
                 assert x["episode"]["l"] == y["episode"]["l"]
     assert dones_seen == 6
     assert ours.get_attr("dt") == [0.02] * 3 and ours.get_attr("spec")[0].id.endswith("v0")
-    ours.set_attr("lean_target", "upright", indices=[0])
-    assert ours.get_attr("lean_target") == ["upright", "steady_turn", "steady_turn"]
+    with pytest.raises(ValueError, match="cannot set 'lean_target' per env"):
+        ours.set_attr("lean_target", "upright", indices=[0])  # the batch reads it once
+    ours.set_attr("reference_spec", "line", indices=[0])
+    assert ours.get_attr("reference_spec") == ["line", "circle", "circle"]
     assert ours.env_method("physical_state", indices=1)[0]["q"].shape == (5,)
     model = PPO("MlpPolicy", ours, n_steps=64, batch_size=64, n_epochs=1, seed=0)
     model.learn(256)

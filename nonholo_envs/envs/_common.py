@@ -3,12 +3,49 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
+import itertools
 import math
 
 import numpy as np
 
+from nonholo_envs.envs import _stepping as st
+from nonholo_envs.sim import MAX_SUBSTEPS
+
 #: Observations are clipped to [-OBS_BOUND, OBS_BOUND] (finite Box bounds).
 OBS_BOUND = 100.0
+
+#: ``info["termination"]`` of the step statuses that are not the layer's
+STATUS_TERMINATION = {st.FAILED: "integration_failure", st.SUBSTEP_LIMIT: "substep_limit"}
+
+
+def check_substeps(y: np.ndarray, dt: float, rule, omega_max) -> np.ndarray:
+    """``y`` if a control interval from it needs at most ``MAX_SUBSTEPS`` substeps of
+    ``rule`` (``omega_max(y)``: its fastest rate); else ValueError (a reset into a state the
+    bounded step cannot integrate)."""
+    w = float(omega_max(y))
+    if rule.substeps(dt, w) > MAX_SUBSTEPS:
+        w_ok = rule.angle_step * MAX_SUBSTEPS / dt
+        raise ValueError(f"the initial state turns at {w:.3g} rad/s: a step of {dt} s would "
+                         f"need more than {MAX_SUBSTEPS} substeps; rates up to {w_ok:.3g} "
+                         f"rad/s are allowed (check initial_state and the plant's size)")
+    return y
+
+
+#: ``_needs_reset`` of an env: why ``step()`` is refused (None: it is not)
+NEVER_RESET, EPISODE_ENDED = "never reset", "episode ended"
+
+
+def raise_reset_needed(why: str) -> None:
+    """The error of a ``step()`` before the first ``reset()`` or after the episode ended
+    (``why``: :data:`NEVER_RESET` or :data:`EPISODE_ENDED`), as Gymnasium's OrderEnforcing
+    wrapper raises before the first reset."""
+    import gymnasium as gym
+
+    if why == NEVER_RESET:
+        raise gym.error.ResetNeeded("Cannot call env.step() before calling env.reset()")
+    raise gym.error.ResetNeeded("the episode has ended (terminated or truncated): call "
+                                "env.reset() before env.step()")
 
 
 def bounded_observation(obs: np.ndarray | list[float]) -> np.ndarray:
@@ -70,8 +107,40 @@ def check_positive(name: str, value: float) -> float:
     return float(value)
 
 
-def check_randomize(randomize, params_cls) -> dict[str, float]:
-    """Validate ``randomize={field: fraction}``: fields of ``params_cls``, 0 <= fraction < 1."""
+def check_vector(name: str, value, n: int, *, minimum: float | None = 0.0,
+                 strict: bool = True) -> np.ndarray:
+    """``value`` as a float64 array of ``n`` finite numbers > ``minimum`` (``>=`` if not
+    ``strict``; any if None); ValueError naming ``name``, the form and what was given."""
+    bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = None
+    low = -np.inf if minimum is None else minimum
+    if (arr is None or arr.shape != (n,) or not np.all(np.isfinite(arr))
+            or not np.all(arr > low if strict or minimum is None else arr >= low)):
+        raise ValueError(f"{name} must be {n} finite numbers{bound}, got {value!r}")
+    return arr
+
+
+def check_options(options, allowed: tuple[str, ...]) -> dict:
+    """``reset(options=...)``: None or a dict whose keys are in ``allowed``."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError(f"reset options must be a dict or None (keys: "
+                         f"{', '.join(map(repr, allowed))}), got {options!r}")
+    unknown = [key for key in options if key not in allowed]
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {', '.join(map(repr, unknown))}; allowed: "
+                         f"{', '.join(map(repr, allowed))}")
+    return options
+
+
+def check_randomize(randomize, params_cls, base=None) -> dict[str, float]:
+    """Validate ``randomize={field: fraction}``: fields of ``params_cls``, 0 <= fraction < 1,
+    and, given the ``base`` parameters, every plant the ranges can draw is valid (see
+    :func:`check_randomize_corners`)."""
     if randomize is None:
         return {}
     if not isinstance(randomize, dict):
@@ -81,10 +150,42 @@ def check_randomize(randomize, params_cls) -> dict[str, float]:
     for key, frac in randomize.items():
         if key not in names:
             raise ValueError(f"cannot randomize {key!r}; allowed: {', '.join(names)}")
-        if not (isinstance(frac, (int, float)) and 0 <= frac < 1):
+        if not (isinstance(frac, (int, float)) and not isinstance(frac, bool)
+                and 0 <= frac < 1):
             raise ValueError(f"randomize[{key!r}] must be in [0, 1), got {frac!r}")
         out[key] = float(frac)
+    if base is not None and out:
+        check_randomize_corners(base, tuple(out.items()))
     return out
+
+
+class _Corner:
+    """Stands in for ``np_random`` in :func:`randomized_params`: each ``uniform(lo, hi)``
+    gives ``lo`` or ``hi`` as the next bit says (a corner of the randomisation box)."""
+
+    def __init__(self, bits) -> None:
+        self._bits = iter(bits)
+
+    def uniform(self, lo: float, hi: float) -> float:
+        return hi if next(self._bits) else lo
+
+
+@functools.lru_cache(maxsize=64)
+def check_randomize_corners(base, spread: tuple[tuple[str, float], ...]) -> None:
+    """ValueError unless every corner of the box ``base`` x U(1 - r, 1 + r) is a valid plant.
+
+    The plants' relational checks are linear in the parameters (the crane's L < l, a < l),
+    so a box whose corners are valid has no invalid point; checked once per (base, spread).
+    """
+    ranges = dict(spread)
+    for bits in itertools.product((0, 1), repeat=len(ranges)):
+        try:
+            randomized_params(base, ranges, _Corner(bits))
+        except ValueError as err:
+            corner = ", ".join(f"{k} x{1 + r if b else 1 - r:g}"
+                               for (k, r), b in zip(ranges.items(), bits))
+            raise ValueError(f"randomize={ranges} can draw an invalid plant (at {corner}): "
+                             f"{err}; narrow the ranges") from None
 
 
 def randomized_params(base, spread: dict[str, float], rng: np.random.Generator):

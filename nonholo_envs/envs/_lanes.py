@@ -39,7 +39,7 @@ from nonholo_envs.envs import _stepping as st
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants._crane_generated import mass_bias_input_terms
 from nonholo_envs.plants._disk_generated import mass_bias_terms
-from nonholo_envs.sim import crane_omega_max, disk_omega_max, substep_count
+from nonholo_envs.sim import MAX_SUBSTEPS, crane_omega_max, disk_omega_max, substep_count
 
 LANES = 32  # envs per block: the vector loops' trip count (a compile-time constant); 32
 # rather than 64 so that N = 64 envs (the training default) still fill both cores
@@ -387,6 +387,10 @@ def _step_lanes(plant, Y, mode, ACT, P, mp, PN, mn, C, DIST, dt, h_max, angle_st
     kernel."""
     order, counts = order_by_substeps(plant, Y, active, dt, h_max, angle_step)
     m = order.shape[0]
+    while m > 0 and counts[m - 1] > MAX_SUBSTEPS:  # sorted: the envs over the bound are last
+        m -= 1
+        status[order[m]] = st.SUBSTEP_LIMIT
+        nsub[order[m]] = counts[m]
     n_blocks = (m + LANES - 1) // LANES
     handed = np.zeros(n_blocks, dtype=np.int64)
     for blk in prange(n_blocks):

@@ -16,12 +16,13 @@ from numba import njit
 
 from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.plants import _kernels as k
-from nonholo_envs.sim import crane_omega_max, disk_omega_max, substep_count
+from nonholo_envs.sim import MAX_SUBSTEPS, crane_omega_max, disk_omega_max, substep_count
 
 DISK_TORQUE, DISK_U, DISK_NU = 0, 1, 2
 CRANE_TORQUE, CRANE_V, CRANE_DELTA = 0, 1, 2
 
-OK, SINGULAR_LAYER, FAILED = 0, 1, 2
+#: step statuses; SUBSTEP_LIMIT: the state needs more than MAX_SUBSTEPS substeps (not stepped)
+OK, SINGULAR_LAYER, FAILED, SUBSTEP_LIMIT = 0, 1, 2, 3
 
 
 @njit(cache=True, inline="always")
@@ -123,6 +124,8 @@ def disk_env_step_into(y0, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_mi
     state lands in ``scratch[8]``, the last torque in ``scratch[7]``; returns (status, n)."""
     ws, k1, k2, k3, k4, yt, tau, tau_last, y = scratch
     n = substep_count(dt, disk_omega_max(y0), h_max, angle_step)
+    if n > MAX_SUBSTEPS:
+        return SUBSTEP_LIMIT, n
     hs = dt / n
     for i in range(13):
         y[i] = y0[i]
@@ -235,6 +238,8 @@ def crane_env_step_into(y0, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, a
     (status, n)."""
     ws_nom, ws_plant, k1, k2, k3, k4, yt, u, v, u_last, y = scratch
     n = substep_count(dt, crane_omega_max(y0), h_max, angle_step)
+    if n > MAX_SUBSTEPS:
+        return SUBSTEP_LIMIT, n
     hs = dt / n
     for i in range(8):
         y[i] = y0[i]

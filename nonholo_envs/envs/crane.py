@@ -12,19 +12,26 @@ from gymnasium import spaces
 
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
+    EPISODE_ENDED,
+    NEVER_RESET,
     OBS_BOUND,
+    STATUS_TERMINATION,
     RenderedEnvMixin,
     bounded_observation,
     check_action,
     check_choice,
+    check_options,
     check_positive,
     check_randomize,
+    check_substeps,
+    check_vector,
+    raise_reset_needed,
     randomized_params,
     reject_unknown_kwargs,
 )
 from nonholo_envs.plants import Crane, CraneParams
 from nonholo_envs.plants.disk import model_code
-from nonholo_envs.sim import CRANE_SUBSTEP
+from nonholo_envs.sim import CRANE_SUBSTEP, crane_omega_max
 
 ACTION_MODES = ("torque", "v", "delta")
 _MODE_CODE = {"torque": st.CRANE_TORQUE, "v": st.CRANE_V, "delta": st.CRANE_DELTA}
@@ -54,8 +61,8 @@ class CraneLimits:
     torque: tuple[float, float] = (8000.0, 8000.0)
 
     def __post_init__(self) -> None:
-        if len(self.torque) != 2 or not all(v > 0 for v in self.torque):
-            raise ValueError(f"CraneLimits.torque must be 2 bounds > 0, got {self.torque!r}")
+        vals = check_vector("CraneLimits.torque", self.torque, 2)
+        object.__setattr__(self, "torque", tuple(float(v) for v in vals))
 
 
 @dataclass(frozen=True)
@@ -72,7 +79,8 @@ class CraneTask:
     eps4: float = math.pi / 60.0
 
     def __post_init__(self) -> None:
-        for name in ("theta_min", "theta_max", "gamma1", "gamma2", "eps1", "eps2", "eps4"):
+        for name in ("x_f", "theta_min", "theta_max", "gamma1", "gamma2", "eps1", "eps2",
+                     "eps4"):  # x_f > 0: the transport runs along +x (the observation / x_f)
             check_positive(f"CraneTask.{name}", getattr(self, name))
         if not self.theta_min < self.theta_max:
             raise ValueError("CraneTask.theta_min must be < theta_max")
@@ -136,7 +144,10 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
 
     ## Episode end
     Terminated when theta leaves the physical range [theta_s, theta_o] of (6.19)
-    (``"out_of_range"``), or on a singular layer / failed integration; truncated at t = t_f
+    (``"out_of_range"``), on a singular layer (``"singular"``), a failed integration
+    (``"integration_failure"``) or a rate that needs more than
+    :data:`~nonholo_envs.sim.MAX_SUBSTEPS` substeps in one step (``"substep_limit"``); truncated
+    at t = t_f
     (default 10 s; the dissertation does not state it).  ``info["is_success"]`` at t_f: the
     state is in A_f of (6.29) and no step violated (6.24).
 
@@ -188,15 +199,10 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         self.task = task
         self.t_f = check_positive("t_f", t_f)
         self.dt = check_positive("dt", dt)
-        self.beta = np.array([check_positive("beta", b) for b in beta], dtype=np.float64)
-        if self.beta.shape != (2,):
-            raise ValueError("beta must be 2 numbers > 0")
-        self.randomize = check_randomize(randomize, CraneParams)
+        self.beta = check_vector("beta (the filter time constants of (6.23), s)", beta, 2)
+        self.randomize = check_randomize(randomize, CraneParams, self.base_params)
         scale = DEFAULT_ACTION_SCALE[action_mode] if action_scale is None else action_scale
-        scale = np.asarray(scale, dtype=np.float64)
-        if scale.shape != (2,) or not np.all(np.isfinite(scale)) or not np.all(scale > 0):
-            raise ValueError("action_scale must be 2 finite numbers > 0")
-        self.action_scale = scale
+        self.action_scale = check_vector("action_scale", scale, 2)
         if render_mode is not None:
             check_choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
         self.render_mode = render_mode
@@ -209,6 +215,7 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         self._violations = 0
         self._fig = None
         self._trace: list[tuple[float, float, float]] = []
+        self._needs_reset: str | None = NEVER_RESET
 
     def physical_state(self) -> dict[str, Any]:
         """Physical state: q = (x, theta, alpha), qd, v of (6.23) (delta mode), t."""
@@ -216,11 +223,12 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         return {"q": y[0:3].copy(), "qd": y[3:6].copy(), "v": y[6:8].copy(), "t": self._t}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        options = check_options(options, ("initial_state",))
         super().reset(seed=seed)
         params = randomized_params(self.base_params, self.randomize, self.np_random)
         if params is not self.plant.params:  # a new (randomised) plant; else keep the one
             self.plant = Crane(params, model=self.model)
-        spec = (options or {}).get("initial_state", "near_thesis")
+        spec = options.get("initial_state", "near_thesis")
         y = np.zeros(8)
         y[1] = THESIS_THETA
         if isinstance(spec, str):
@@ -234,7 +242,8 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
             if arr.shape not in ((6,), (8,)) or not np.all(np.isfinite(arr)):
                 raise ValueError("initial_state array must be finite with shape (6,) or (8,)")
             y[: arr.shape[0]] = arr
-        self._y = y
+        self._y = check_substeps(y, self.dt, CRANE_SUBSTEP, crane_omega_max)
+        self._needs_reset = None
         self._t = 0.0
         self._torque = np.zeros(2)
         self._v_held = np.zeros(2)
@@ -246,6 +255,8 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
                                      "params": params}
 
     def step(self, action):
+        if self._needs_reset:
+            raise_reset_needed(self._needs_reset)
         a = check_action(action, 2)
         phys = a * self.action_scale
         y, status, torque, n_sub = st.crane_env_step(
@@ -260,7 +271,8 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
             if self._mode == st.CRANE_V:
                 self._v_held = phys
         else:
-            termination = "singular" if status == st.SINGULAR_LAYER else "integration_failure"
+            termination = ("singular" if status == st.SINGULAR_LAYER
+                           else STATUS_TERMINATION[status])
         p = self.plant.params
         if termination is None and not (p.theta_s <= self._y[1] <= p.theta_o):
             termination = "out_of_range"
@@ -269,6 +281,7 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         self._violations += int(cost > 0)
         terminated = termination is not None
         truncated = (not terminated) and self._t >= self.t_f - 1e-9
+        self._needs_reset = EPISODE_ENDED if terminated or truncated else None
         closeness = max(0.0, 1.0 - abs(self._y[0] - self.task.x_f) / self.task.x_f)
         reward = self.dt / self.t_f * closeness * (0.1 if cost > 0 else 1.0)
         in_af = self.task.in_terminal_set(self._y)

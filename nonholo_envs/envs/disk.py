@@ -13,13 +13,20 @@ from gymnasium import spaces
 
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
+    EPISODE_ENDED,
+    NEVER_RESET,
     OBS_BOUND,
+    STATUS_TERMINATION,
     RenderedEnvMixin,
     bounded_observation,
     check_action,
     check_choice,
+    check_options,
     check_positive,
     check_randomize,
+    check_substeps,
+    check_vector,
+    raise_reset_needed,
     randomized_params,
     reject_unknown_kwargs,
 )
@@ -27,7 +34,7 @@ from nonholo_envs.envs.references import make_reference
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants.disk import model_code
-from nonholo_envs.sim import DISK_SUBSTEP
+from nonholo_envs.sim import DISK_SUBSTEP, disk_omega_max
 
 ACTION_MODES = ("torque", "u", "nu")
 _MODE_CODE = {"torque": st.DISK_TORQUE, "u": st.DISK_U, "nu": st.DISK_NU}
@@ -59,12 +66,9 @@ class DiskLimits:
     rotor_speed: tuple[float, float] = (400.0, 400.0)
 
     def __post_init__(self) -> None:
-        if len(self.torque) != 3 or len(self.rotor_speed) != 2:
-            raise ValueError("DiskLimits needs 3 torque bounds and 2 rotor-speed bounds")
-        for name, vals in (("torque", self.torque), ("rotor_speed", self.rotor_speed)):
-            for v in vals:
-                if not (v > 0):
-                    raise ValueError(f"DiskLimits.{name} bounds must be > 0, got {vals!r}")
+        for name, n in (("torque", 3), ("rotor_speed", 2)):
+            vals = check_vector(f"DiskLimits.{name}", getattr(self, name), n)
+            object.__setattr__(self, name, tuple(float(v) for v in vals))
 
 
 class _DiskEnv(RenderedEnvMixin, gym.Env):
@@ -116,17 +120,12 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         if self.lean_limit >= math.pi / 2:
             raise ValueError("lean_limit must be < pi/2 (sin(theta) = 0 is singular)")
         self.episode_seconds = check_positive("episode_seconds", episode_seconds)
-        self.randomize = check_randomize(randomize, DiskParams)
+        self.randomize = check_randomize(randomize, DiskParams, self.base_params)
         scale = DEFAULT_ACTION_SCALE[action_mode] if action_scale is None else action_scale
-        scale = np.asarray(scale, dtype=np.float64)
-        if scale.shape != (3,) or not np.all(np.isfinite(scale)) or not np.all(scale > 0):
-            raise ValueError("action_scale must be 3 finite numbers > 0")
-        self.action_scale = scale
-        dist = np.zeros(3) if torque_disturbance is None else np.asarray(torque_disturbance,
-                                                                          dtype=np.float64)
-        if dist.shape != (3,) or not np.all(np.isfinite(dist)) or np.any(dist < 0):
-            raise ValueError("torque_disturbance must be None or 3 finite standard deviations "
-                             ">= 0 (N m)")
+        self.action_scale = check_vector("action_scale", scale, 3)
+        dist = np.zeros(3) if torque_disturbance is None else check_vector(
+            "torque_disturbance (None or standard deviations in N m)", torque_disturbance, 3,
+            strict=False)
         self.torque_disturbance = dist
         self._disturbed = bool(np.any(dist > 0))
         self._dist = np.zeros(3)
@@ -146,6 +145,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         self._accel_ws = (np.empty(5), np.empty((5, 5)), np.empty(5))
         self._fig = None
         self._trace: list[np.ndarray] = []
+        self._needs_reset: str | None = NEVER_RESET
 
     # ------------------------------------------------------------------------------------
     def physical_state(self) -> dict[str, Any]:
@@ -154,8 +154,8 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         return {"q": y[0:5].copy(), "qd": y[5:10].copy(), "contact": y[10:12].copy(),
                 "u3": float(y[12]), "t": self._t}
 
-    def _initial_state(self, options: dict | None) -> np.ndarray:
-        spec = (options or {}).get("initial_state", "near_reference")
+    def _initial_state(self, options: dict) -> np.ndarray:
+        spec = options.get("initial_state", "near_reference")
         if isinstance(spec, str):
             if spec == "thesis":  # section 3.3
                 y = np.zeros(13)
@@ -189,12 +189,15 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
 
     # ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        options = check_options(options, ("initial_state",))
         super().reset(seed=seed)
         params = randomized_params(self.base_params, self.randomize, self.np_random)
         self.plant = DiskRodRotors(params, model=self.model)
         self._t = 0.0
         self._task_reset(options)
-        self._y = self._initial_state(options)
+        self._y = check_substeps(self._initial_state(options), self.dt, DISK_SUBSTEP,
+                                 disk_omega_max)
+        self._needs_reset = None
         self._torque = np.zeros(3)
         self._state_version += 1
         self._trace = [self._y[10:12].copy()]
@@ -206,6 +209,8 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         return obs, info
 
     def step(self, action):
+        if self._needs_reset:
+            raise_reset_needed(self._needs_reset)
         a = check_action(action, 3)
         phys = a * self.action_scale
         if self._disturbed:
@@ -224,7 +229,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
             termination = ("singular_rolling" if self._mode == st.DISK_NU
                            and abs(self._y[7]) < self.psi_min else "singular_lean")
         else:
-            termination = "integration_failure"
+            termination = STATUS_TERMINATION[status]
         if termination is None and abs(self._y[0] - math.pi / 2) > self.lean_limit:
             termination = "fallen"
         if termination is None and self._mode == st.DISK_NU and abs(self._y[7]) < self.psi_min:
@@ -237,6 +242,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         obs = self._observation()
         reward, terms = self._reward(a, terminated)
         truncated = (not terminated) and self._t >= self.episode_seconds - 1e-9
+        self._needs_reset = EPISODE_ENDED if terminated or truncated else None
         info = {"time": self._t, "torque": self._torque.copy(), "substeps": int(n_sub),
                 **terms, "is_success": self._success(terminated, truncated)}
         if terminated:
@@ -427,7 +433,10 @@ class DiskTrackEnv(_DiskEnv):
     ## Episode end
     Terminated when |theta - pi/2| > ``lean_limit`` (45 deg; ``"fallen"``), when the layer is
     singular (``"singular_lean"``; in nu mode |psi1_dot| < 0.05 rad/s, ``"singular_rolling"``),
-    or if integration fails, and, if ``max_tracking_error`` is set (m; default None, the
+    if integration fails (``"integration_failure"``), when a rate needs more than
+    :data:`~nonholo_envs.sim.MAX_SUBSTEPS` substeps in one step (``"substep_limit"``: the
+    bound on a step's work; a reset into such a state is refused), and, if
+    ``max_tracking_error`` is set (m; default None, the
     training hyperparameters use 5 m), when the tracking error exceeds it
     (``"lost_reference"``); ``info["termination"]`` names the reason.  Truncated after
     ``episode_seconds`` (20 s = 1000 steps).  ``info["is_success"]``: not terminated and

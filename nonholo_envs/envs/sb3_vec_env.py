@@ -9,8 +9,11 @@ It follows SB3's contract: ``reset()`` returns observations only (``reset_infos`
 infos, seeds from ``seed()`` are used once), an ended episode resets within the same step with
 ``terminal_observation`` and ``TimeLimit.truncated`` in its info (whose other entries are the
 final step's, e.g. ``is_success``), and ``get_attr`` / ``set_attr`` / ``env_method`` reach the
-per-env templates (attributes such as ``dt``, ``action_scale``, ``action_mode``; ``set_attr``
-takes effect at the env's next reset).
+per-env templates (attributes such as ``dt``, ``action_scale``, ``action_mode``).  ``set_attr``
+sets, per env and from that env's next reset, only what the batch honours per env
+(:meth:`~nonholo_envs.envs.vector._BatchedVectorEnv.settable_attrs`: the plant's parameters and
+their randomisation, the reference, the point-to-point target); any other attribute is refused
+with a ValueError rather than ignored.
 """
 
 from __future__ import annotations
@@ -46,18 +49,12 @@ class SB3VecEnv(VecEnv):
         self._actions: np.ndarray | None = None
 
     def reset(self):
-        seeds = [s for s in self._seeds]
         options = self._options[0] if self._options and self._options[0] else None
-        base = self.venv.unwrapped
-        obs = np.empty((self.num_envs, *self.observation_space.shape), dtype=np.float32)
-        for i, env in enumerate(base.envs):
-            obs[i], self.reset_infos[i] = env.reset(seed=seeds[i], options=options)
-            base._load(i)
-        base._autoreset[:] = False
-        base._obs[:] = obs
+        obs, infos = self.venv.reset(seed=list(self._seeds), options=options)
+        self.reset_infos = [_entry(infos, i) for i in range(self.num_envs)]
         self._reset_seeds()
         self._reset_options()
-        return obs.copy()
+        return obs
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
@@ -91,9 +88,7 @@ class SB3VecEnv(VecEnv):
         return [getattr(env, attr_name) for env in self._targets(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        for env in self._targets(indices):
-            setattr(env, attr_name, value)
-        self.venv.unwrapped.templates_changed()
+        self.venv.unwrapped.set_template_attr(attr_name, value, self._get_indices(indices))
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
         self.venv.unwrapped.templates_changed()

@@ -34,7 +34,14 @@ from gymnasium.vector.utils import batch_space
 from numba import njit, prange
 
 from nonholo_envs.envs import _stepping as st
-from nonholo_envs.envs._common import bounded_observation
+from nonholo_envs.envs._common import (
+    NEVER_RESET,
+    STATUS_TERMINATION,
+    bounded_observation,
+    check_positive,
+    check_vector,
+    raise_reset_needed,
+)
 from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
 from nonholo_envs.envs.crane import CraneTransportEnv, near_thesis_start
 from nonholo_envs.envs.disk import (
@@ -43,7 +50,7 @@ from nonholo_envs.envs.disk import (
     DiskTrackEnv,
     rotor_penalty_term,
 )
-from nonholo_envs.envs.references import reference_batch
+from nonholo_envs.envs.references import make_reference, reference_batch
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants.disk import _balance_lean
 from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
@@ -160,6 +167,7 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._nominal_model = e0.nominal._model
         self._torque = np.zeros((n, e0._torque.shape[0]))
         self._plants: list = [None] * n  # the plant object each row of _P was loaded from
+        self._needs_reset: str | None = NEVER_RESET
 
     # -- subclass hooks ------------------------------------------------------------------
     def _load(self, i: int) -> None:
@@ -180,6 +188,38 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
     def templates_changed(self) -> None:
         """Drop what the batch keeps from its templates between resets (call after setting
         their attributes, as :class:`SB3VecEnv`'s ``set_attr`` and ``env_method`` do)."""
+
+    def settable_attrs(self) -> tuple[str, ...]:
+        """The template attributes :meth:`set_template_attr` honours per env: those the
+        template's own ``reset`` reads (the plant's parameters, their randomisation, the
+        task's draws).  Everything else is read once for the whole batch."""
+        return ("base_params", "randomize")
+
+    def set_template_attr(self, name: str, value: Any, indices) -> None:
+        """Set attribute ``name`` of the templates ``indices``; it takes effect at each of
+        those envs' next reset.  ValueError for an attribute the batch cannot honour per env
+        (see :meth:`settable_attrs`) or an invalid value."""
+        from nonholo_envs.envs._common import check_randomize
+
+        allowed = self.settable_attrs()
+        if name not in allowed:
+            raise ValueError(f"the batched env cannot set {name!r} per env (it reads it once "
+                             f"for the whole batch); settable per env, from the next reset: "
+                             f"{', '.join(allowed)}; for anything else make a new env with "
+                             f"the keyword argument")
+        for i in indices:
+            env = self.envs[i]
+            if name == "base_params" and type(value) is not type(env.base_params):
+                raise ValueError(f"base_params must be a {type(env.base_params).__name__}, "
+                                 f"got {type(value).__name__}")
+            if name == "randomize":
+                value = check_randomize(value, type(env.base_params), env.base_params)
+            setattr(env, name, self._checked_attr(name, value))
+        self.templates_changed()
+
+    def _checked_attr(self, name: str, value: Any) -> Any:
+        """Hook: the task's validation of a settable attribute's value."""
+        return value
 
     def _integrate(self, kernel, active: np.ndarray, phys: np.ndarray, *args):
         """One control interval of every active env with the batch ``kernel``
@@ -218,6 +258,7 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
             self._load(i)
             infos = self._add_info(infos, info, i)
         self._autoreset[:] = False
+        self._needs_reset = None
         return self._obs.copy(), infos
 
     def _check_actions(self, actions) -> np.ndarray:
@@ -232,6 +273,8 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         return np.clip(a, -1.0, 1.0)
 
     def step(self, actions):
+        if self._needs_reset:
+            raise_reset_needed(self._needs_reset)
         a = self._check_actions(actions)
         n = self.num_envs
         rewards = np.zeros(n)
@@ -329,6 +372,14 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         return np.full(n, None, dtype=object)
 
     @staticmethod
+    def _status_terminations(reason: np.ndarray, active: np.ndarray,
+                             status: np.ndarray) -> None:
+        """``reason`` of the active envs whose step ended with a status of
+        :data:`~nonholo_envs.envs._common.STATUS_TERMINATION` (as the single envs name it)."""
+        for code, name in STATUS_TERMINATION.items():
+            reason[active & (status == code)] = name
+
+    @staticmethod
     def _obs_clip(obs: np.ndarray) -> np.ndarray:
         return bounded_observation(obs)
 
@@ -361,7 +412,7 @@ class _DiskVectorEnv(_BatchedVectorEnv):
         sing = active & (status == st.SINGULAR_LAYER)
         reason[sing & nu & (psi_d < e0.psi_min)] = "singular_rolling"
         reason[sing & ~(nu & (psi_d < e0.psi_min))] = "singular_lean"
-        reason[active & (status == st.FAILED)] = "integration_failure"
+        self._status_terminations(reason, active, status)
         free = active & (reason == None)  # noqa: E711 - object array comparison
         reason[free & (np.abs(self._Y[:, 0] - math.pi / 2) > e0.lean_limit)] = "fallen"
         if nu:
@@ -432,6 +483,14 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
 
     def templates_changed(self) -> None:
         self._reference_batch = None
+
+    def settable_attrs(self) -> tuple[str, ...]:
+        return (*super().settable_attrs(), "reference_spec")
+
+    def _checked_attr(self, name: str, value: Any) -> Any:
+        if name == "reference_spec":
+            make_reference(value, np.random.default_rng(0))  # ValueError if not a reference
+        return value
 
     def _steady_turn_lean(self, moving, turn, speed, spin):
         """balance_lean of each moving env (NaN where there is none), solved only where the
@@ -507,6 +566,16 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
         super()._load(i)
         self._target[i] = self.envs[i].target
         self._start[i] = self.envs[i].start
+
+    def settable_attrs(self) -> tuple[str, ...]:
+        return (*super().settable_attrs(), "target0", "target_range")
+
+    def _checked_attr(self, name: str, value: Any) -> Any:
+        if name == "target0":
+            return check_vector("target0 (P2, m)", value, 2, minimum=None)
+        if name == "target_range" and value is not None:
+            return check_positive("target_range", value)
+        return value
 
     def _advance(self, active, a):
         e0 = self.envs[0]
@@ -619,7 +688,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
             self._v_held[ok] = phys[ok]
         reason = self._terminations(n)
         reason[active & (status == st.SINGULAR_LAYER)] = "singular"
-        reason[active & (status == st.FAILED)] = "integration_failure"
+        self._status_terminations(reason, active, status)
         y = self._Y
         th, al, dal = y[:, 1], y[:, 2], y[:, 5]
         free = active & (reason == None)  # noqa: E711
