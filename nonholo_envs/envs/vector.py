@@ -39,6 +39,7 @@ from nonholo_envs.envs._common import (
     STATUS_TERMINATION,
     bounded_observation,
     check_positive,
+    check_randomize,
     check_vector,
     raise_reset_needed,
 )
@@ -199,8 +200,6 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         """Set attribute ``name`` of the templates ``indices``; it takes effect at each of
         those envs' next reset.  ValueError for an attribute the batch cannot honour per env
         (see :meth:`settable_attrs`) or an invalid value."""
-        from nonholo_envs.envs._common import check_randomize
-
         allowed = self.settable_attrs()
         if name not in allowed:
             raise ValueError(f"the batched env cannot set {name!r} per env (it reads it once "
@@ -212,6 +211,8 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
             if name == "base_params" and type(value) is not type(env.base_params):
                 raise ValueError(f"base_params must be a {type(env.base_params).__name__}, "
                                  f"got {type(value).__name__}")
+            if name == "base_params":  # the env's randomisation must still draw valid plants
+                check_randomize(env.randomize, type(value), value)
             if name == "randomize":
                 value = check_randomize(value, type(env.base_params), env.base_params)
             setattr(env, name, self._checked_attr(name, value))
