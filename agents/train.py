@@ -241,7 +241,7 @@ class _StopOnSignal:
             signal.signal(sig, old)
 
 
-def _callbacks(stopper: _StopOnSignal, on_policy: bool):
+def _stop_callback(stopper: _StopOnSignal, on_policy: bool):
     """The callback that stops ``learn`` when ``stopper`` asks, and records the last rollout
     boundary: an on-policy model stopped mid-rollout is saved with the step count it was
     trained on, so that ``--resume`` ends where an uninterrupted run ends."""
@@ -428,8 +428,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *
     }
     if prev.get("resumed_from") and continuing:
         record["resumed_from"] = [*_as_list(prev["resumed_from"]), str(resume)]
-    for where in (out, out / "checkpoints"):  # every model file has its run.json beside it
-        write_json(where / "run.json", record)
+    _write_record(out, record)
     stopper = _StopOnSignal()
     eval_cb = EvalCallback(eval_venv, n_eval_episodes=eval_episodes,
                            eval_freq=max(eval_freq // n_envs, 1),
@@ -437,7 +436,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *
                            deterministic=True, verbose=0,
                            callback_on_new_best=_save_run_files(venv, out / "best", record))
     _restore_evaluations(eval_cb, out / "eval" / "evaluations.npz")
-    stop_cb = _callbacks(stopper, on_policy=algo == "ppo")
+    stop_cb = _stop_callback(stopper, on_policy=algo == "ppo")
     callbacks = CallbackList([
         stop_cb,
         CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"),
@@ -478,11 +477,17 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *
             record["signal"] = stopper.requested
         if error:
             record["error"] = error
-        for where in (out, out / "checkpoints"):
-            write_json(where / "run.json", record)
+        _write_record(out, record)
         venv.close()
         eval_venv.close()
     return out
+
+
+def _write_record(out: Path, record: dict[str, Any]) -> None:
+    """``run.json`` of the run and beside its checkpoints (``best/`` gets its own at each new
+    best): every model file has its run record beside it."""
+    for where in (out, out / "checkpoints"):
+        write_json(where / "run.json", record)
 
 
 def _as_list(value) -> list:
