@@ -7,13 +7,14 @@ perturbed (DART-style: the labels stay the teacher's actions at the visited stat
 student also learns to recover).  The student is an SB3 ``PPO`` model with the
 hyperparameter file's policy architecture, its action mean regressed onto the teacher's
 actions (mean squared error, Adam) on observations normalised with the data's own statistics,
-saved as ``vecnormalize.pkl``.
+saved with it (the run folder of :mod:`agents.layout`).
 
 ``dagger`` rounds (DAgger, Ross et al. 2011) then run the *student* on new seeded episodes,
 label the states it visits with the teacher's actions, add them to the data and train on
 the union; this needs a teacher that acts from any state (a feedback law, e.g. ``lean`` or
-``plan-lqr``, not an open-loop plan).  The result is an ordinary run directory: ``nonholo
-compare``, ``nonholo ship`` and ``nonholo train --resume`` take it like any other.
+``plan-lqr``, not an open-loop plan).  The result is an ordinary run folder: ``nonholo
+compare``, ``nonholo ship``, ``nonholo train --resume`` and ``rl_zoo3.enjoy`` take it like any
+other.
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from agents import layout
+from agents.layout import stats_path
 
 
 def collect(env, teacher, episodes: int, seed: int, noise: float, rng: np.random.Generator,
@@ -51,14 +55,16 @@ def collect(env, teacher, episodes: int, seed: int, noise: float, rng: np.random
     return np.array(obs_list), np.array(act_list), successes
 
 
-def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate", *,
+def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *,
+            folder: str | Path = "logs",
             action_mode: str | None = None, episodes: int = 40, seed: int = 0,
             noise: float = 0.1, epochs: int = 40, dagger: int = 0,
             net_arch: list[int] | None = None, lr_schedule: str = "constant",
             env_kwargs: dict[str, Any] | None = None, command: str | None = None,
             overwrite: bool = False) -> Path:
     """Clone ``teacher`` into an SB3 PPO policy (then ``dagger`` DAgger rounds of
-    ``episodes`` student episodes each); write the run directory ``out``.
+    ``episodes`` student episodes each); write the run folder ``out`` (None: rl-zoo3's next
+    experiment folder ``FOLDER/ppo/ENV_NAME_ID``).
 
     ``net_arch`` (hidden layer sizes of the policy and value networks) overrides the
     hyperparameter file's; ``lr_schedule`` is "constant" (Adam at 1e-3) or "cosine"
@@ -86,7 +92,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
     kwargs.update(env_kwargs or {})
     if action_mode is not None:
         kwargs["action_mode"] = action_mode
-    out = Path(out)
+    out = Path(out) if out is not None else layout.next_run_dir(folder, "ppo", env_id)
     prepare_run_dir(out, continuing=False, overwrite=overwrite)
     torch.manual_seed(seed)
     torch.set_num_threads(1)
@@ -154,8 +160,10 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
         X, Y = np.concatenate([X, Xr]), np.concatenate([Y, Yr])
         final_mse = fit(X, Y)
     wall = time.time() - t0
-    model.save(str(out / "model.zip"))
-    venv.save(str(out / "vecnormalize.pkl"))
+    final = layout.final_model(out, env_id)
+    model.save(str(final))
+    stats_path(final).parent.mkdir(exist_ok=True)
+    venv.save(str(stats_path(final)))
     record = {
         "command": command or " ".join(shlex.quote(a) for a in sys.argv),
         "env_id": env_id, "algo": "ppo",
@@ -170,5 +178,6 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path = "runs/imitate"
         "net_arch": net_arch, "lr_schedule": lr_schedule,
         "final_mse": final_mse, "versions": run_versions(),
     }
-    write_json(out / "run.json", record)
+    write_json(out / layout.RUN_RECORD, record)
+    layout.write_zoo_config(out, record)
     return out

@@ -9,8 +9,10 @@ Policy specs (``nonholo compare --policies``):
 ``plan-lqr``     chapter 6's feasible plan (solved with margins: terminal tolerances x 0.1,
                  swing bounds x 0.95) tracked by a time-varying LQR: FeasibleCranePolicy with
                  ``feedback`` (CraneTransport-v0)
-``zoo:NAME``     the shipped agent ``agents/zoo/NAME`` (model.zip, vecnormalize.pkl)
-``PATH.zip``     an SB3 model file (statistics from ``vecnormalize.pkl`` beside it, if any)
+``zoo:NAME``     the shipped agent NAME (``agents/zoo/ALGO/ENV_NAME_ID``, rl-zoo3's layout:
+                 :mod:`agents.layout`), its files checked against its ``SHA256SUMS``
+``PATH.zip``     an SB3 model file of a run folder (statistics and ``run.json`` beside it:
+                 :func:`agents.layout.stats_path`)
 """
 
 from __future__ import annotations
@@ -24,6 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from agents import layout
+from agents.layout import read_run, stats_path
 
 ZOO_DIR = Path(__file__).resolve().parent / "zoo"
 #: the analytic policies of each task and the action mode each runs in by default
@@ -188,24 +193,8 @@ class ResidualPolicy:
         return action, (base_state, own_state)
 
 
-def stats_path(model: Path) -> Path:
-    """The VecNormalize statistics saved with ``model``: ``vecnormalize.pkl`` beside a final
-    model, ``model_vecnormalize_<N>_steps.pkl`` beside a checkpoint ``model_<N>_steps.zip``."""
-    model = Path(model)
-    parts = model.stem.rsplit("_", 2)
-    if len(parts) == 3 and parts[2] == "steps" and parts[1].isdigit():
-        return model.with_name(f"{parts[0]}_vecnormalize_{parts[1]}_steps.pkl")
-    return model.with_name("vecnormalize.pkl")
-
-
-def read_run(model: str | Path) -> dict[str, Any]:
-    """The ``run.json`` beside a model file (``{}`` if there is none)."""
-    path = Path(model).with_name("run.json")
-    return json.loads(path.read_text()) if path.exists() else {}
-
-
 def checked_stats_path(model: str | Path, run: dict[str, Any] | None = None) -> Path | None:
-    """The VecNormalize statistics of a model file (:func:`agents.policies.stats_path`);
+    """The VecNormalize statistics of a model file (:func:`agents.layout.stats_path`);
     ValueError naming the missing file when its run normalised observations (``run.json``
     beside it) and the statistics are not there.  None for a run without normalisation."""
     run = read_run(model) if run is None else run
@@ -222,57 +211,90 @@ _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
 def check_agent_name(name: str) -> str:
-    """``name`` if it names a folder directly inside ``agents/zoo``; else ValueError (no path
+    """``name`` if it can name a shipped agent; else ValueError (no path
     separators, no "..", no absolute paths: a name never reaches outside the zoo)."""
     if not isinstance(name, str) or not _NAME.fullmatch(name) or ".." in name:
         raise ValueError(f"agent name {name!r} must be letters, digits, '.', '_' and '-' "
-                         f"(a folder of agents/zoo, not a path)")
+                         f"(a name, not a path)")
     return name
 
 
-def zoo_path(name: str) -> Path:
-    """``agents/zoo/NAME/model.zip``, its files verified against the agent's checksum
-    manifest; ValueError naming the shipped agents if absent."""
-    path = ZOO_DIR / check_agent_name(name) / "model.zip"
-    if not path.exists():
-        have = sorted(p.parent.name for p in ZOO_DIR.glob("*/model.zip"))
+def shipped_agents() -> dict[str, Path]:
+    """The shipped agents: name -> folder (``agents/zoo/ALGO/ENV_NAME_ID``, rl-zoo3's layout,
+    the name in its ``run.json``)."""
+    found = {}
+    for record in sorted(ZOO_DIR.glob("*/*/run.json")):
+        name = json.loads(record.read_text()).get("agent")
+        if name:
+            found[name] = record.parent
+    return found
+
+
+def agent_dir(name: str) -> Path:
+    """The folder of the shipped agent ``name``; ValueError naming the shipped agents if
+    there is none."""
+    check_agent_name(name)
+    have = shipped_agents()
+    if name not in have:
         raise ValueError(f"no shipped agent {name!r}; shipped: {', '.join(have) or 'none'}")
-    verify_manifest(path.parent)
-    return path
+    return have[name]
 
 
-#: the files of a shipped agent its manifest covers (the pickles and the record they need)
-MANIFEST_FILES = ("model.zip", "vecnormalize.pkl", "run.json")
+def zoo_path(name: str) -> Path:
+    """The model of the shipped agent ``name`` (``ENV_NAME.zip`` of its folder), its files
+    verified against the agent's checksum manifest; ValueError naming the shipped agents if
+    absent."""
+    where = agent_dir(name)
+    verify_manifest(where)
+    return layout.final_model(where, read_run(where / layout.RUN_RECORD)["env_id"])
 
 
-def write_manifest(agent_dir: Path) -> Path:
-    """Write ``SHA256SUMS`` (``sha256sum`` format) of the agent's :data:`MANIFEST_FILES`."""
-    lines = [f"{_sha256(agent_dir / f)}  {f}" for f in MANIFEST_FILES
-             if (agent_dir / f).exists()]
-    path = agent_dir / "SHA256SUMS"
+def manifest_files(agent: Path) -> list[str]:
+    """The files of a shipped agent its manifest covers: the pickles, the run record and
+    rl-zoo3's configuration (which rl-zoo3 reads with an unsafe YAML loader), relative to
+    its folder."""
+    env_id = read_run(agent / layout.RUN_RECORD)["env_id"]
+    model = layout.final_model(agent, env_id)
+    params = layout.params_dir(agent, env_id)
+    return [p.relative_to(agent).as_posix() for p in (
+        model, layout.stats_path(model), params / "config.yml", params / "args.yml",
+        agent / layout.RUN_RECORD)]
+
+
+def write_manifest(agent: Path) -> Path:
+    """Write ``SHA256SUMS`` (``sha256sum`` format) of the agent's :func:`manifest_files`."""
+    lines = [f"{_sha256(agent / f)}  {f}" for f in manifest_files(agent)
+             if (agent / f).exists()]
+    path = agent / "SHA256SUMS"
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def verify_manifest(agent_dir: Path) -> None:
+def verify_manifest(agent: Path) -> None:
     """ValueError unless every file of the agent's ``SHA256SUMS`` has its checksum (a changed
-    or replaced pickle is never loaded) and the manifest covers its model and statistics."""
-    path = agent_dir / "SHA256SUMS"
+    or replaced pickle is never loaded) and the manifest covers its model, statistics, run
+    record and configuration."""
+    path = agent / "SHA256SUMS"
+    name = str(agent)
     if not path.exists():
-        raise ValueError(f"shipped agent {agent_dir.name!r} has no SHA256SUMS manifest: "
-                         f"refusing to load its pickles")
+        raise ValueError(f"shipped agent {name} has no SHA256SUMS manifest: refusing to "
+                         f"load its pickles")
     listed = {}
     for line in path.read_text().splitlines():
         digest, _, fname = line.partition("  ")
         listed[fname] = digest
-    for fname in MANIFEST_FILES:
-        if (agent_dir / fname).exists() and fname not in listed:
-            raise ValueError(f"shipped agent {agent_dir.name!r}: {fname} is not in its "
-                             f"SHA256SUMS manifest")
     for fname, digest in listed.items():
-        if _sha256(agent_dir / check_agent_name(fname)) != digest:
-            raise ValueError(f"shipped agent {agent_dir.name!r}: {fname} does not match its "
-                             f"SHA256SUMS checksum (changed or replaced); not loading it")
+        inside = (agent / fname).resolve().is_relative_to(agent.resolve())
+        if not inside or ".." in Path(fname).parts:
+            raise ValueError(f"shipped agent {name}: SHA256SUMS names {fname!r}, outside "
+                             f"its folder")
+        if _sha256(agent / fname) != digest:
+            raise ValueError(f"shipped agent {name}: {fname} does not match its SHA256SUMS "
+                             f"checksum (changed or replaced); not loading it")
+    for fname in manifest_files(agent):
+        if (agent / fname).exists() and fname not in listed:
+            raise ValueError(f"shipped agent {name}: {fname} is not in its SHA256SUMS "
+                             f"manifest")
 
 
 def _sha256(path: Path) -> str:

@@ -4,10 +4,11 @@ Hyperparameters live in rl-zoo3's YAML format, ``agents/hyperparams/{ppo,sac}.ym
 env id, so the same files drive ``python -m rl_zoo3.train --algo ppo --env
 nonholo/DiskTrack-v0 --gym-packages nonholo_envs -conf agents/hyperparams/ppo.yml``.
 
-A run directory holds ``model.zip`` and ``vecnormalize.pkl`` (observation statistics, saved
-with every checkpoint), ``checkpoints/``, ``best/`` (by the evaluation on separately seeded
-envs), ``tb/`` (TensorBoard) and ``run.json`` (the exact command, versions, seed, timesteps,
-wall time).  Ctrl-C saves the model and its statistics before exiting.
+A run folder is rl-zoo3's (:mod:`agents.layout`): ``ENV_NAME.zip`` with its statistics and
+rl-zoo3's configuration in ``ENV_NAME/``, ``best_model.zip`` (by the evaluation on separately
+seeded envs) and ``rl_model_N_steps.zip`` checkpoints, each with its statistics beside it,
+``evaluations.npz``, ``tb/`` (TensorBoard) and ``run.json`` (the exact command, versions,
+seed, timesteps, wall time, status).  SIGTERM, Ctrl-C and exceptions save the run first.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ import ast
 import json
 import platform
 import shlex
-import shutil
 import signal
 import sys
 import threading
@@ -26,8 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from agents import layout
 from agents._io import write_json
-from agents.policies import checked_stats_path, read_run, stats_path
+from agents.layout import latest_model, model_steps, read_run, stats_path
+from agents.policies import checked_stats_path
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac")
@@ -169,49 +171,22 @@ def run_versions() -> dict[str, str]:
             "nonholo_envs": getattr(nonholo_envs, "__version__", "0")}
 
 
-#: what a run directory holds (refused as an ``out`` of a new run unless ``overwrite``)
-RUN_FILES = ("model.zip", "run.json", "vecnormalize.pkl", "replay_buffer.pkl", "checkpoints",
-             "best", "eval", "tb")
-
-
-def model_steps(model: Path) -> int:
-    """The step count of a model file of a run: from a checkpoint's name, else its
-    ``run.json``."""
-    parts = model.stem.rsplit("_", 2)
-    if len(parts) == 3 and parts[2] == "steps" and parts[1].isdigit():
-        return int(parts[1])
-    return int(read_run(model).get("timesteps", 0))
-
-
-def latest_model(run_dir: str | Path) -> Path:
-    """The newest model of a run directory: ``model.zip`` or the checkpoint with the most
-    steps, whichever is further on (a run killed without its final save has only the
-    checkpoints)."""
-    run_dir = Path(run_dir)
-    found = [p for p in [run_dir / "model.zip", *run_dir.glob("checkpoints/model_*_steps.zip")]
-             if p.exists()]
-    if not found:
-        raise ValueError(f"{run_dir} holds no model.zip and no checkpoints/model_N_steps.zip: "
-                         f"nothing to resume")
-    return max(found, key=lambda p: (model_steps(p), p.name == "model.zip"))
-
-
-def _run_dir_of(model: Path) -> Path:
-    return model.parent.parent if model.parent.name in ("checkpoints", "best") else model.parent
+def run_dir_of(model: Path) -> Path:
+    """The run folder a model file belongs to (its directory: :mod:`agents.layout`)."""
+    return Path(model).parent
 
 
 def prepare_run_dir(out: Path, continuing: bool, overwrite: bool) -> None:
     """Refuse to train into a directory that holds another run, unless ``overwrite`` (which
-    removes that run's files) or the run is the one being resumed."""
-    held = [name for name in RUN_FILES if (out / name).exists()]
+    removes that run's files: :func:`agents.layout.clear_run`) or the run is the one being
+    resumed."""
+    held = [p.name for p in layout.run_files(out)]
     if held and not continuing:
         if not overwrite:
             raise ValueError(f"{out} already holds a training run ({', '.join(held)}): pass "
                              f"--resume {out} to continue it, --overwrite to replace it, or "
                              f"another --out")
-        for name in held:
-            path = out / name
-            shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
+        layout.clear_run(out)
     out.mkdir(parents=True, exist_ok=True)
 
 
@@ -263,26 +238,27 @@ def _stop_callback(stopper: _StopOnSignal, on_policy: bool):
     return StopOnSignal()
 
 
-def _save_run_files(venv, out: Path, record: dict[str, Any]):
-    """A callback (EvalCallback's ``callback_on_new_best``) that writes the statistics and
-    the run record beside ``best/best_model.zip``, so that it loads on its own."""
+def _save_best_files(venv, out: Path, record: dict[str, Any]):
+    """A callback (EvalCallback's ``callback_on_new_best``) that writes the statistics of
+    ``best_model.zip`` beside it and its step count (``best_timesteps``) into the run record,
+    so that it loads on its own."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
     class SaveBeside(BaseCallback):
         def _on_step(self) -> bool:
             if isinstance(venv, VecNormalize):
-                venv.save(str(out / "vecnormalize.pkl"))
-            write_json(out / "run.json", {**record, "timesteps": int(self.model.num_timesteps),
-                                           "model": "best by evaluation"})
+                venv.save(str(stats_path(out / layout.BEST_MODEL)))
+            record["best_timesteps"] = int(self.model.num_timesteps)
+            write_json(out / layout.RUN_RECORD, record)
             return True
 
     return SaveBeside()
 
 
 def _restore_evaluations(callback, path: Path) -> None:
-    """Give a resumed run's EvalCallback the evaluations so far (``eval/evaluations.npz``),
-    so that it appends to them and ``best/`` is replaced only by a better model."""
+    """Give a resumed run's EvalCallback the evaluations so far (``evaluations.npz``), so
+    that it appends to them and ``best_model.zip`` is replaced only by a better model."""
     if not path.exists():
         return
     data = np.load(path)
@@ -295,7 +271,8 @@ def _restore_evaluations(callback, path: Path) -> None:
         callback.best_mean_reward = float(np.max(np.mean(data["results"], axis=1)))
 
 
-def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *,
+def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
+          folder: str | Path = "logs",
           action_mode: str | None = None, timesteps: int | None = None, seed: int = 0,
           n_envs: int | None = None, env_kwargs: dict[str, Any] | None = None,
           conf: str | Path | None = None, hyperparams: dict[str, Any] | None = None,
@@ -305,7 +282,9 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *
           eval_freq: int | None = None, eval_episodes: int | None = None,
           checkpoint_freq: int | None = None, progress_bar: bool = True,
           command: str | None = None, verbose: int = 0, vec_env: str = "batched") -> Path:
-    """Train ``algo`` on ``env_id`` and write the run directory ``out`` (see the module doc).
+    """Train ``algo`` on ``env_id`` and write the run folder ``out`` (see the module doc;
+    None: rl-zoo3's next experiment folder ``FOLDER/ALGO/ENV_NAME_ID``,
+    :func:`agents.layout.next_run_dir`, or the resumed run's folder).
 
     ``conf`` is the rl-zoo3 YAML file (default ``agents/hyperparams/ALGO.yml``) and
     ``hyperparams`` overrides its entries (rl-zoo3's ``--hyperparams``).
@@ -350,8 +329,11 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *
         if prev and (prev.get("env_id"), prev.get("algo")) != (env_id, algo):
             raise ValueError(f"{resume} is a {prev.get('algo')} run on {prev.get('env_id')}, "
                              f"not {algo} on {env_id}")
-    out = _run_dir_of(resume) if out is None and resume is not None else Path(out or "runs/run")
-    continuing = resume is not None and _run_dir_of(resume).resolve() == out.resolve()
+    if out is None:
+        out = (run_dir_of(resume) if resume is not None
+               else layout.next_run_dir(folder, algo, env_id))
+    out = Path(out)
+    continuing = resume is not None and run_dir_of(resume).resolve() == out.resolve()
     if continuing and overwrite:
         raise ValueError("--overwrite would delete the run that --resume continues")
     if prev.get("hyperparams"):
@@ -403,8 +385,9 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *
             eval_venv = VecNormalize.load(str(stats), eval_venv)
         model = cls.load(str(resume), env=venv, tensorboard_log=str(out / "tb"),
                          device="cpu")
-        buffer = resume.with_name("replay_buffer.pkl")
-        if algo == "sac" and buffer.exists() and resume.name == "model.zip":
+        buffer = resume.with_name(layout.REPLAY_BUFFER)
+        if algo == "sac" and buffer.exists() and resume == layout.final_model(
+                run_dir_of(resume), env_id):
             model.load_replay_buffer(str(buffer))
     else:
         if normalize:
@@ -432,15 +415,16 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *
     stopper = _StopOnSignal()
     eval_cb = EvalCallback(eval_venv, n_eval_episodes=eval_episodes,
                            eval_freq=max(eval_freq // n_envs, 1),
-                           best_model_save_path=str(out / "best"), log_path=str(out / "eval"),
+                           best_model_save_path=str(out), log_path=str(out),
                            deterministic=True, verbose=0,
-                           callback_on_new_best=_save_run_files(venv, out / "best", record))
-    _restore_evaluations(eval_cb, out / "eval" / "evaluations.npz")
+                           callback_on_new_best=_save_best_files(venv, out, record))
+    _restore_evaluations(eval_cb, out / layout.EVALUATIONS)
     stop_cb = _stop_callback(stopper, on_policy=algo == "ppo")
     callbacks = CallbackList([
         stop_cb,
-        CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"),
-                           name_prefix="model", save_vecnormalize=bool(normalize)),
+        CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out),
+                           name_prefix=layout.CHECKPOINT_PREFIX,
+                           save_vecnormalize=bool(normalize)),
         eval_cb,
     ])
     t0 = time.time()
@@ -464,11 +448,13 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *
         if status != "finished":
             print(f"{status}: saving the run in {out} at {model.num_timesteps} steps "
                   f"(continue it with --resume {out})", file=sys.stderr)
-        model.save(str(out / "model.zip"))
+        final = layout.final_model(out, env_id)
+        model.save(str(final))
         if normalize:
-            venv.save(str(out / "vecnormalize.pkl"))
+            stats_path(final).parent.mkdir(exist_ok=True)
+            venv.save(str(stats_path(final)))
         if algo == "sac" and status != "finished":
-            model.save_replay_buffer(str(out / "replay_buffer.pkl"))
+            model.save_replay_buffer(str(out / layout.REPLAY_BUFFER))
         record.update({"status": status, "timesteps": int(model.num_timesteps),
                        "timesteps_this_run": int(model.num_timesteps - start_steps),
                        "wall_time_s": round(time.time() - t0, 1),
@@ -484,10 +470,10 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = "runs/run", *
 
 
 def _write_record(out: Path, record: dict[str, Any]) -> None:
-    """``run.json`` of the run and beside its checkpoints (``best/`` gets its own at each new
-    best): every model file has its run record beside it."""
-    for where in (out, out / "checkpoints"):
-        write_json(where / "run.json", record)
+    """The run record (``run.json``, beside every model file of the run) and rl-zoo3's
+    configuration files (:func:`agents.layout.write_zoo_config`)."""
+    write_json(out / layout.RUN_RECORD, record)
+    layout.write_zoo_config(out, record)
 
 
 def _as_list(value) -> list:

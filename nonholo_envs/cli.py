@@ -8,7 +8,7 @@ bench      steps/s of the envs against Gymnasium peers, single and batched
 train      train an SB3 agent (PPO or SAC) with rl-zoo3-format hyperparameters
 compare    run analytic and learned policies on the same seeded episodes
 imitate    behaviour-clone an analytic controller into an SB3 PPO policy
-ship       copy a training run into agents/zoo/NAME and write its card
+ship       copy a training run into agents/zoo as the agent NAME and write its card
 card       re-measure a shipped agent's card (evaluation on stated seeds)
 """
 
@@ -79,12 +79,11 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from agents.layout import final_model
     from agents.train import parse_key_values, train
 
-    out = args.out
-    if out is None and args.resume is None:
-        out = f"runs/{args.env.split('/')[-1]}-{args.algo}-seed{args.seed}"
-    path = train(args.env, args.algo, out, action_mode=args.action_mode,
+    path = train(args.env, args.algo, args.out, folder=args.folder,
+                 action_mode=args.action_mode,
                  timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
                  env_kwargs=parse_key_values(args.env_kwargs), conf=args.conf,
                  hyperparams=parse_key_values(args.hyperparams),
@@ -94,7 +93,7 @@ def _train(args: argparse.Namespace) -> int:
                  progress_bar=not args.no_progress, vec_env=args.vec_env,
                  command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
     record = json.loads((path / "run.json").read_text())
-    print(f"wrote {path / 'model.zip'} and {path / 'run.json'} ({record['status']}, "
+    print(f"wrote {final_model(path, args.env)} and {path / 'run.json'} ({record['status']}, "
           f"{record['timesteps']:,} of {record['target_timesteps']:,} steps)")
     if record["status"] == "interrupted":  # the shell's convention: 128 + the signal
         return 128 + int(getattr(signal, record.get("signal") or "SIGINT"))
@@ -116,16 +115,17 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _imitate(args: argparse.Namespace) -> int:
     from agents.imitation import imitate
+    from agents.layout import final_model
     from agents.train import parse_key_values
 
-    out = args.out or f"runs/{args.env.split('/')[-1]}-bc-{args.teacher}-seed{args.seed}"
-    path = imitate(args.env, args.teacher, out, action_mode=args.action_mode,
+    path = imitate(args.env, args.teacher, args.out, folder=args.folder,
+                   action_mode=args.action_mode,
                    episodes=args.episodes, seed=args.seed, noise=args.noise,
                    epochs=args.epochs, dagger=args.dagger, lr_schedule=args.lr_schedule,
                    net_arch=args.net_arch,
                    env_kwargs=parse_key_values(args.env_kwargs), overwrite=args.overwrite,
                    command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
-    print(f"wrote {path / 'model.zip'} and {path / 'run.json'}")
+    print(f"wrote {final_model(path, args.env)} and {path / 'run.json'}")
     return 0
 
 
@@ -253,8 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="episodes per evaluation (default 5, or the resumed run's)")
     tr.add_argument("--checkpoint-freq", type=POSITIVE_INT, default=None,
                     help="steps between checkpoints (default 50000, or the resumed run's)")
-    tr.add_argument("--out", default=None, help="run directory (default runs/ENV-ALGO-seedS, "
-                                                "or the resumed run's)")
+    tr.add_argument("--out", default=None, help="run folder (default: rl-zoo3's next "
+                    "FOLDER/ALGO/ENV_NAME_ID, or the resumed run's)")
+    tr.add_argument("-f", "--folder", default="logs",
+                    help="rl-zoo3's log folder for the default --out (default logs)")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.add_argument("--vec-env", choices=["batched", "dummy"], default="batched",
                     help="batched: all envs in one compiled call (default); dummy: SB3's "
@@ -265,7 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
                       "nonholo/DiskTrack-v0")
     cmp_.add_argument("--policies", default="thesis,lean",
                       help="comma-separated: thesis, lean, plan-lqr, zoo:NAME, "
-                           "path/to/model.zip")
+                           "RUN/MODEL.zip (a model file of a run folder)")
     cmp_.add_argument("--episodes", type=POSITIVE_INT, default=10)
     cmp_.add_argument("--seed", type=int, default=0, help="first episode seed")
     cmp_.add_argument("--scenario", default="nominal", choices=SCENARIOS, metavar="SCENARIO",
@@ -289,12 +291,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="hidden layer sizes (default: the hyperparameter file's)")
     im.add_argument("--lr-schedule", choices=["constant", "cosine"], default="constant")
     im.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
-    im.add_argument("--out", default=None, help="run directory (default "
-                                                "runs/ENV-bc-TEACHER-seedS)")
+    im.add_argument("--out", default=None, help="run folder (default: rl-zoo3's next "
+                    "FOLDER/ppo/ENV_NAME_ID)")
+    im.add_argument("-f", "--folder", default="logs",
+                    help="rl-zoo3's log folder for the default --out (default logs)")
     im.add_argument("--overwrite", action="store_true",
                     help="replace the run already in --out (else it is refused)")
     im.set_defaults(func=_imitate)
-    for name, func, helptext in (("ship", _ship, "copy a training run into agents/zoo/NAME "
+    for name, func, helptext in (("ship", _ship, "copy a training run into agents/zoo as NAME "
                                   "and write its card"),
                                  ("card", _card, "re-measure a shipped agent's card")):
         p = sub.add_parser(name, help=helptext)

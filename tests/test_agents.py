@@ -13,11 +13,12 @@ import pytest
 
 import nonholo_envs  # noqa: F401
 from agents.compare import compare, scenario_kwargs
-from agents.policies import LearnedPolicy, load_policy
+from agents.policies import LearnedPolicy, agent_dir, load_policy, shipped_agents
 from agents.residual import ResidualAction
 from agents.train import load_hyperparams, parse_key_values, train
 
 ROOT = Path(__file__).resolve().parents[1]
+TRACK = "nonholo-DiskTrack-v0.zip"  # the final model of a DiskTrack run (agents.layout)
 SMALL_PPO = {"n_envs": 2, "n_steps": 128, "batch_size": 64, "n_epochs": 2}
 
 
@@ -31,7 +32,8 @@ def ppo_run(tmp_path_factory):
 
 
 def test_ppo_smoke_run_writes_model_statistics_and_record(ppo_run):
-    for name in ("model.zip", "vecnormalize.pkl", "run.json", "checkpoints", "tb"):
+    for name in (TRACK, "nonholo-DiskTrack-v0/vecnormalize.pkl", "run.json", "tb",
+                 "best_model.zip", "evaluations.npz"):
         assert (ppo_run / name).exists(), name
     record = json.loads((ppo_run / "run.json").read_text())
     assert record["timesteps"] == 512 and record["seed"] == 0 and record["algo"] == "ppo"
@@ -39,14 +41,14 @@ def test_ppo_smoke_run_writes_model_statistics_and_record(ppo_run):
     assert record["env_kwargs"]["action_mode"] == "nu"  # from agents/hyperparams/ppo.yml
     assert {"torch", "stable_baselines3", "gymnasium"} <= set(record["versions"])
     assert record["wall_time_s"] > 0 and record["command"]
-    assert sorted(p.name for p in (ppo_run / "checkpoints").iterdir()) == [
-        "model_256_steps.zip", "model_512_steps.zip", "model_vecnormalize_256_steps.pkl",
-        "model_vecnormalize_512_steps.pkl", "run.json"]
+    assert sorted(p.name for p in ppo_run.glob("rl_model_*")) == [
+        "rl_model_256_steps.zip", "rl_model_512_steps.zip",
+        "rl_model_vecnormalize_256_steps.pkl", "rl_model_vecnormalize_512_steps.pkl"]
 
 
 def test_resume_continues_the_step_count(ppo_run, tmp_path):
     train("nonholo/DiskTrack-v0", "ppo", tmp_path, timesteps=512, hyperparams=SMALL_PPO,
-          resume=ppo_run / "checkpoints" / "model_256_steps.zip", eval_freq=10_000,
+          resume=ppo_run / "rl_model_256_steps.zip", eval_freq=10_000,
           checkpoint_freq=10_000, progress_bar=False, env_kwargs={"episode_seconds": 2.0})
     record = json.loads((tmp_path / "run.json").read_text())
     assert record["timesteps"] == 512 and record["timesteps_this_run"] == 256
@@ -56,7 +58,7 @@ def test_sac_smoke_run(tmp_path):
     train("nonholo/CraneTransport-v0", "sac", tmp_path, timesteps=300,
           hyperparams={"learning_starts": 100, "batch_size": 32, "buffer_size": 1000},
           eval_freq=10_000, progress_bar=False)
-    policy = LearnedPolicy(tmp_path / "model.zip")
+    policy = LearnedPolicy(tmp_path / "nonholo-CraneTransport-v0.zip")
     env = gym.make("nonholo/CraneTransport-v0", action_mode="delta")
     policy.check_env(env)
     obs, _ = env.reset(seed=0)
@@ -74,28 +76,29 @@ def test_ctrl_c_saves_the_model(tmp_path, monkeypatch):
     train("nonholo/DiskTrack-v0", "ppo", tmp_path, timesteps=10_000, hyperparams=SMALL_PPO,
           progress_bar=False)
     record = json.loads((tmp_path / "run.json").read_text())
-    assert record["interrupted"] and (tmp_path / "model.zip").exists()
+    assert record["interrupted"] and (tmp_path / TRACK).exists()
     assert record["timesteps"] < 10_000
 
 
 def test_model_on_a_mismatched_env_or_mode_is_refused(ppo_run, tmp_path):
     with pytest.raises(ValueError, match="trained on observations"):
-        load_policy(str(ppo_run / "model.zip"), gym.make("nonholo/CraneTransport-v0"))
+        load_policy(str(ppo_run / TRACK), gym.make("nonholo/CraneTransport-v0"))
     with pytest.raises(ValueError, match="trained in action mode 'nu'"):
-        load_policy(str(ppo_run / "model.zip"),
+        load_policy(str(ppo_run / TRACK),
                     gym.make("nonholo/DiskTrack-v0", action_mode="torque"))
     with pytest.raises(ValueError, match=r"trained with action_scale \(30.0, 50.0, 50.0\)"):
-        load_policy(str(ppo_run / "model.zip"),
+        load_policy(str(ppo_run / TRACK),
                     gym.make("nonholo/DiskTrack-v0", action_scale=(3.0, 15.0, 15.0)))
-    for name in ("model.zip", "vecnormalize.pkl"):  # the same model, trained at a scale
+    for name in (TRACK, "nonholo-DiskTrack-v0/vecnormalize.pkl"):  # the same model, at a scale
+        (tmp_path / name).parent.mkdir(exist_ok=True)
         (tmp_path / name).write_bytes((ppo_run / name).read_bytes())
     record = json.loads((ppo_run / "run.json").read_text())
     record["env_kwargs"]["action_scale"] = [3.0, 15.0, 15.0]
     (tmp_path / "run.json").write_text(json.dumps(record))
-    load_policy(str(tmp_path / "model.zip"),
+    load_policy(str(tmp_path / TRACK),
                 gym.make("nonholo/DiskTrack-v0", action_scale=(3.0, 15.0, 15.0)))
     with pytest.raises(ValueError, match=r"this env uses \(30.0, 50.0, 50.0\)"):
-        load_policy(str(tmp_path / "model.zip"), gym.make("nonholo/DiskTrack-v0"))
+        load_policy(str(tmp_path / TRACK), gym.make("nonholo/DiskTrack-v0"))
     with pytest.raises(ValueError, match="no shipped agent 'nope'"):
         load_policy("zoo:nope", gym.make("nonholo/DiskTrack-v0"))
     with pytest.raises(ValueError, match="unknown policy"):
@@ -144,9 +147,9 @@ def test_residual_with_zero_action_is_the_controller():
 
 
 def test_compare_writes_the_table_and_figures(ppo_run, tmp_path):
-    rows, table = compare("nonholo/DiskTrack-v0", ["thesis", "lean", str(ppo_run / "model.zip")],
+    rows, table = compare("nonholo/DiskTrack-v0", ["thesis", "lean", str(ppo_run / TRACK)],
                           episodes=2, seed=0, out=tmp_path)
-    assert [r["policy"] for r in rows] == ["thesis", "lean", str(ppo_run / "model.zip")]
+    assert [r["policy"] for r in rows] == ["thesis", "lean", str(ppo_run / TRACK)]
     by = {r["policy"]: r for r in rows}
     assert by["lean"]["success_rate"] == 1.0 and by["thesis"]["success_rate"] == 0.0
     assert by["thesis"]["terminations"] == {"fallen": 2}
@@ -172,17 +175,17 @@ def test_compare_scenarios():
     assert rows[0]["success_rate"] == 1.0
 
 
-SHIPPED = sorted(p.parent.name for p in (ROOT / "agents" / "zoo").glob("*/model.zip"))
+SHIPPED = sorted(shipped_agents())
 
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_agent_loads_and_reaches_its_card(name):
-    card = json.loads((ROOT / "agents" / "zoo" / name / "card.json").read_text())
+    card = json.loads((agent_dir(name) / "card.json").read_text())
     nominal = next(r for r in card if r["scenario"] == "nominal")
     claimed = next(r for r in nominal["rows"] if r["policy"] == f"zoo:{name}")
     rows, _ = compare(nominal["env_id"], [f"zoo:{name}"], episodes=4, seed=nominal["seed"])
     assert rows[0]["success_rate"] >= claimed["success_rate"] - 0.25
-    text = (ROOT / "agents" / "zoo" / name / "card.md").read_text()
+    text = (agent_dir(name) / "card.md").read_text()
     assert "nonholo train" in text or "nonholo imitate" in text
 
 
@@ -206,7 +209,7 @@ def test_behaviour_cloning_writes_a_loadable_run(tmp_path):
     record = json.loads((tmp_path / "run.json").read_text())
     assert record["teacher"] == "lean" and record["timesteps"] == 50
     assert record["teacher_success_rate"] == 1.0 and record["final_mse"] < 1.0
-    policy = load_policy(str(tmp_path / "model.zip"),
+    policy = load_policy(str(tmp_path / TRACK),
                          gym.make("nonholo/DiskTrack-v0", action_mode="torque"))
     action, _ = policy.predict(np.zeros(25, np.float32))
     assert action.shape == (3,)
@@ -227,7 +230,7 @@ def test_dagger_rounds_label_the_students_states(tmp_path):
     # a teacher episode of 200 steps, then the (2-epoch, so short-lived) student's on seed 1
     assert 200 < record["timesteps"] <= 400 and record["dagger_rounds"][0]["seeds"] == [1, 1]
     assert record["training"] == "behaviour cloning of 'plan-lqr' with 1 DAgger rounds"
-    policy = load_policy(str(tmp_path / "model.zip"),
+    policy = load_policy(str(tmp_path / "nonholo-CraneTransport-v0.zip"),
                          gym.make("nonholo/CraneTransport-v0", action_mode="delta"))
     assert policy.model.policy.net_arch == {"pi": [32, 32], "vf": [32, 32]}
 
@@ -239,10 +242,11 @@ def test_remeasured_card_keeps_its_notes(tmp_path, monkeypatch):
     import agents.zoo
 
     name = "crane-delta-bc-lqr"
-    shutil.copytree(ROOT / "agents" / "zoo" / name, tmp_path / name)
+    folder = agent_dir(name).relative_to(agents.policies.ZOO_DIR)
+    shutil.copytree(agents.policies.ZOO_DIR / folder, tmp_path / folder)
     monkeypatch.setattr(agents.policies, "ZOO_DIR", tmp_path)
     monkeypatch.setattr(agents.zoo, "ZOO_DIR", tmp_path)
-    notes = (tmp_path / name / "card.md").read_text().split("## Notes")[1].strip()
+    notes = (tmp_path / folder / "card.md").read_text().split("## Notes")[1].strip()
     card = agents.zoo.write_card(name, episodes=1).read_text()
     assert "1 episodes, seeds 1000-1000" in card and card.rstrip().endswith(notes)
     assert "| plan-lqr | delta |" in card

@@ -18,10 +18,13 @@ import numpy as np
 import pytest
 
 import nonholo_envs  # noqa: F401
+from agents import layout
+from agents.layout import latest_model
 from agents.policies import LearnedPolicy, load_policy
-from agents.train import algo_kwargs, latest_model, linear_schedule, safe_eval, train
+from agents.train import algo_kwargs, linear_schedule, safe_eval, train
 
 ROOT = Path(__file__).resolve().parents[1]
+TRACK = "nonholo-DiskTrack-v0"  # rl-zoo3's name of nonholo/DiskTrack-v0
 SMALL = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
 ROLLOUT = SMALL["n_envs"] * SMALL["n_steps"]
 SHORT = {"episode_seconds": 1.0}
@@ -45,8 +48,7 @@ def test_sigterm_saves_the_run_and_resume_ends_where_an_uninterrupted_run_ends(t
                     str(total), "--checkpoint-freq", "512", "--eval-freq", "512",
                     "--eval-episodes", "1", "--no-progress", *_hp_args())
     deadline = time.time() + 300
-    while not (list((out / "checkpoints").glob("model_*_steps.zip"))
-               and (out / "eval" / "evaluations.npz").exists()):
+    while not (list(out.glob("rl_model_*_steps.zip")) and (out / "evaluations.npz").exists()):
         assert proc.poll() is None, proc.communicate()
         assert time.time() < deadline
         time.sleep(0.2)
@@ -57,11 +59,11 @@ def test_sigterm_saves_the_run_and_resume_ends_where_an_uninterrupted_run_ends(t
     assert record["status"] == "interrupted" and record["signal"] == "SIGTERM"
     stopped = record["timesteps"]
     assert 0 < stopped < total and stopped % ROLLOUT == 0  # the steps the policy learned from
-    for name in ("model.zip", "vecnormalize.pkl", "checkpoints/run.json"):
+    for name in (f"{TRACK}.zip", f"{TRACK}/vecnormalize.pkl", f"{TRACK}/config.yml"):
         assert (out / name).exists(), name
-    before = {p.name for p in (out / "checkpoints").iterdir()}
-    evals_before = list(np.load(out / "eval" / "evaluations.npz")["timesteps"])
-    policy = LearnedPolicy(out / "model.zip")  # loadable on its own, with its statistics
+    before = {p.name for p in out.glob("rl_model_*")}
+    evals_before = list(np.load(out / "evaluations.npz")["timesteps"])
+    policy = LearnedPolicy(out / f"{TRACK}.zip")  # loadable on its own, with its statistics
     assert policy._norm is not None
     # a new run into the same directory is refused; --resume continues it
     again = _nonholo("train", "nonholo/DiskTrack-v0", "--out", str(out), "--no-progress")
@@ -75,8 +77,8 @@ def test_sigterm_saves_the_run_and_resume_ends_where_an_uninterrupted_run_ends(t
     assert record["status"] == "finished"
     assert record["timesteps"] == math.ceil(total / ROLLOUT) * ROLLOUT
     assert record["timesteps_this_run"] == record["timesteps"] - stopped
-    assert before <= {p.name for p in (out / "checkpoints").iterdir()}  # none lost
-    evals = list(np.load(out / "eval" / "evaluations.npz")["timesteps"])
+    assert before <= {p.name for p in out.glob("rl_model_*")}  # none lost
+    evals = list(np.load(out / "evaluations.npz")["timesteps"])
     assert evals[:len(evals_before)] == evals_before and len(evals) > len(evals_before)
 
 
@@ -95,17 +97,17 @@ def test_a_crash_inside_a_callback_leaves_a_loadable_model(tmp_path, monkeypatch
     record = json.loads((tmp_path / "run.json").read_text())
     assert record["status"] == "failed" and "injected fault" in record["error"]
     assert record["timesteps"] == ROLLOUT  # the last rollout the policy was trained on
-    policy = load_policy(str(tmp_path / "model.zip"), gym.make("nonholo/DiskTrack-v0"))
+    policy = load_policy(str(tmp_path / f"{TRACK}.zip"), gym.make("nonholo/DiskTrack-v0"))
     assert policy.predict(np.zeros(25, np.float32))[0].shape == (3,)
-    assert latest_model(tmp_path) == tmp_path / "model.zip"
+    assert latest_model(tmp_path) == tmp_path / f"{TRACK}.zip"
 
 
 def test_every_model_file_loads_on_its_own(tmp_path):
     train("nonholo/DiskTrack-v0", "ppo", tmp_path, timesteps=4 * ROLLOUT, action_mode="torque",
           hyperparams=SMALL, env_kwargs=SHORT, eval_freq=ROLLOUT, eval_episodes=1,
           checkpoint_freq=2 * ROLLOUT, progress_bar=False)
-    models = [tmp_path / "model.zip", tmp_path / "best" / "best_model.zip",
-              *sorted((tmp_path / "checkpoints").glob("model_*_steps.zip"))]
+    models = [tmp_path / f"{TRACK}.zip", tmp_path / "best_model.zip",
+              *sorted(tmp_path.glob("rl_model_*_steps.zip"))]
     assert len(models) == 4
     for path in models:
         policy = LearnedPolicy(path)
@@ -113,15 +115,76 @@ def test_every_model_file_loads_on_its_own(tmp_path):
         with pytest.raises(ValueError, match="trained in action mode 'torque'"):
             load_policy(str(path), gym.make("nonholo/DiskTrack-v0"))
     # a normalised run whose statistics are missing is refused, naming the file
-    (tmp_path / "best" / "vecnormalize.pkl").unlink()
+    (tmp_path / "best_model_vecnormalize.pkl").unlink()
     with pytest.raises(ValueError, match="trained on normalised observations but its "
-                                         "statistics .*best/vecnormalize.pkl are missing"):
-        LearnedPolicy(tmp_path / "best" / "best_model.zip")
+                                         "statistics .*best_model_vecnormalize.pkl are missing"):
+        LearnedPolicy(tmp_path / "best_model.zip")
     from agents.compare import compare
 
     with pytest.raises(ValueError, match="vecnormalize.pkl are missing"):
-        compare("nonholo/DiskTrack-v0", [str(tmp_path / "best" / "best_model.zip")],
+        compare("nonholo/DiskTrack-v0", [str(tmp_path / "best_model.zip")],
                 episodes=1)
+
+
+def _enjoy(folder: Path, exp_id: int, *extra: str, steps: int = 60) -> str:
+    """``python -m rl_zoo3.enjoy`` on a run folder; its output."""
+    done = subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env",
+                           "nonholo/DiskTrack-v0",
+                           "--gym-packages", "nonholo_envs", "-f", str(folder), "--exp-id",
+                           str(exp_id), "--no-render", "-n", str(steps), *extra], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+def test_rl_zoo3_enjoy_reads_runs_and_shipped_agents(tmp_path):
+    first = train("nonholo/DiskTrack-v0", "ppo", folder=tmp_path, timesteps=2 * ROLLOUT,
+                  action_mode="torque", hyperparams=SMALL, env_kwargs=SHORT, eval_freq=ROLLOUT,
+                  eval_episodes=1, checkpoint_freq=ROLLOUT, progress_bar=False)
+    assert first == tmp_path / "ppo" / f"{TRACK}_1"  # rl-zoo3's next experiment folder
+    assert layout.next_run_dir(tmp_path, "ppo", "nonholo/DiskTrack-v0").name == f"{TRACK}_2"
+    for extra, model in (((), f"{TRACK}.zip"), (("--load-best",), "best_model.zip"),
+                         (("--load-checkpoint", str(ROLLOUT)), f"rl_model_{ROLLOUT}_steps.zip")):
+        out = _enjoy(tmp_path, 1, *extra)
+        assert f"Loading {first / model}" in out and "Loading running average" in out
+    config = (first / TRACK / "config.yml").read_text()
+    assert "action_mode: torque" in config  # the env the model was trained on, torque mode
+    from agents.policies import ZOO_DIR, agent_dir
+
+    residual = agent_dir("disktrack-torque-residual-rand")  # its wrapper comes from config.yml
+    out = _enjoy(ZOO_DIR, int(residual.name.rsplit("_", 1)[1]), steps=1000)  # one episode
+    assert f"Loading {residual / (TRACK + '.zip')}" in out and "Success rate: 100.00%" in out
+
+
+def test_ship_writes_rl_zoo3_folders_with_manifests(tmp_path, monkeypatch):
+    import agents.policies
+    import agents.zoo
+
+    run = train("nonholo/DiskTrack-v0", "ppo", tmp_path / "run", timesteps=ROLLOUT,
+                action_mode="torque", hyperparams=SMALL, env_kwargs=SHORT, progress_bar=False)
+    zoo = tmp_path / "zoo"
+    monkeypatch.setattr(agents.policies, "ZOO_DIR", zoo)
+    monkeypatch.setattr(agents.zoo, "ZOO_DIR", zoo)
+    agents.zoo.ship(run, "mine", episodes=1)
+    agents.zoo.ship(run, "other", episodes=1)
+    agents.zoo.ship(run, "mine", episodes=1)  # shipped again: replaced in its folder
+    assert agents.policies.shipped_agents() == {"mine": zoo / "ppo" / f"{TRACK}_1",
+                                                "other": zoo / "ppo" / f"{TRACK}_2"}
+    where = zoo / "ppo" / f"{TRACK}_1"
+    assert agents.policies.zoo_path("mine") == where / f"{TRACK}.zip"
+    listed = [line.split("  ")[1] for line in (where / "SHA256SUMS").read_text().splitlines()]
+    assert listed == [f"{TRACK}.zip", f"{TRACK}/vecnormalize.pkl", f"{TRACK}/config.yml",
+                      f"{TRACK}/args.yml", "run.json"]
+    assert "| zoo:mine | torque |" in (where / "card.md").read_text()
+    record = json.loads((run / "run.json").read_text())
+    (run / "run.json").write_text(json.dumps({**record, "status": "interrupted"}))
+    with pytest.raises(ValueError, match="is unfinished \\(status interrupted\\): finish it"):
+        agents.zoo.ship(run, "mine", episodes=1)
+    (run / "run.json").write_text(json.dumps(record))
+    layout.stats_path(run / f"{TRACK}.zip").unlink()
+    with pytest.raises(ValueError, match="normalised its observations but has no .*"
+                                         "vecnormalize.pkl"):
+        agents.zoo.ship(run, "mine", episodes=1)
 
 
 def test_linear_schedules_never_go_below_zero():
@@ -215,16 +278,28 @@ def test_zoo_names_are_confined_and_checksums_verified(tmp_path, monkeypatch):
         with pytest.raises(ValueError, match="must be letters, digits"):
             agents.policies.zoo_path(bad)
         with pytest.raises(ValueError, match="must be letters, digits"):
-            agents.zoo.ship(ROOT / "agents" / "zoo" / "crane-delta-ppo", bad)
+            agents.zoo.ship(agents.policies.agent_dir("crane-delta-ppo"), bad)
     name = "crane-delta-ppo"
-    shutil.copytree(ROOT / "agents" / "zoo" / name, tmp_path / name)
+    folder = agents.policies.agent_dir(name).relative_to(agents.policies.ZOO_DIR)
+    shutil.copytree(agents.policies.ZOO_DIR / folder, tmp_path / folder)
     monkeypatch.setattr(agents.policies, "ZOO_DIR", tmp_path)
     agents.policies.zoo_path(name)  # the shipped manifest holds
-    stats = tmp_path / name / "vecnormalize.pkl"
-    stats.write_bytes(stats.read_bytes() + b"\0")
-    with pytest.raises(ValueError, match="vecnormalize.pkl does not match its SHA256SUMS"):
+    for changed in ("nonholo-CraneTransport-v0/vecnormalize.pkl",
+                    "nonholo-CraneTransport-v0/config.yml"):  # rl-zoo3 loads it unsafely
+        data = (tmp_path / folder / changed).read_bytes()
+        (tmp_path / folder / changed).write_bytes(data + b"\n")
+        with pytest.raises(ValueError, match=f"{changed} does not match its SHA256SUMS"):
+            agents.policies.zoo_path(name)
+        (tmp_path / folder / changed).write_bytes(data)
+    manifest = tmp_path / folder / "SHA256SUMS"
+    lines = manifest.read_text()
+    manifest.write_text(lines + f"{'0' * 64}  ../../outside.txt\n")
+    with pytest.raises(ValueError, match="outside its folder"):
         agents.policies.zoo_path(name)
-    (tmp_path / name / "SHA256SUMS").unlink()
+    manifest.write_text("".join(lines.splitlines(True)[1:]))  # the model left out
+    with pytest.raises(ValueError, match="is not in its SHA256SUMS manifest"):
+        agents.policies.zoo_path(name)
+    manifest.unlink()
     with pytest.raises(ValueError, match="has no SHA256SUMS manifest"):
         agents.policies.zoo_path(name)
 
@@ -232,7 +307,7 @@ def test_zoo_names_are_confined_and_checksums_verified(tmp_path, monkeypatch):
 def test_every_shipped_agent_has_a_valid_manifest():
     from agents.policies import ZOO_DIR, verify_manifest
 
-    agents_dirs = [p.parent for p in ZOO_DIR.glob("*/model.zip")]
+    agents_dirs = [p.parent for p in ZOO_DIR.glob("*/*/run.json")]
     assert len(agents_dirs) >= 7
     for path in agents_dirs:
         verify_manifest(path)

@@ -1,0 +1,4 @@
+env_kwargs:
+  action_mode: delta
+normalize: true
+policy: MlpPolicy

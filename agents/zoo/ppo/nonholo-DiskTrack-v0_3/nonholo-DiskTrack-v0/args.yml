@@ -1,0 +1,8 @@
+algo: ppo
+env: nonholo/DiskTrack-v0
+env_kwargs:
+  action_mode: torque
+gym_packages:
+- nonholo_envs
+n_timesteps: null
+seed: 0
