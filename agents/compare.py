@@ -42,13 +42,11 @@ def scenario_kwargs(env_id: str, scenario: str) -> dict[str, Any]:
         raise ValueError(f"scenario {scenario!r} is defined for the disk tasks "
                          f"({', '.join(DISK_IDS)}); {env_id} has 'nominal' only")
     from nonholo_envs.envs import DiskLimits
-    from nonholo_envs.plants import DiskParams
+    from nonholo_envs.plants import DiskParams, table_5_1
 
     if scenario.startswith("table5.1-case"):
-        from baselines.reproduce import TABLE_5_1
-
         case = int(scenario[-1])
-        return {"params": DiskParams(**TABLE_5_1[case]), "nominal_params": DiskParams()}
+        return {"params": table_5_1(case), "nominal_params": DiskParams()}
     if scenario == "rotor-limits":
         return {"limits": DiskLimits(rotor_speed=(200.0, 200.0))}
     return {"torque_disturbance": (2.0, 0.5, 0.5)}

@@ -26,7 +26,8 @@ from numba import njit, prange
 
 from baselines._env_access import env_attribute_getter, predict_batch
 from nonholo_envs.envs.crane import CraneTask
-from nonholo_envs.plants import CraneParams
+from nonholo_envs.plants import SECTION_6_7_THETA, CraneParams
+from nonholo_envs.tasks.spec import ObservationLayout, TaskSpec, crane_observation
 
 
 @dataclass(frozen=True)
@@ -346,7 +347,7 @@ class FeasibleCraneController:
     @staticmethod
     def _eta0(eta0) -> np.ndarray:
         if eta0 is None:  # section 6.7
-            return np.array([0.0, 0.0, 1.45, 0.0, 0.0, 0.0, 0.0, 0.0])
+            return np.array([0.0, 0.0, SECTION_6_7_THETA, 0.0, 0.0, 0.0, 0.0, 0.0])
         z = np.asarray(eta0, dtype=np.float64)
         if z.shape != (8,) or not np.all(np.isfinite(z)):
             raise ValueError("eta0 must be 8 finite numbers (x, x', theta, theta', alpha, "
@@ -460,7 +461,8 @@ class FeasibleCranePolicy:
 
     def __init__(self, controller: FeasibleCraneController, dt: float, action_scale,
                  action_mode: str = "delta",
-                 feedback: PlanTrackingWeights | None = None) -> None:
+                 feedback: PlanTrackingWeights | None = None,
+                 layout: ObservationLayout | None = None) -> None:
         from nonholo_envs.plants import Crane
 
         if action_mode not in ("delta", "v", "torque"):
@@ -476,6 +478,10 @@ class FeasibleCranePolicy:
         if feedback is not None and not isinstance(feedback, PlanTrackingWeights):
             raise ValueError("feedback must be a PlanTrackingWeights or None")
         self.feedback = feedback
+        task = controller.task
+        #: the env's observation (default: of the controller's task, horizon and scale)
+        self.layout = layout or crane_observation(task.x_f, task.gamma1, task.gamma2,
+                                                  self.action_scale, controller.t_f)
         self._crane = Crane(controller.params)
         self.torque_gains = (4.0, 4.0)
         # env index -> (controller, plan t, plan eta[, plan at the control instants, gains])
@@ -488,27 +494,33 @@ class FeasibleCranePolicy:
         any wrappers) or an SB3 vector env of them; ``feedback`` adds the plan-tracking LQR
         (:func:`plan_tracking_gains`) in the delta and v modes; other keywords go to
         :class:`FeasibleCraneController` (e.g. ``terminal_margin``, ``path_margin``)."""
-        get = env_attribute_getter(env)
         try:
-            mode, task, nominal = get("action_mode"), get("task"), get("nominal")
-            t_f, beta, dt, scale = get("t_f"), get("beta"), get("dt"), get("action_scale")
-        except AttributeError as err:
-            raise ValueError("FeasibleCranePolicy needs nonholo/CraneTransport-v0") from err
-        if mode not in ("delta", "v", "torque") or not isinstance(task, CraneTask):
+            spec = env_attribute_getter(env)("task_spec")
+        except AttributeError:
+            spec = None
+        if not isinstance(spec, TaskSpec) or not isinstance(spec.parameters.get("task"),
+                                                             CraneTask):
             raise ValueError("FeasibleCranePolicy needs nonholo/CraneTransport-v0")
+        mode, task, t_f, beta = spec.action_mode, spec["task"], spec["t_f"], spec["beta"]
+        nominal, dt, scale = spec["nominal_params"], spec.dt, spec.action_scale
         if mode == "torque":  # held torques follow the plan less closely: keep off the bounds
             task = dataclasses.replace(task, gamma1=0.95 * task.gamma1,
                                        gamma2=0.95 * task.gamma2)
-        ctrl = FeasibleCraneController(params=nominal.params, task=task, t_f=t_f,
+        ctrl = FeasibleCraneController(params=nominal, task=task, t_f=t_f,
                                        beta=tuple(beta), zoh_dt=dt,
                                        command_filter=mode == "delta", **kwargs)
-        return cls(ctrl, dt, scale, mode, feedback=feedback)
+        return cls(ctrl, dt, scale, mode, feedback=feedback, layout=spec.observation)
 
     def _eta0(self, o: np.ndarray) -> np.ndarray:
-        task = self.controller.task
-        v = o[6:8] * self.action_scale if self.action_mode == "delta" else np.zeros(2)
-        return np.array([(o[0] + 1.0) * task.x_f, 2.0 * o[1], o[2], o[3], o[4] * task.gamma1,
-                         o[5] * task.gamma2, v[0], v[1]])
+        """(x, theta, alpha, rates, v) from an observation (v of (6.23) in delta mode; 0
+        otherwise, where the plan starts from rest)."""
+        lay = self.layout
+        x = o * lay.scales  # the physical values; x - x_f is observed over x_f
+        i = lay.index
+        v = x[lay.span("v1", "v2")] if self.action_mode == "delta" else np.zeros(2)
+        return np.array([(o[i("x - x_f")] + 1.0) * lay.scales[i("x - x_f")], x[i("x_dot")],
+                         x[i("theta")], x[i("theta_dot")], x[i("alpha")], x[i("alpha_dot")],
+                         v[0], v[1]])
 
     def _plan_for(self, i: int, eta: np.ndarray) -> tuple:
         """Solve (6.34) for env ``i`` from ``eta``, warm-started from its previous plan."""
@@ -537,13 +549,14 @@ class FeasibleCranePolicy:
                                             "CraneTransport-v0")
         n = obs.shape[0]
         actions = np.empty((n, 2), dtype=np.float32)
+        i_left = self.layout.index("t_f - t")
         for i, o in enumerate(obs):
             eta = self._eta0(o)
             ctrl, plan_t, plan, *tracking = (
                 self._plan_for(i, eta) if starts[i] or i not in self._plans
                 else self._plans[i])
             # steps start at multiples of dt; the float32 observation only approximates t
-            k = round(ctrl.t_f * (1.0 - o[8]) / self.dt)
+            k = round(ctrl.t_f * (1.0 - o[i_left]) / self.dt)  # entry: (t_f - t) / t_f
             t = k * self.dt
             command = ctrl.command(t)
             if tracking:  # plan-tracking LQR: delta_k = plan command + K_k (plan_k - eta_k)

@@ -25,11 +25,17 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
-from baselines._env_access import env_attribute_getter, predict_batch
+from baselines._env_access import predict_batch
 from baselines.point_to_point import gramian_plan, point_to_point_batch, point_to_point_settings
-from baselines.tracking import observed_disk_state, polynomial_reference
+from baselines.tracking import (
+    disk_task_spec,
+    observed_disk_state,
+    polynomial_reference,
+    rotor_rate_scale,
+)
 from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.plants import DiskParams, DiskRodRotors
+from nonholo_envs.tasks.spec import point_to_point_observation, track_observation
 
 _LEAK = 0.01  # 1/s, see design_steady_turn
 _N_Z = 9  # lean, lean rate, heading, turn rate, spin rate, 2 rotor rates, along, lateral
@@ -223,6 +229,12 @@ class LeanAwareTrackingController:
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
         self.action_mode = action_mode
         self.omega_scale = float(omega_scale)
+        self.layout = track_observation(self.omega_scale)
+        lay = self.layout
+        self._ref_v, self._ref_a = (lay.span(f"reference {d}_x", f"reference {d}_y")
+                                    for d in "va")
+        self._error = lay.span("x_c_x error", "x_c_y error")
+        self._u3 = lay.index("u3")
         self.torque_limits = (np.full(3, np.inf) if torque_limits is None
                               else np.asarray(torque_limits, dtype=np.float64))
         self.nominal = DiskRodRotors(nominal_params or DiskParams(), model=model)
@@ -233,18 +245,9 @@ class LeanAwareTrackingController:
     def for_env(cls, env, **kwargs) -> LeanAwareTrackingController:
         """Build it for ``gym.make("nonholo/DiskTrack-v0")`` (through any wrappers) or an SB3 /
         Gymnasium vector env of them."""
-        get = env_attribute_getter(env)
-        try:
-            obs_dim = get("observation_space").shape[0]
-            spec = (get("dt"), get("action_scale"), get("action_mode"), get("_omega_scale"))
-            limits = get("limits")
-        except AttributeError as err:
-            raise ValueError("LeanAwareTrackingController needs a nonholo/DiskTrack-v0 "
-                             "environment") from err
-        if obs_dim != 25:
-            raise ValueError(f"LeanAwareTrackingController needs the DiskTrack-v0 observation "
-                             f"(25 entries), got {obs_dim}")
-        return cls(*spec, torque_limits=None if limits is None else limits.torque, **kwargs)
+        spec = disk_task_spec(env, "nonholo/DiskTrack-v0", "LeanAwareTrackingController")
+        return cls(spec.dt, spec.action_scale, spec.action_mode, rotor_rate_scale(spec),
+                   torque_limits=None if spec.limits is None else spec.limits.torque, **kwargs)
 
     def design(self, curvature: float, speed: float) -> SteadyTurnDesign:
         """The (cached) steady-turn design nearest to ``curvature``, ``speed``."""
@@ -257,18 +260,19 @@ class LeanAwareTrackingController:
 
     def physical_action(self, o: np.ndarray) -> np.ndarray:
         """The action in physical units for one DiskTrack-v0 observation ``o``."""
-        vr, ar = o[19:21], o[21:23]
+        phys = o * self.layout.scales  # the physical values
+        vr, ar = phys[self._ref_v], phys[self._ref_a]
         speed = max(float(np.hypot(*vr)), 0.02)
         curvature = float(vr[0] * ar[1] - vr[1] * ar[0]) / speed**3
         d = self.design(curvature, speed)
         tangent = vr / speed
         normal = np.array([-tangent[1], tangent[0]])
-        e = o[13:15]
-        q, qd = observed_disk_state(o, self.omega_scale)
+        e = phys[self._error]
+        q, qd = observed_disk_state(o, self.layout)
         heading = math.remainder(q[1] - 0.5 * math.pi - math.atan2(vr[1], vr[0]), 2 * math.pi)
         x = [q[0] - d.theta, qd[0], heading, qd[1] - curvature * speed,
              qd[2] - speed / self.nominal.params.a, qd[3], qd[4], e @ tangent, e @ normal]
-        u3 = 10.0 * o[12]
+        u3 = phys[self._u3]
         if self.action_mode == "nu":
             x.append(u3)
         v = -d.gain @ np.array(x)
@@ -315,6 +319,7 @@ class LeanAwarePointToPointController:
         self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
         self.t_f = float(t_f)
         self.action_scale = self.tracker.action_scale
+        self.layout = point_to_point_observation(self.tracker.omega_scale, self.t_f)
 
     @classmethod
     def for_env(cls, env, **kwargs) -> LeanAwarePointToPointController:
@@ -324,7 +329,7 @@ class LeanAwarePointToPointController:
         limits = spec["limits"]
         return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
                    spec["final_acceleration"], spec["t_f"], spec["action_mode"],
-                   spec["_omega_scale"], None if limits is None else limits.torque, **kwargs)
+                   spec["omega_scale"], None if limits is None else limits.torque, **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
@@ -334,18 +339,29 @@ class LeanAwarePointToPointController:
         a = self.tracker.nominal.params.a
         ref = np.empty((4, 2))
         actions = np.empty((n, 3))
+        lay, tracked = self.layout, self.tracker.layout
+        to_target, to_velocity, to_acceleration = (
+            lay.span(f"{what}_x - {of}", f"{what}_y - {to}") for what, of, to in (
+                ("P2", "x_c", "y_c"), ("final v", "v_c,x", "v_c,y"),
+                ("final a", "a_c,x", "a_c,y")))
+        i_left, i_sp, i_cp, i_phd, i_psid = (lay.index(name) for name in (
+            "t_f - t", "sin(phi)", "cos(phi)", "phi_dot", "psi1_dot"))
+        plant = lay.span("theta - pi/2", "u3")  # the plant's entries, the same in both tasks
+        assert lay.names[plant] == tracked.names[plant]
         for i, o in enumerate(obs):
-            pos = self.q2[0] - o[13:15]
-            vel = self.q2[1] - o[15:17]
+            x = o * lay.scales  # the physical values
+            pos = self.q2[0] - x[to_target]
+            vel = self.q2[1] - x[to_velocity]
             if starts[i]:
-                psi_d = 10.0 * o[5]
-                acc0 = a * psi_d * o[4] * np.array([o[3], o[2]])  # u3 = 0 at reset
+                acc0 = a * x[i_psid] * x[i_phd] * np.array([x[i_cp], x[i_sp]])  # u3 = 0
                 plans[i] = gramian_plan(np.array([pos, vel, acc0]), self.q2, self.t_f).ravel()
-            t = min(self.t_f * (1.0 - o[19]), self.t_f)
+            t = min(self.t_f * (1.0 - o[i_left]), self.t_f)  # the entry is (t_f - t) / t_f
             polynomial_reference(t, plans[i].reshape(6, 2), ref)
-            acc = self.q2[2] - o[17:19]
-            tracking_obs = np.concatenate([o[:13], pos - ref[0], vel - ref[1], acc - ref[2],
-                                           ref[1], ref[2], ref[3]])
-            actions[i] = self.tracker.physical_action(tracking_obs)
+            acc = self.q2[2] - x[to_acceleration]
+            # the DiskTrack observation of tracking the plan, in its own scales
+            task = np.concatenate([pos - ref[0], vel - ref[1], acc - ref[2], ref[1], ref[2],
+                                   ref[3]])
+            tracking = np.concatenate([o[plant], task / tracked.scales[plant.stop:]])
+            actions[i] = self.tracker.physical_action(tracking)
         actions = np.clip(actions / self.action_scale, -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), plans

@@ -14,16 +14,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from baselines._env_access import env_attribute_getter, predict_batch
+from baselines._env_access import predict_batch
 from baselines.tracking import (
     TrackingGains,
     _simulate,
+    disk_task_spec,
     mode_action,
     polynomial_reference,
+    rotor_rate_scale,
     thesis_initial_state,
     tracking_law,
 )
 from nonholo_envs.plants import DiskParams, DiskRodRotors
+from nonholo_envs.tasks.spec import point_to_point_observation
 
 
 def gramian_inverse(t_f: float) -> np.ndarray:
@@ -121,26 +124,24 @@ def simulate_point_to_point(
     if not closed_loop:
         g[2:] = 0.0  # no position feedback: nu = the plan's jerk = nu^c(t)
     states, torques, ok = _simulate(
-        y, plant._p, plant._model, nominal._p, nominal._model, nominal.params.a, g, 1, 0.0,
-        0.0, plan, t_f, dt_out, h_max, angle_step,
+        y, plant.kernel_params, plant.kernel_model, nominal.kernel_params, nominal.kernel_model,
+        nominal.params.a, g, 1, 0.0, 0.0, plan, t_f, dt_out, h_max, angle_step,
     )
     return PointToPointRun(np.arange(states.shape[0]) * dt_out, states, torques, plan, bool(ok))
 
 
 def point_to_point_settings(env, who: str) -> dict:
     """The settings a point-to-point policy reads once from a ``nonholo/DiskPointToPoint-v0``
-    env (through wrappers, or the first env of a vector env); ValueError naming ``who``."""
-    get = env_attribute_getter(env)
-    try:
-        spec = {name: get(name) for name in (
-            "dt", "action_scale", "target", "final_velocity", "final_acceleration", "t_f",
-            "action_mode", "_omega_scale", "target_range", "limits")}
-    except AttributeError as err:
-        raise ValueError(f"{who} needs nonholo/DiskPointToPoint-v0") from err
+    env's :class:`~nonholo_envs.tasks.TaskSpec` (through wrappers, or the first env of a
+    vector env); ValueError naming ``who``."""
+    spec = disk_task_spec(env, "nonholo/DiskPointToPoint-v0", who)
     if spec["target_range"] is not None:
         raise ValueError(f"{who} reads the target from the env at construction; use "
                          "target_range=None")
-    return spec
+    return {"dt": spec.dt, "action_scale": spec.action_scale, "action_mode": spec.action_mode,
+            "omega_scale": rotor_rate_scale(spec), "limits": spec.limits,
+            **{name: spec[name] for name in ("target", "final_velocity", "final_acceleration",
+                                             "t_f")}}
 
 
 def point_to_point_batch(observation, state, episode_start):
@@ -172,6 +173,7 @@ class PointToPointController:
                              f"{action_mode!r}")
         self.action_mode, self.omega_scale = action_mode, float(omega_scale)
         self.dt, self.t_f = float(dt), float(t_f)
+        self.layout = point_to_point_observation(self.omega_scale, self.t_f)
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
         self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
         self.closed_loop = closed_loop
@@ -187,7 +189,7 @@ class PointToPointController:
         spec = point_to_point_settings(env, "PointToPointController")
         return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
                    spec["final_acceleration"], spec["t_f"], action_mode=spec["action_mode"],
-                   omega_scale=spec["_omega_scale"], **kwargs)
+                   omega_scale=spec["omega_scale"], **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
@@ -197,14 +199,20 @@ class PointToPointController:
         a_c = self.nominal.params.a
         actions = np.empty((n, 3))
         ref = np.empty((4, 2))
+        lay = self.layout
+        i_lean, i_thd, i_sp, i_cp, i_phd, i_psid, i_u3, i_left = (lay.index(name) for name in (
+            "theta - pi/2", "theta_dot", "sin(phi)", "cos(phi)", "phi_dot", "psi1_dot", "u3",
+            "t_f - t"))
+        to_target = lay.span("P2_x - x_c", "P2_y - y_c")
         for i in range(n):
             o = obs[i]
-            sp, cp, ph_d, psi_d = o[2], o[3], o[4], 10.0 * o[5]
-            u3 = 10.0 * o[12] if self.action_mode == "nu" else st[i, 16]
+            x = o * lay.scales  # the physical values
+            sp, cp, ph_d, psi_d = x[i_sp], x[i_cp], x[i_phd], x[i_psid]
+            u3 = x[i_u3] if self.action_mode == "nu" else st[i, 16]
             v_hat = a_c * psi_d * np.array([sp, -cp])
-            t = self.t_f * (1.0 - o[19])
+            t = self.t_f * (1.0 - o[i_left])  # the entry is (t_f - t) / t_f
             if starts[i]:
-                pos = self.q2[0] - o[13:15]
+                pos = self.q2[0] - x[to_target]
                 acc = a_c * psi_d * ph_d * np.array([cp, sp])  # u3 = 0 at reset
                 plan = gramian_plan(np.array([pos, v_hat, acc]), self.q2, self.t_f)
                 st[i, 0:2], st[i, 2:4], st[i, 4:16], st[i, 16] = pos, v_hat, plan.ravel(), 0.0
@@ -213,10 +221,11 @@ class PointToPointController:
                 st[i, 0:2] += 0.5 * self.dt * (st[i, 2:4] + v_hat)
                 st[i, 2:4] = v_hat
             polynomial_reference(min(t, self.t_f), st[i, 4:16].reshape(6, 2), ref)
-            u1, nu1, nu2 = tracking_law(o[0] + 0.5 * math.pi, o[1], math.atan2(sp, cp), ph_d,
-                                        psi_d, u3, st[i, 0], st[i, 1], ref, a_c, self._g)
+            u1, nu1, nu2 = tracking_law(x[i_lean] + 0.5 * math.pi, x[i_thd],
+                                        math.atan2(sp, cp), ph_d, psi_d, u3, st[i, 0],
+                                        st[i, 1], ref, a_c, self._g)
             phys, st[i, 16] = mode_action(self.action_mode, u1, nu1, nu2, o, u3, self.dt,
-                                          self.nominal, self.omega_scale)
+                                          self.nominal, lay)
             actions[i] = np.clip(phys / self.action_scale, -1.0, 1.0)
         actions = actions.astype(np.float32)
         return (actions[0] if single else actions), st

@@ -31,17 +31,8 @@ from baselines.tracking import (
     tracking_law,
 )
 from nonholo_envs import inverse_dynamics as idl
-from nonholo_envs.plants import DiskParams, DiskRodRotors
+from nonholo_envs.plants import TABLE_5_1, DiskParams, DiskRodRotors, table_5_1
 
-#: System values of Table 5.1 (the controller keeps DiskParams(), the "controller values").
-TABLE_5_1 = {
-    1: dict(m_D=8.0, m_R1=0.6, m_R2=0.25, m_o1=0.4, m_o2=0.4),
-    2: dict(m_D=12.0, m_R1=0.9, m_R2=0.25, m_o1=0.6, m_o2=0.6),
-    3: dict(L11=0.2, L12=0.6, L13=0.41, L_o1=0.24, L_o2=0.24),
-    4: dict(L11=0.3, L12=0.9, L13=0.6, L_o1=0.36, L_o2=0.36),
-    5: dict(a=0.36),
-    6: dict(a=0.44),
-}
 DEFAULT_ANGLE_STEP = 0.2
 _DT_OUT = 0.002
 
@@ -71,7 +62,7 @@ def _circle_inputs(run: TrackingRun, a_c: float) -> np.ndarray:
 
 def _run_case(args):
     case, model, t_end, angle_step = args
-    plant_params = DiskParams(**TABLE_5_1[case]) if case else DiskParams()
+    plant_params = table_5_1(case) if case else DiskParams()
     return case, simulate_tracking(DiskRodRotors(plant_params, model=model),
                                    controller_params=DiskParams(), controller_model=model,
                                    t_end=t_end, dt_out=_DT_OUT, angle_step=angle_step)

@@ -23,10 +23,10 @@ from numba import njit
 
 from baselines._env_access import env_attribute_getter, predict_batch
 from nonholo_envs import inverse_dynamics as idl
-from nonholo_envs.plants import DiskParams, DiskRodRotors
+from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3_3_state
 from nonholo_envs.plants import _kernels as k
-from nonholo_envs.plants.disk import model_code
 from nonholo_envs.sim import disk_omega_max, substep_count
+from nonholo_envs.tasks.spec import ObservationLayout, TaskSpec, track_observation
 
 
 @dataclass(frozen=True)
@@ -214,9 +214,7 @@ class TrackingRun:
 
 def thesis_initial_state() -> np.ndarray:
     """Section 3.3: theta = 60 deg, phi = pi/2, psi1' = 4 rad/s, at the origin, u3 = 0."""
-    y = np.zeros(15)
-    y[0], y[1], y[7] = math.radians(60.0), math.pi / 2, 4.0
-    return y
+    return np.concatenate([section_3_3_state(), np.zeros(3)])
 
 
 def simulate_tracking(
@@ -245,45 +243,74 @@ def simulate_tracking(
     if y.shape != (15,):
         raise ValueError("y0 must have 15 entries: q, qd, x_c, y_c, u3, estimate (2)")
     states, torques, ok = _simulate(
-        y, plant._p, plant._model, nominal._p, nominal._model, nominal.params.a,
-        (gains or TrackingGains()).as_array(), 0, radius, omega, np.zeros((6, 2)), t_end, dt_out,
-        h_max, angle_step,
+        y, plant.kernel_params, plant.kernel_model, nominal.kernel_params, nominal.kernel_model,
+        nominal.params.a, (gains or TrackingGains()).as_array(), 0, radius, omega,
+        np.zeros((6, 2)), t_end, dt_out, h_max, angle_step,
     )
     t = np.arange(states.shape[0]) * dt_out
     return TrackingRun(t, states, torques, bool(ok), radius, omega)
 
 
 def mode_action(mode: str, u1: float, nu1: float, nu2: float, o: np.ndarray, u3: float,
-                dt: float, nominal: DiskRodRotors, omega_scale: float):
+                dt: float, nominal: DiskRodRotors, layout: ObservationLayout):
     """The physical action of a disk env's mode for the chapter 3/4 auxiliary inputs.
 
     ``nu``: (u1, nu1, nu2) as is.  ``u``: (u1, u2, u3) with (du3/dt, u2) of (3.8) and the
     controller's own u3 advanced by one interval.  ``torque``: (3.1) applied to that u at the
-    state read from the observation ``o`` (entries 0-11 of the disk envs' tables), with the
+    state read from the observation ``o`` (a disk env's, with its ``layout``), with the
     controller's parameters.  Returns (action, u3 for the next interval).
     """
     if mode == "nu":
         return np.array([u1, nu1, nu2]), u3
-    sp, cp, ph_d, psi_d = o[2], o[3], o[4], 10.0 * o[5]
-    phi = math.atan2(sp, cp)
+    q, qd = observed_disk_state(o, layout)
+    phi, ph_d, psi_d = q[1], qd[1], qd[2]
     du3, u2 = idl.disk_nu_layer(nominal.params.a, phi, ph_d, psi_d, u3, [nu1, nu2])
     uvec = np.array([u1, u2, u3])
     if mode == "u":
         return uvec, u3 + dt * du3
-    q, qd = observed_disk_state(o, omega_scale)
     return idl.disk_torques_from_u(nominal, q, qd, uvec), u3 + dt * du3
 
 
-def observed_disk_state(o: np.ndarray, omega_scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """q, qd of (2.60) from entries 0-11 of a disk env's observation.
+def observed_disk_state(o: np.ndarray, layout: ObservationLayout
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """q, qd of (2.60) from a disk env's observation ``o`` and its ``layout`` (the env's
+    :class:`~nonholo_envs.tasks.TaskSpec` observation: names and scales of the entries).
 
-    psi1 is not observed (nothing depends on it) and is returned as 0; the rotor rates are
-    un-scaled by ``omega_scale`` (the env's rotor-speed limit, or 1000 without limits).
+    psi1 is not observed (nothing depends on it) and is returned as 0.
     """
-    q = np.array([o[0] + 0.5 * math.pi, math.atan2(o[2], o[3]), 0.0, math.atan2(o[6], o[7]),
-                  math.atan2(o[8], o[9])])
-    qd = np.array([o[1], o[4], 10.0 * o[5], o[10] * omega_scale, o[11] * omega_scale])
+    i, x = layout.index, np.asarray(o, dtype=np.float64) * layout.scales
+    q = np.array([x[i("theta - pi/2")] + 0.5 * math.pi,
+                  math.atan2(x[i("sin(phi)")], x[i("cos(phi)")]), 0.0,
+                  math.atan2(x[i("sin(alpha1)")], x[i("cos(alpha1)")]),
+                  math.atan2(x[i("sin(alpha2)")], x[i("cos(alpha2)")])])
+    qd = np.array([x[i("theta_dot")], x[i("phi_dot")], x[i("psi1_dot")], x[i("alpha1_dot")],
+                   x[i("alpha2_dot")]])
     return q, qd
+
+
+def disk_task_spec(env, env_id: str, controller: str) -> TaskSpec:
+    """The :class:`~nonholo_envs.tasks.TaskSpec` of a disk env (``gym.make`` through any
+    wrappers, or a vector env of them); ValueError unless it is ``env_id``'s task."""
+    from nonholo_envs.tasks import spec as task_spec
+
+    layouts = {"nonholo/DiskTrack-v0": task_spec.track_observation,
+               "nonholo/DiskPointToPoint-v0": lambda w: task_spec.point_to_point_observation(
+                   w, 1.0)}
+    try:
+        spec = env_attribute_getter(env)("task_spec")
+    except AttributeError:
+        spec = None
+    names = layouts[env_id](1.0).names
+    if not isinstance(spec, TaskSpec) or spec.observation.names != names:
+        raise ValueError(f"{controller} needs a {env_id} environment (its observation: "
+                         f"{len(names)} entries)")
+    return spec
+
+
+def rotor_rate_scale(spec: TaskSpec) -> float:
+    """The rotor rates' observation scale of a disk task (rad/s)."""
+    layout = spec.observation
+    return layout.entries[layout.index("alpha1_dot")].scale
 
 
 class TrackingController:
@@ -320,6 +347,7 @@ class TrackingController:
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
         self.action_mode = action_mode
         self.omega_scale = float(omega_scale)
+        self.layout = track_observation(self.omega_scale)
         self.nominal = DiskRodRotors(nominal_params or DiskParams(), model=model)
         self.gains = gains or TrackingGains()
         self._g = self.gains.as_array()
@@ -328,17 +356,9 @@ class TrackingController:
     def for_env(cls, env, **kwargs) -> TrackingController:
         """Build the controller for an env made with ``gym.make("nonholo/DiskTrack-v0")``
         (through any wrappers) or an SB3 / Gymnasium vector env of them."""
-        get = env_attribute_getter(env)
-        try:
-            obs_dim = get("observation_space").shape[0]
-            spec = (get("dt"), get("action_scale"), get("action_mode"), get("_omega_scale"))
-        except AttributeError as err:
-            raise ValueError("TrackingController needs a nonholo/DiskTrack-v0 environment") \
-                from err
-        if obs_dim != 25:
-            raise ValueError(f"TrackingController needs the DiskTrack-v0 observation (25 "
-                             f"entries), got {obs_dim}")
-        return cls(spec[0], spec[1], spec[2], spec[3], **kwargs)
+        spec = disk_task_spec(env, "nonholo/DiskTrack-v0", "TrackingController")
+        return cls(spec.dt, spec.action_scale, spec.action_mode, rotor_rate_scale(spec),
+                   **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions in [-1, 1] for one observation (25,) or a batch (N, 25)."""
@@ -349,25 +369,32 @@ class TrackingController:
         st = np.zeros((n, 5)) if state is None else np.array(state, dtype=np.float64)
         actions = np.empty((n, 3))
         a_c = self.nominal.params.a
+        lay = self.layout
+        i_lean, i_thd, i_sp, i_cp, i_phd, i_psid, i_u3 = (lay.index(name) for name in (
+            "theta - pi/2", "theta_dot", "sin(phi)", "cos(phi)", "phi_dot", "psi1_dot", "u3"))
+        error = lay.span("x_c_x error", "x_c_y error")
+        ref_v, ref_a, ref_j = (lay.span(f"reference {d}_x", f"reference {d}_y")
+                               for d in "vaj")
         for i in range(n):
             o = obs[i]
-            lean, th_d, sp, cp, ph_d = o[0], o[1], o[2], o[3], o[4]
-            psi_d = 10.0 * o[5]
+            x = o * lay.scales  # the physical values
+            lean, th_d, sp, cp, ph_d = x[i_lean], x[i_thd], x[i_sp], x[i_cp], x[i_phd]
+            psi_d = x[i_psid]
             v_hat = a_c * psi_d * np.array([sp, -cp])
-            ev = v_hat - o[19:21]
-            if starts[i]:
-                st[i] = (o[13], o[14], ev[0], ev[1], 0.0)  # estimate starts at the true error
+            ev = v_hat - x[ref_v]
+            if starts[i]:  # estimate starts at the true error
+                st[i] = (x[error][0], x[error][1], ev[0], ev[1], 0.0)
             else:  # d(estimate error)/dt = v_hat - v_ref, trapezoidal over the interval
                 st[i, 0:2] += 0.5 * self.dt * (st[i, 2:4] + ev)
                 st[i, 2:4] = ev
-            u3 = 10.0 * o[12] if self.action_mode == "nu" else st[i, 4]
+            u3 = x[i_u3] if self.action_mode == "nu" else st[i, 4]
             # the law needs estimate - reference only: pass the estimate error against a zero
             # reference position, with the observed reference velocity, acceleration, jerk
-            ref = np.array([[0.0, 0.0], o[19:21], o[21:23], o[23:25]])
+            ref = np.array([[0.0, 0.0], x[ref_v], x[ref_a], x[ref_j]])
             u1, nu1, nu2 = tracking_law(lean + 0.5 * math.pi, th_d, math.atan2(sp, cp), ph_d,
                                         psi_d, u3, st[i, 0], st[i, 1], ref, a_c, self._g)
             phys, st[i, 4] = mode_action(self.action_mode, u1, nu1, nu2, o, u3, self.dt,
-                                         self.nominal, self.omega_scale)
+                                         self.nominal, lay)
             actions[i] = np.clip(phys / self.action_scale, -1.0, 1.0)
         actions = actions.astype(np.float32)
         return (actions[0] if single else actions), st

@@ -108,8 +108,9 @@ def main() -> None:
     u = np.array([2500.0, -2500.0])
     rows = []
     for name, y, inp, p, loop, rk4, np_rhs in (
-        ("disk-rod-rotors", y_disk, tau, disk._p, _disk_rhs_loop, disk_rk4, _numpy_disk()),
-        ("crane", y_crane, u, crane._p, _crane_rhs_loop, crane_rk4, _numpy_crane()),
+        ("disk-rod-rotors", y_disk, tau, disk.kernel_params, _disk_rhs_loop, disk_rk4,
+         _numpy_disk()),
+        ("crane", y_crane, u, crane.kernel_params, _crane_rhs_loop, crane_rk4, _numpy_crane()),
     ):
         n_c, n_np = 200_000, 2_000
         loop(y.copy(), inp, p, 10)  # compile / load cache

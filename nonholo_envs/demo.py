@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nonholo_envs.plants import Crane, DiskRodRotors
+from nonholo_envs.plants import SECTION_6_7_THETA, Crane, DiskRodRotors, section_6_7_state
 from nonholo_envs.sim import rollout
 
 
@@ -41,7 +41,7 @@ def disk_demo(model: str = "exact", seconds: float = 10.0, dt: float = 0.01,
 
 
 def crane_transport_feedback(crane: Crane, x_f: float = 20.0, t_f: float = 10.0,
-                             theta_ref: float = 1.45):
+                             theta_ref: float = SECTION_6_7_THETA):
     """Gravity-compensating PD wheel torques carrying the crane from x = 0 to ``x_f``.
 
     The desired generalized forces on (x, theta) are mapped to wheel torques through the input
@@ -66,7 +66,7 @@ def crane_transport_feedback(crane: Crane, x_f: float = 20.0, t_f: float = 10.0,
 def crane_demo(model: str = "exact", seconds: float = 10.0, dt: float = 0.01) -> Trajectory:
     """The crane from the section 6.7 initial state carried 20 m in 10 s."""
     crane = Crane(model=model)
-    y0 = np.array([0.0, 1.45, 0.0, 0.0, 0.0, 0.0])
+    y0 = section_6_7_state()
     n = int(round(seconds / dt))
     states, _ = rollout(crane, y0, crane_transport_feedback(crane), dt, n_steps=n)
     return Trajectory(np.arange(n + 1) * dt, states, crane.energy(states[:, :3], states[:, 3:]))

@@ -8,6 +8,8 @@ Disk-rod-rotors (chapter 3)
     :func:`auxiliary_nu`        (du3/dt, u2) of (3.8) from nu = (nu1, nu2), so that the contact
                                 point obeys (x_c''', y_c''') = nu, (3.9).
     :func:`contact_jerk`        its inverse: the nu of given (du3/dt, u2), (3.6)-(3.7).
+    :func:`contact_velocity`, :func:`contact_acceleration`
+                                the contact point's velocity (2.73) and its derivative.
 Crane (chapter 6)
     :func:`inverse_dynamics_v`  u = E^{-1} (N v + f), (6.20), so that (x'', theta'') = v, (6.21).
     :func:`command_filter`      dv/dt = (delta - v) / beta, (6.23).
@@ -130,6 +132,12 @@ def contact_jerk(a, phi, phi_d, psi1_d, u3, du3, u2):
 
 
 @njit(cache=True, inline="always")
+def contact_velocity(a, phi, psi1_d):
+    """(x_c', y_c') of (2.73): the contact point rolls along the disk's heading."""
+    return a * psi1_d * sin(phi), -a * psi1_d * cos(phi)
+
+
+@njit(cache=True, inline="always")
 def contact_acceleration(a, phi, phi_d, psi1_d, psi1_dd):
     """(x_c'', y_c'') from differentiating (2.73)."""
     sp = sin(phi)
@@ -210,7 +218,7 @@ def disk_torques_from_u(disk: DiskRodRotors, q, qd, u) -> np.ndarray:
     """
     (Q, QD, U), single = as_batches((q, 5, "q"), (qd, 5, "qd"), (u, 3, "u"))
     out = np.empty_like(U)
-    ok = _u_batch(disk._model, Q, QD, U, disk._p, out)
+    ok = _u_batch(disk.kernel_model, Q, QD, U, disk.kernel_params, out)
     if not np.all(ok):
         raise ValueError("(3.1) is singular where sin(theta) = 0 (the disk lies flat)")
     return out[0] if single else out
@@ -238,7 +246,7 @@ def crane_torques_from_v(crane: Crane, q, qd, v) -> np.ndarray:
     """Wheel torques of (6.20) for v = (v1, v2), with ``crane``'s parameters and model."""
     (Q, QD, V), single = as_batches((q, 3, "q"), (qd, 3, "qd"), (v, 2, "v"))
     out = np.empty_like(V)
-    ok = _v_batch(crane._model, Q, QD, V, crane._p, out)
+    ok = _v_batch(crane.kernel_model, Q, QD, V, crane.kernel_params, out)
     if not np.all(ok):
         raise ValueError("(6.20) is singular where cos(theta/2) = 0 (det E = 0, (6.17))")
     return out[0] if single else out

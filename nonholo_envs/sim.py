@@ -239,7 +239,8 @@ def rollout(plant, state0, inputs, dt: float, n_steps: int | None = None,
         u = table[i] if table is not None else np.asarray(inputs(i * dt, y.copy()), float)
         if u.shape != (n_in,) or not np.all(np.isfinite(u)):
             raise ValueError(f"input at step {i} must be a finite array of shape ({n_in},)")
-        y, ok, n = step(y, u, plant._p, plant._model, dt, rule.h_max, rule.angle_step)
+        y, ok, n = step(y, u, plant.kernel_params, plant.kernel_model, dt, rule.h_max,
+                        rule.angle_step)
         if not ok:
             raise FloatingPointError(f"integration failed at step {i} (t = {i * dt:g} s)")
         states[i + 1] = y
@@ -257,7 +258,7 @@ def make_rhs(plant):
 
     if not isinstance(plant, (DiskRodRotors, Crane)):
         raise TypeError(f"plant must be a DiskRodRotors or a Crane, got {type(plant).__name__}")
-    p, model = plant._p, plant._model
+    p, model = plant.kernel_params, plant.kernel_model
     if isinstance(plant, DiskRodRotors):
         M, h, qdd = np.empty((5, 5)), np.empty(5), np.empty(5)
 

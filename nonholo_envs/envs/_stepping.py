@@ -15,14 +15,20 @@ import numpy as np
 from numba import njit
 
 from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs.codes import (  # noqa: F401 - the codes the envs read from here
+    CRANE_DELTA,
+    CRANE_TORQUE,
+    CRANE_V,
+    DISK_NU,
+    DISK_TORQUE,
+    DISK_U,
+    FAILED,
+    OK,
+    SINGULAR_LAYER,
+    SUBSTEP_LIMIT,
+)
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.sim import MAX_SUBSTEPS, crane_omega_max, disk_omega_max, substep_count
-
-DISK_TORQUE, DISK_U, DISK_NU = 0, 1, 2
-CRANE_TORQUE, CRANE_V, CRANE_DELTA = 0, 1, 2
-
-#: step statuses; SUBSTEP_LIMIT: the state needs more than MAX_SUBSTEPS substeps (not stepped)
-OK, SINGULAR_LAYER, FAILED, SUBSTEP_LIMIT = 0, 1, 2, 3
 
 
 @njit(cache=True, inline="always")

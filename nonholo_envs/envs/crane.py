@@ -15,9 +15,7 @@ from nonholo_envs.envs._common import (
     EPISODE_ENDED,
     NEVER_RESET,
     OBS_BOUND,
-    STATUS_TERMINATION,
     RenderedEnvMixin,
-    bounded_observation,
     check_action,
     check_choice,
     check_options,
@@ -29,9 +27,10 @@ from nonholo_envs.envs._common import (
     randomized_params,
     reject_unknown_kwargs,
 )
-from nonholo_envs.plants import Crane, CraneParams
-from nonholo_envs.plants.disk import model_code
+from nonholo_envs.plants import SECTION_6_7_THETA, Crane, CraneParams, model_code
 from nonholo_envs.sim import CRANE_SUBSTEP, crane_omega_max
+from nonholo_envs.tasks import TaskSpec, spec
+from nonholo_envs.tasks import crane as crane_task
 
 ACTION_MODES = ("torque", "v", "delta")
 _MODE_CODE = {"torque": st.CRANE_TORQUE, "v": st.CRANE_V, "delta": st.CRANE_DELTA}
@@ -43,7 +42,7 @@ DEFAULT_ACTION_SCALE = {
 
 #: section 6.7's start: theta = 1.45 rad; "near_thesis" adds N(0, 0.01^2) to theta and
 #: draws alpha from N(0, 0.002^2)
-THESIS_THETA = 1.45
+THESIS_THETA = SECTION_6_7_THETA
 NEAR_THESIS_STD = (0.01, 0.002)
 
 
@@ -87,14 +86,14 @@ class CraneTask:
 
     def path_violation(self, y: np.ndarray) -> float:
         """Size of the violation of (6.24) at state y (0 inside A_p of (6.28))."""
-        th, al, dal = y[1], y[2], y[5]
-        return (max(self.theta_min - th, 0.0) + max(th - self.theta_max, 0.0)
-                + max(abs(al) - self.gamma1, 0.0) + max(abs(dal) - self.gamma2, 0.0))
+        return float(crane_task.path_violation(float(y[1]), float(y[2]), float(y[5]),
+                                               self.theta_min, self.theta_max, self.gamma1,
+                                               self.gamma2))
 
     def in_terminal_set(self, y: np.ndarray) -> bool:
         """y in A_f of (6.29)."""
-        return (abs(y[0] - self.x_f) <= self.eps1 and abs(y[3]) <= self.eps2
-                and abs(y[4]) <= self.eps4)
+        return bool(crane_task.in_terminal_set(float(y[0] - self.x_f), float(y[3]),
+                                               float(y[4]), self.eps1, self.eps2, self.eps4))
 
 
 class CraneTransportEnv(RenderedEnvMixin, gym.Env):
@@ -213,6 +212,7 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         self._torque = np.zeros(2)
         self._v_held = np.zeros(2)
         self._violations = 0
+        self._terms = np.zeros(len(crane_task.TERMS))
         self._fig = None
         self._trace: list[tuple[float, float, float]] = []
         self._needs_reset: str | None = NEVER_RESET
@@ -249,9 +249,13 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         self._v_held = np.zeros(2)
         self._violations = 0
         self._trace = [(0.0, y[0], y[2])]
+        self._args = self.task_args()
+        self._theta_range = np.array([params.theta_s, params.theta_o])
+        obs = np.empty(9, dtype=np.float32)
+        crane_task.observe(self._y, self._v_held, self._t, self._args, obs)
         if self.render_mode == "human":
             self.render()
-        return self._observation(), {"time": 0.0, "torque": self._torque.copy(),
+        return obs, {"time": 0.0, "torque": self._torque.copy(),
                                      "params": params}
 
     def step(self, action):
@@ -260,56 +264,55 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         a = check_action(action, 2)
         phys = a * self.action_scale
         y, status, torque, n_sub = st.crane_env_step(
-            self._y, self._mode, phys, self.plant._p, self.plant._model, self.nominal._p,
-            self.nominal._model, self._u_max, self.beta, self.dt, CRANE_SUBSTEP.h_max,
-            CRANE_SUBSTEP.angle_step,
+            self._y, self._mode, phys, self.plant.kernel_params, self.plant.kernel_model,
+            self.nominal.kernel_params, self.nominal.kernel_model, self._u_max, self.beta,
+            self.dt, CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step,
         )
-        termination = None
         if status == st.OK:
             self._y, self._torque = y, torque
             self._t += self.dt
             if self._mode == st.CRANE_V:
                 self._v_held = phys
-        else:
-            termination = ("singular" if status == st.SINGULAR_LAYER
-                           else STATUS_TERMINATION[status])
-        p = self.plant.params
-        if termination is None and not (p.theta_s <= self._y[1] <= p.theta_o):
-            termination = "out_of_range"
         self._trace.append((self._t, self._y[0], self._y[2]))
-        cost = self.task.path_violation(self._y)
-        self._violations += int(cost > 0)
-        terminated = termination is not None
-        truncated = (not terminated) and self._t >= self.t_f - 1e-9
+        obs = np.empty(9, dtype=np.float32)
+        reward, code, truncated, in_af, success, self._violations = crane_task.outcome(
+            self._y, status, self._t, self._v_held, self._theta_range, self._violations,
+            self._args, obs, self._terms)
+        terminated = code != crane_task.NONE
         self._needs_reset = EPISODE_ENDED if terminated or truncated else None
-        closeness = max(0.0, 1.0 - abs(self._y[0] - self.task.x_f) / self.task.x_f)
-        reward = self.dt / self.t_f * closeness * (0.1 if cost > 0 else 1.0)
-        in_af = self.task.in_terminal_set(self._y)
-        bonus = 0.0
-        if truncated:
-            bonus = 10.0 * in_af + 5.0 * math.exp(-((abs(self._y[0] - self.task.x_f) / 0.5) ** 2))
-            reward += bonus
+        cost, closeness, bonus = self._terms.tolist()
         info = {"time": self._t, "torque": self._torque.copy(), "substeps": int(n_sub),
-                "cost": float(cost), "violations": self._violations,
+                "cost": cost, "violations": self._violations,
                 "reward_closeness": closeness, "reward_terminal": bonus,
-                "in_terminal_set": bool(in_af),
-                "is_success": bool(truncated and in_af and self._violations == 0)}
+                "in_terminal_set": bool(in_af), "is_success": bool(success)}
         if terminated:
-            info["termination"] = termination
+            info["termination"] = crane_task.TERMINATIONS[code]
         if self.render_mode == "human":
             self.render()
-        return self._observation(), float(reward), terminated, truncated, info
+        return obs, float(reward), terminated, bool(truncated), info
 
-    def _observation(self) -> np.ndarray:
-        task = self.task
-        x, th, al, xd, thd, ald, v0, v1 = self._y.tolist()  # Python floats: cheaper than numpy's
-        if self._mode != st.CRANE_DELTA:
-            v0, v1 = self._v_held.tolist()
-        s0, s1 = self.action_scale.tolist()
-        return bounded_observation([
-            (x - task.x_f) / task.x_f, xd / 2.0, th, thd, al / task.gamma1, ald / task.gamma2,
-            v0 / s0, v1 / s1, (self.t_f - self._t) / self.t_f,
-        ])
+    def task_args(self) -> crane_task.CraneArgs:
+        """The task's parameters as :func:`nonholo_envs.tasks.crane.outcome` takes them (read
+        at each reset)."""
+        c = self.task
+        return crane_task.CraneArgs(
+            c.x_f, c.theta_min, c.theta_max, c.gamma1, c.gamma2, c.eps1, c.eps2, c.eps4,
+            self.t_f, self.dt, self._mode == st.CRANE_DELTA, float(self.action_scale[0]),
+            float(self.action_scale[1]))
+
+    @property
+    def task_spec(self) -> TaskSpec:
+        """The public description of the task (observation entries, action, limits, dt)."""
+        names = {"torque": ("u1 (wheel torque)", "u2 (wheel torque)"),
+                 "v": ("v1 = d2x/dt2", "v2 = d2theta/dt2"),
+                 "delta": ("delta1 (filter input of v1)", "delta2 (filter input of v2)")}
+        c = self.task
+        return TaskSpec(self.spec.id if self.spec else type(self).__name__,
+                        spec.crane_observation(c.x_f, c.gamma1, c.gamma2, self.action_scale,
+                                               self.t_f),
+                        names[self.action_mode], self.action_mode, self.action_scale.copy(),
+                        self.dt, self.limits, {"task": c, "t_f": self.t_f, "beta": self.beta,
+                                               "nominal_params": self.nominal.params})
 
     def _draw(self, side, trace) -> None:
         """Side view of the crane and the x, alpha traces."""

@@ -16,9 +16,7 @@ from nonholo_envs.envs._common import (
     EPISODE_ENDED,
     NEVER_RESET,
     OBS_BOUND,
-    STATUS_TERMINATION,
     RenderedEnvMixin,
-    bounded_observation,
     check_action,
     check_choice,
     check_options,
@@ -31,10 +29,10 @@ from nonholo_envs.envs._common import (
     reject_unknown_kwargs,
 )
 from nonholo_envs.envs.references import make_reference
-from nonholo_envs.plants import DiskParams, DiskRodRotors
-from nonholo_envs.plants import _kernels as k
-from nonholo_envs.plants.disk import model_code
+from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3_3_state
 from nonholo_envs.sim import DISK_SUBSTEP, disk_omega_max
+from nonholo_envs.tasks import TaskSpec, spec
+from nonholo_envs.tasks import disk as disk_task
 
 ACTION_MODES = ("torque", "u", "nu")
 _MODE_CODE = {"torque": st.DISK_TORQUE, "u": st.DISK_U, "nu": st.DISK_NU}
@@ -140,9 +138,8 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         self._y = np.zeros(13)
         self._t = 0.0
         self._torque = np.zeros(3)
-        self._kinematics_cache: tuple = (None, None)
-        self._state_version = 0
-        self._accel_ws = (np.empty(5), np.empty((5, 5)), np.empty(5))
+        self._work, self._kin = disk_task.new_scratch()
+        self._terms = np.zeros(len(disk_task.TRACK_TERMS))
         self._fig = None
         self._trace: list[np.ndarray] = []
         self._needs_reset: str | None = NEVER_RESET
@@ -158,9 +155,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         spec = options.get("initial_state", "near_reference")
         if isinstance(spec, str):
             if spec == "thesis":  # section 3.3
-                y = np.zeros(13)
-                y[0], y[1], y[7] = math.radians(60.0), math.pi / 2, 4.0
-                return y
+                return np.concatenate([section_3_3_state(), [0.0]])
             if spec == "near_reference":
                 return self._near_start()
             raise ValueError(f"unknown initial_state {spec!r}; allowed: 'near_reference', "
@@ -199,10 +194,10 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
                                  disk_omega_max)
         self._needs_reset = None
         self._torque = np.zeros(3)
-        self._state_version += 1
         self._trace = [self._y[10:12].copy()]
-        self._episode_stats_reset()
-        obs = self._observation()
+        self._args = self.task_args()
+        obs = np.empty(self.observation_space.shape, dtype=np.float32)
+        self._observe(obs)
         info = {"time": 0.0, "torque": self._torque.copy(), "params": params}
         if self.render_mode == "human":
             self.render()
@@ -216,80 +211,44 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         if self._disturbed:
             self._dist = self.np_random.normal(0.0, 1.0, 3) * self.torque_disturbance
         y, status, torque, n_sub = st.disk_env_step(
-            self._y, self._mode, phys, self.plant._p, self.plant._model, self.nominal._p,
-            self.nominal._model, self._tau_max, self._omega_max, self.psi_min, self._dist,
-            self.dt, DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step,
+            self._y, self._mode, phys, self.plant.kernel_params, self.plant.kernel_model,
+            self.nominal.kernel_params, self.nominal.kernel_model, self._tau_max,
+            self._omega_max, self.psi_min, self._dist, self.dt, DISK_SUBSTEP.h_max,
+            DISK_SUBSTEP.angle_step,
         )
-        termination = None
         if status == st.OK:
             self._y = y
             self._t += self.dt
             self._torque = torque
-        elif status == st.SINGULAR_LAYER:
-            termination = ("singular_rolling" if self._mode == st.DISK_NU
-                           and abs(self._y[7]) < self.psi_min else "singular_lean")
-        else:
-            termination = STATUS_TERMINATION[status]
-        if termination is None and abs(self._y[0] - math.pi / 2) > self.lean_limit:
-            termination = "fallen"
-        if termination is None and self._mode == st.DISK_NU and abs(self._y[7]) < self.psi_min:
-            termination = "singular_rolling"
-        if termination is None:
-            termination = self._task_termination()
-        self._state_version += 1  # new state: the kinematics cache is stale
         self._trace.append(self._y[10:12].copy())
-        terminated = termination is not None
-        obs = self._observation()
-        reward, terms = self._reward(a, terminated)
+        obs = np.empty(self.observation_space.shape, dtype=np.float32)
+        reward, code, success, terms = self._outcome(status, a, obs)
+        terminated = code != disk_task.NONE
         truncated = (not terminated) and self._t >= self.episode_seconds - 1e-9
         self._needs_reset = EPISODE_ENDED if terminated or truncated else None
         info = {"time": self._t, "torque": self._torque.copy(), "substeps": int(n_sub),
-                **terms, "is_success": self._success(terminated, truncated)}
+                **terms, "is_success": bool(success)}
         if terminated:
-            info["termination"] = termination
+            info["termination"] = disk_task.TERMINATIONS[code]
         if self.render_mode == "human":
             self.render()
         return obs, float(reward), terminated, truncated, info
 
     # ------------------------------------------------------------------------------------
-    def _contact_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Contact point position, velocity (2.73) and acceleration under the last torque
-        (computed once per state: the observation and the reward share it)."""
-        key = self._state_version
-        if self._kinematics_cache[0] == key:
-            return self._kinematics_cache[1]
-        y = self._y
-        a = self.plant.params.a
-        vel = np.array([a * y[7] * math.sin(y[1]), -a * y[7] * math.cos(y[1])])
-        qdd, M, h = self._accel_ws
-        ok = k.disk_accelerations(self.plant._model, y[0:5], y[5:10], self._torque,
-                                  self.plant._p, qdd, M, h)
-        psi_dd = float(qdd[2]) if ok else 0.0
-        sp, cp = math.sin(y[1]), math.cos(y[1])
-        acc = np.array([a * (psi_dd * sp + y[7] * y[6] * cp),
-                        a * (-psi_dd * cp + y[7] * y[6] * sp)])
-        out = (y[10:12].copy(), vel, acc)
-        self._kinematics_cache = (key, out)
-        return out
+    @property
+    def omega_scale(self) -> float:
+        """The rotor rates' observation scale (rad/s): the rotor-speed limit, or 1000 rad/s
+        without limits."""
+        return self._omega_scale
 
-    def _physical_obs(self) -> np.ndarray:
-        y = self._y
-        w = self._omega_scale
-        return np.array([
-            y[0] - math.pi / 2, y[5], math.sin(y[1]), math.cos(y[1]), y[6], y[7] / 10.0,
-            math.sin(y[3]), math.cos(y[3]), math.sin(y[4]), math.cos(y[4]), y[8] / w, y[9] / w,
-            y[12] / 10.0,
-        ])
-
-    def _observation(self) -> np.ndarray:
-        obs = np.concatenate([self._physical_obs(), self._task_obs()])
-        return bounded_observation(obs)
-
-    def _effort_factor(self, a: np.ndarray) -> float:
-        return 1.0 - 0.1 * float(a @ a) / a.shape[0]
-
-    def _lean_term(self) -> float:
-        return math.exp(-(((self._y[0] - math.pi / 2) / 0.2) ** 2))
+    def _spec(self, observation, parameters) -> TaskSpec:
+        names = {"torque": ("Gamma_psi1", "Gamma_alpha1", "Gamma_alpha2"),
+                 "u": ("u1 = d2theta/dt2", "u2 = d2phi/dt2", "u3 = d2psi1/dt2"),
+                 "nu": ("u1 = d2theta/dt2", "nu1 = d3x_c/dt3", "nu2 = d3y_c/dt3")}
+        return TaskSpec(self.spec.id if self.spec else type(self).__name__, observation,
+                        names[self.action_mode], self.action_mode, self.action_scale.copy(),
+                        self.dt, self.limits, {"lean_limit": self.lean_limit,
+                                               "psi_min": self.psi_min, **parameters})
 
     # ------------------------------------------------------------------------------------
     def _draw(self, top, side) -> None:
@@ -315,28 +274,19 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
     def _near_start(self) -> np.ndarray:  # pragma: no cover - overridden
         raise NotImplementedError
 
-    def _task_obs(self) -> np.ndarray:  # pragma: no cover - overridden
+    def task_args(self):  # pragma: no cover - overridden
+        """The task's parameters as its compiled functions take them (read at each reset)."""
         raise NotImplementedError
 
-    def _reward(self, a, terminated):  # pragma: no cover - overridden
+    def _observe(self, obs: np.ndarray) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
-    def _success(self, terminated, truncated) -> bool:  # pragma: no cover - overridden
+    def _outcome(self, status: int, a: np.ndarray, obs: np.ndarray):  # pragma: no cover
+        """(reward, termination code, success, reward terms) after a step; fills ``obs``."""
         raise NotImplementedError
-
-    def _episode_stats_reset(self) -> None:
-        pass
-
-    def _task_termination(self) -> str | None:
-        return None
 
     def _draw_top(self, ax) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
-
-
-#: The steady-turn lean is reused while the reference's turn rate and speed agree with the
-#: ones it was solved for to this relative tolerance (a circle: equal up to rounding).
-LEAN_CACHE_RTOL = 1e-14
 
 
 def _check_rotor_penalty(weights) -> tuple[float, float] | None:
@@ -347,14 +297,6 @@ def _check_rotor_penalty(weights) -> tuple[float, float] | None:
         raise ValueError(f"rotor_penalty must be None or (w_torque, w_speed), two finite "
                          f"weights >= 0; got {weights!r}")
     return float(w[0]), float(w[1])
-
-
-def rotor_penalty_term(weights: tuple[float, float], scales, torque, rates):
-    """DiskTrack's ``rotor_penalty`` term: w_torque mean((Gamma_alpha / bound)^2) + w_speed
-    mean((alpha_dot / scale)^2), for one env (arrays (2,)) or a batch (arrays (N, 2))."""
-    tau, rate = np.asarray(torque) / scales[0], np.asarray(rates) / scales[1]
-    return (weights[0] * np.mean(tau * tau, axis=-1)
-            + weights[1] * np.mean(rate * rate, axis=-1))
 
 
 class DiskTrackEnv(_DiskEnv):
@@ -478,70 +420,49 @@ class DiskTrackEnv(_DiskEnv):
         self.reference = None
         self.lean_target = check_choice("lean_target", lean_target, ("steady_turn", "upright"))
 
-    def _task_termination(self) -> str | None:
-        if self.max_tracking_error is None:
-            return None
-        err = float(np.hypot(*(self._y[10:12] - self.reference(self._t)[0])))
-        return "lost_reference" if err > self.max_tracking_error else None
+    def task_args(self) -> disk_task.TrackArgs:
+        """DiskTrack's parameters as :func:`nonholo_envs.tasks.disk.track_outcome` takes
+        them (read at each reset)."""
+        w = self.rotor_penalty or (0.0, 0.0)
+        rotor_torque = self.limits.torque[1:3] if self.limits else (5.0, 5.0)
+        return disk_task.TrackArgs(
+            self._mode == st.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
+            math.inf if self.max_tracking_error is None else self.max_tracking_error,
+            self.lean_target == "upright", self.rotor_penalty is not None, w[0], w[1],
+            float(rotor_torque[0]), float(rotor_torque[1]))
 
-    def _lean_target(self, ref: np.ndarray) -> float:
-        """theta_t: the steady-turn lean of the reference's curvature and speed (or pi/2)."""
-        speed = float(np.hypot(*ref[1]))
-        if self.lean_target == "upright" or speed < 1e-6:
-            return math.pi / 2
-        turn_rate = float(ref[1, 0] * ref[2, 1] - ref[1, 1] * ref[2, 0]) / speed**2
-        plant, rates, target = getattr(self, "_lean_target_cache", (None, (0.0, 0.0), None))
-        if (plant is self.plant and abs(turn_rate - rates[0]) <= LEAN_CACHE_RTOL * abs(rates[0])
-                and abs(speed - rates[1]) <= LEAN_CACHE_RTOL * rates[1]):
-            return target  # a circle: the same turn, up to rounding of the reference
-        try:
-            target = self.plant.balance_lean(turn_rate, speed / self.plant.params.a)
-        except ValueError:
-            target = math.pi / 2
-        self._lean_target_cache = (self.plant, (turn_rate, speed), target)
-        return target
+    @property
+    def task_spec(self) -> TaskSpec:
+        """The public description of the task (observation entries, action, limits, dt)."""
+        return self._spec(spec.track_observation(self._omega_scale),
+                          {"max_tracking_error": self.max_tracking_error,
+                           "lean_target": self.lean_target,
+                           "rotor_penalty": self.rotor_penalty})
 
     def _task_reset(self, options):
         self.reference = make_reference(self.reference_spec, self.np_random)
+        self._lean_cache = np.full(3, np.nan)  # a new plant: no steady turn solved for it
 
     def _near_start(self):
         ref = self.reference(0.0)
         return self._start_moving(ref[0], ref[1], ref[2], np.zeros(13))
 
-    def _errors(self):
-        kin = self._contact_kinematics()
-        cached = getattr(self, "_errors_cache", (None, None))
-        if cached[0] is kin:  # same state as the last call (observation, then reward)
-            return cached[1]
-        pos, vel, acc = kin
-        ref = self.reference(self._t)
-        out = (pos - ref[0], vel - ref[1], acc - ref[2], ref)
-        self._errors_cache = (kin, out)
-        return out
+    def _reference_now(self) -> np.ndarray:
+        return np.asarray(self.reference(self._t), dtype=np.float64)
 
-    def _task_obs(self):
-        ep, ev, ea, ref = self._errors()
-        return np.concatenate([ep, ev, ea, ref[1], ref[2], ref[3]])
+    def _observe(self, obs):
+        disk_task.track_observe(self.plant.kernel_model, self._y, self._torque,
+                                self.plant.kernel_params, self._reference_now(),
+                                self._omega_scale, self._work, self._kin, obs)
 
-    def _reward(self, a, terminated):
-        ep, _, _, ref = self._errors()
-        err = float(np.hypot(*ep))
-        track = 0.5 * math.exp(-((err / 0.5) ** 2)) + 0.5 * math.exp(-err / 5.0)
-        target = self._lean_target(ref)
-        lean = math.exp(-(((self._y[0] - target) / 0.2) ** 2))
-        eff = self._effort_factor(a)
-        self._last_error = err
-        terms = {"reward_track": track, "reward_lean": lean, "effort_factor": eff,
-                 "tracking_error": err, "lean_target": target - math.pi / 2}
-        reward = (0.7 * track + 0.3 * lean) * eff
-        if self.rotor_penalty is not None:
-            terms["penalty_rotor"] = float(rotor_penalty_term(
-                self.rotor_penalty, self._rotor_scales, self._torque[1:3], self._y[8:10]))
-            reward -= terms["penalty_rotor"]
-        return reward, terms
-
-    def _success(self, terminated, truncated):
-        return bool(not terminated and self._last_error < 0.25)
+    def _outcome(self, status, a, obs):
+        reward, code, success = disk_task.track_outcome(
+            self.plant.kernel_model, self._y, self._torque, self.plant.kernel_params, status, a,
+            self._reference_now(), self._args, self._lean_cache, self._work, self._kin, obs,
+            self._terms)
+        n = len(disk_task.TRACK_TERMS) - (self.rotor_penalty is None)
+        terms = dict(zip(disk_task.TRACK_TERMS[:n], self._terms[:n].tolist()))
+        return reward, code, success, terms
 
     def _draw_top(self, ax):
         ts = np.linspace(0, max(self._t, 10.0), 200)
@@ -624,41 +545,42 @@ class DiskPointToPointEnv(_DiskEnv):
         self.target = self.target0.copy()
         if self.target_range is not None:
             self.target = self.target + self.np_random.uniform(-1, 1, 2) * self.target_range
-        self._final = {}
 
     def _near_start(self):
         y = self._start_moving(np.zeros(2), np.array([1.6, 0.0]), np.zeros(2), np.zeros(13))
         y[10:12] = self.np_random.normal(0, 0.05, 2)
         return y
 
-    def _task_obs(self):
-        pos, vel, acc = self._contact_kinematics()
-        return np.concatenate([self.target - pos, self.final_velocity - vel,
-                               self.final_acceleration - acc,
-                               [(self.t_f - self._t) / self.t_f]])
+    def task_args(self) -> disk_task.PointToPointArgs:
+        """DiskPointToPoint's parameters as :func:`nonholo_envs.tasks.disk.p2p_outcome` takes
+        them (read at each reset)."""
+        return disk_task.PointToPointArgs(
+            self._mode == st.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
+            *map(float, self.final_velocity), *map(float, self.final_acceleration),
+            self.t_f, self.dt)
 
-    def _reward(self, a, terminated):
-        pos, vel, _ = self._contact_kinematics()
-        dist = float(np.hypot(*(self.target - pos)))
-        span = max(float(np.hypot(*(self.target - self.start))), 1.0)
-        progress = math.exp(-dist / span)
-        lean = self._lean_term()
-        eff = self._effort_factor(a)
-        r = 0.5 * self.dt / self.t_f * (progress + lean) * eff
-        terms = {"reward_progress": progress, "reward_lean": lean, "effort_factor": eff,
-                 "distance": dist}
-        if not terminated and self._t >= self.t_f - 1e-9:
-            ep = dist
-            ev = float(np.hypot(*(self.final_velocity - vel)))
-            r += 10 * math.exp(-((ep / 0.5) ** 2)) + 5 * math.exp(-((ev / 0.5) ** 2))
-            self._final = {"final_position_error": ep, "final_velocity_error": ev}
-            terms.update(self._final)
-        return r, terms
+    @property
+    def task_spec(self) -> TaskSpec:
+        """The public description of the task (observation entries, action, limits, dt)."""
+        return self._spec(spec.point_to_point_observation(self._omega_scale, self.t_f),
+                          {"t_f": self.t_f, "target": self.target.copy(),
+                           "target_range": self.target_range,
+                           "final_velocity": self.final_velocity.copy(),
+                           "final_acceleration": self.final_acceleration.copy()})
 
-    def _success(self, terminated, truncated):
-        f = getattr(self, "_final", {})
-        return bool(not terminated and f and f["final_position_error"] < 0.2
-                    and f["final_velocity_error"] < 0.3)
+    def _observe(self, obs):
+        disk_task.p2p_observe(self.plant.kernel_model, self._y, self._torque,
+                              self.plant.kernel_params, self._t, self.target, self._args,
+                              self._work, self._kin, obs)
+
+    def _outcome(self, status, a, obs):
+        reward, code, success, final = disk_task.p2p_outcome(
+            self.plant.kernel_model, self._y, self._torque, self.plant.kernel_params, status,
+            self._t, a, self.target, self.start, self._args, self._work, self._kin, obs,
+            self._terms)
+        n = len(disk_task.P2P_TERMS) if final else 4
+        terms = dict(zip(disk_task.P2P_TERMS[:n], self._terms[:n].tolist()))
+        return reward, code, success, terms
 
     def _draw_top(self, ax):
         tr = np.array(self._trace)

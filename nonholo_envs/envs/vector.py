@@ -24,7 +24,6 @@ the same kwargs as ``gym.make`` and reproduces N single envs step for step.  Its
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -36,8 +35,6 @@ from numba import njit, prange
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     NEVER_RESET,
-    STATUS_TERMINATION,
-    bounded_observation,
     check_positive,
     check_randomize,
     check_vector,
@@ -45,16 +42,12 @@ from nonholo_envs.envs._common import (
 )
 from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
 from nonholo_envs.envs.crane import CraneTransportEnv, near_thesis_start
-from nonholo_envs.envs.disk import (
-    LEAN_CACHE_RTOL,
-    DiskPointToPointEnv,
-    DiskTrackEnv,
-    rotor_penalty_term,
-)
+from nonholo_envs.envs.disk import DiskPointToPointEnv, DiskTrackEnv
 from nonholo_envs.envs.references import make_reference, reference_batch
 from nonholo_envs.plants import _kernels as k
-from nonholo_envs.plants.disk import _balance_lean
 from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
+from nonholo_envs.tasks import crane as crane_task
+from nonholo_envs.tasks import disk as disk_task
 
 # ------------------------------------------------------------------------------------------
 # compiled batch kernels
@@ -95,27 +88,6 @@ def _crane_step_batch(Y, mode, ACT, P, mp, PN, mn, u_max, beta, dt, h_max, angle
                 status[i] = s
                 torque[i] = scratch[9]
                 nsub[i] = n
-
-
-@njit(cache=True, parallel=True)
-def _disk_psi_dd_batch(model, Y, TAU, P, out, ok):
-    """psi1'' of each plant under its last torque (what the single env's contact acceleration
-    uses, :meth:`DiskRodRotors.accelerations`)."""
-    n_env = Y.shape[0]
-    size = (n_env + _CHUNKS - 1) // _CHUNKS
-    for c in prange(_CHUNKS):
-        M = np.empty((5, 5))
-        h = np.empty(5)
-        qdd = np.empty(5)
-        for i in range(c * size, min(n_env, (c + 1) * size)):
-            ok[i] = k.disk_accelerations(model, Y[i, 0:5], Y[i, 5:10], TAU[i], P[i], qdd, M, h)
-            out[i] = qdd[2]
-
-
-@njit(cache=True, parallel=True)
-def _balance_lean_batch(model, P, W, S, out):
-    for i in prange(P.shape[0]):
-        out[i] = _balance_lean(model, P[i], W[i], S[i], 0.0, 0.0)
 
 
 # ------------------------------------------------------------------------------------------
@@ -159,13 +131,13 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._Y = np.zeros((n, self.n_state))
         self._t = np.zeros(n)
         self._elapsed = np.zeros(n, dtype=np.int64)
-        self._P = np.zeros((n, e0.plant._p.shape[0]))
-        self._PN = np.tile(e0.nominal._p, (n, 1))
+        self._P = np.zeros((n, e0.plant.kernel_params.shape[0]))
+        self._PN = np.tile(e0.nominal.kernel_params, (n, 1))
         self._autoreset = np.zeros(n, dtype=bool)
         self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=np.float32)
         self._mode = e0._mode
-        self._model = e0.plant._model
-        self._nominal_model = e0.nominal._model
+        self._model = e0.plant.kernel_model
+        self._nominal_model = e0.nominal.kernel_model
         self._torque = np.zeros((n, e0._torque.shape[0]))
         self._plants: list = [None] * n  # the plant object each row of _P was loaded from
         self._needs_reset: str | None = NEVER_RESET
@@ -178,7 +150,7 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._t[i] = env._t
         if env.plant is not self._plants[i]:  # a new (randomised) plant at this reset
             self._plants[i] = env.plant
-            self._P[i] = env.plant._p
+            self._P[i] = env.plant.kernel_params
             self._new_plant(i)
         self._torque[i] = env._torque
         self._elapsed[i] = 0
@@ -368,21 +340,17 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
             env.close()
 
     # -- shared post-processing -----------------------------------------------------------
-    @staticmethod
-    def _terminations(n: int) -> np.ndarray:
-        return np.full(n, None, dtype=object)
-
-    @staticmethod
-    def _status_terminations(reason: np.ndarray, active: np.ndarray,
-                             status: np.ndarray) -> None:
-        """``reason`` of the active envs whose step ended with a status of
-        :data:`~nonholo_envs.envs._common.STATUS_TERMINATION` (as the single envs name it)."""
-        for code, name in STATUS_TERMINATION.items():
-            reason[active & (status == code)] = name
-
-    @staticmethod
-    def _obs_clip(obs: np.ndarray) -> np.ndarray:
-        return bounded_observation(obs)
+    def _step_info(self, active: np.ndarray, nsub: np.ndarray, codes: np.ndarray,
+                   names: tuple) -> dict[str, tuple]:
+        """The infos every task has: time, torque, substeps and the termination names of the
+        codes (``names[code]``)."""
+        info = {"time": (self._t.copy(), active.copy()),
+                "torque": (self._torque.copy(), active.copy()),
+                "substeps": (nsub, active.copy())}
+        done = active & (codes != 0)
+        if np.any(done):
+            info["termination"] = (np.array(names, dtype=object)[codes], done)
+        return info
 
 
 # ------------------------------------------------------------------------------------------
@@ -394,7 +362,7 @@ class _DiskVectorEnv(_BatchedVectorEnv):
         self._disturbed = bool(np.any(self.envs[0].torque_disturbance > 0))
 
     def _physics(self, active: np.ndarray, phys: np.ndarray):
-        """One control interval of every active env; returns the termination reasons."""
+        """One control interval of every active env; returns (status, substeps)."""
         e0 = self.envs[0]
         n = self.num_envs
         dist = np.zeros((n, 3))
@@ -404,58 +372,22 @@ class _DiskVectorEnv(_BatchedVectorEnv):
                 dist[i] = env.np_random.normal(0.0, 1.0, 3) * env.torque_disturbance
         lanes = self._model == k.EXACT and self._nominal_model == k.EXACT
         kernel = disk_step_lanes if lanes else _disk_step_batch
-        status, nsub = self._integrate(kernel, active, phys, e0._tau_max,
-                                       e0._omega_max, e0.psi_min, dist, e0.dt,
-                                       DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step)
-        reason = self._terminations(n)
-        psi_d = np.abs(self._Y[:, 7])
-        nu = self._mode == st.DISK_NU
-        sing = active & (status == st.SINGULAR_LAYER)
-        reason[sing & nu & (psi_d < e0.psi_min)] = "singular_rolling"
-        reason[sing & ~(nu & (psi_d < e0.psi_min))] = "singular_lean"
-        self._status_terminations(reason, active, status)
-        free = active & (reason == None)  # noqa: E711 - object array comparison
-        reason[free & (np.abs(self._Y[:, 0] - math.pi / 2) > e0.lean_limit)] = "fallen"
-        if nu:
-            free = active & (reason == None)  # noqa: E711
-            reason[free & (psi_d < e0.psi_min)] = "singular_rolling"
-        return reason, nsub
+        return self._integrate(kernel, active, phys, e0._tau_max, e0._omega_max, e0.psi_min,
+                               dist, e0.dt, DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step)
 
-    def _contact_kinematics(self):
-        """Positions, velocities (2.73) and accelerations under the last torques, (N, 2) each."""
-        y = self._Y
-        a = self._P[:, 0]
-        sp, cp = np.sin(y[:, 1]), np.cos(y[:, 1])
-        vel = np.stack([a * y[:, 7] * sp, -a * y[:, 7] * cp], -1)
-        psi_dd = np.empty(self.num_envs)
-        ok = np.empty(self.num_envs, dtype=np.bool_)
-        _disk_psi_dd_batch(self._model, y, self._torque, self._P, psi_dd, ok)
-        psi_dd[~ok] = 0.0
-        acc = np.stack([a * (psi_dd * sp + y[:, 7] * y[:, 6] * cp),
-                        a * (-psi_dd * cp + y[:, 7] * y[:, 6] * sp)], -1)
-        return y[:, 10:12].copy(), vel, acc
+    def _outputs(self, n_terms: int):
+        """Arrays the task kernels fill: terms, reward, code, success."""
+        n = self.num_envs
+        return (np.zeros((n, n_terms)), np.zeros(n), np.zeros(n, dtype=np.int64),
+                np.zeros(n, dtype=np.bool_))
 
-    def _physical_obs(self) -> np.ndarray:
-        y = self._Y
-        w = self.envs[0]._omega_scale
-        return np.stack([
-            y[:, 0] - math.pi / 2, y[:, 5], np.sin(y[:, 1]), np.cos(y[:, 1]), y[:, 6],
-            y[:, 7] / 10.0, np.sin(y[:, 3]), np.cos(y[:, 3]), np.sin(y[:, 4]), np.cos(y[:, 4]),
-            y[:, 8] / w, y[:, 9] / w, y[:, 12] / 10.0,
-        ], -1)
-
-    @staticmethod
-    def _effort(a: np.ndarray) -> np.ndarray:
-        return 1.0 - 0.1 * np.mean(a**2, axis=1)
-
-    def _common_info(self, active, reason, nsub) -> dict[str, tuple]:
-        info = {"time": (self._t.copy(), active.copy()),
-                "torque": (self._torque.copy(), active.copy()),
-                "substeps": (nsub, active.copy())}
-        done = reason != None  # noqa: E711
-        if np.any(done):
-            info["termination"] = (reason, done & active)
-        return info
+    def _result(self, active, nsub, reward, codes, truncated, terms, names, success):
+        info = self._step_info(active, nsub, codes, disk_task.TERMINATIONS)
+        for j, key in enumerate(names):
+            info[key] = (terms[:, j].copy(), active.copy())
+        info["is_success"] = (success, active.copy())
+        return {"reward": reward, "terminated": codes != 0, "truncated": truncated,
+                "info": info}
 
 
 class DiskTrackVectorEnv(_DiskVectorEnv):
@@ -466,8 +398,8 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
 
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
         super().__init__(num_envs, **kwargs)
-        # per env: the (turn rate, speed) and lean of the last steady-turn solve, reused as
-        # DiskTrackEnv._lean_target does while the rates agree to LEAN_CACHE_RTOL
+        # per env: the (turn rate, speed) and lean of the last steady-turn solve
+        # (nonholo_envs.tasks.disk.steady_turn_target)
         self._lean_cache = np.full((self.num_envs, 3), np.nan)
         # the references' batch evaluator, and the reference all envs share (None if not)
         self._reference_batch = None
@@ -493,63 +425,21 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
             make_reference(value, np.random.default_rng(0))  # ValueError if not a reference
         return value
 
-    def _steady_turn_lean(self, moving, turn, speed, spin):
-        """balance_lean of each moving env (NaN where there is none), solved only where the
-        rates moved by more than the single env's cache tolerance."""
-        c = self._lean_cache
-        same = ((np.abs(turn - c[:, 0]) <= LEAN_CACHE_RTOL * np.abs(c[:, 0]))
-                & (np.abs(speed - c[:, 1]) <= LEAN_CACHE_RTOL * c[:, 1]))
-        solve = moving & ~same
-        if np.any(solve):
-            lean = np.empty(int(solve.sum()))
-            _balance_lean_batch(self._model, self._P[solve], turn[solve], spin[solve], lean)
-            c[solve] = np.column_stack([turn[solve], speed[solve], lean])
-        return c[:, 2]
-
     def _advance(self, active, a):
         e0 = self.envs[0]
-        reason, nsub = self._physics(active, a * self.action_scale)
+        status, nsub = self._physics(active, a * self.action_scale)
         if self._reference_batch is None:
             self._reference_batch, self._shared_reference = reference_batch(
                 [e.reference for e in self.envs])
-        ref = self._reference_batch(self._t)
-        pos, vel, acc = self._contact_kinematics()
-        ep, ev, ea = pos - ref[:, 0], vel - ref[:, 1], acc - ref[:, 2]
-        err = np.hypot(ep[:, 0], ep[:, 1])
-        if e0.max_tracking_error is not None:
-            free = active & (reason == None)  # noqa: E711
-            reason[free & (err > e0.max_tracking_error)] = "lost_reference"
-        terminated = reason != None  # noqa: E711
-        obs = np.concatenate([self._physical_obs(), ep, ev, ea, ref[:, 1], ref[:, 2],
-                              ref[:, 3]], axis=1)
-        self._obs[active] = self._obs_clip(obs)[active]
-        track = 0.5 * np.exp(-((err / 0.5) ** 2)) + 0.5 * np.exp(-err / 5.0)
-        target = np.full(self.num_envs, math.pi / 2)
-        speed = np.hypot(ref[:, 1, 0], ref[:, 1, 1])
-        if e0.lean_target == "steady_turn":
-            moving = active & (speed >= 1e-6)
-            turn = np.zeros(self.num_envs)
-            turn[moving] = (ref[moving, 1, 0] * ref[moving, 2, 1]
-                            - ref[moving, 1, 1] * ref[moving, 2, 0]) / speed[moving] ** 2
-            spin = np.where(moving, speed / self._P[:, 0], 0.0)
-            lean = self._steady_turn_lean(moving, turn, speed, spin)
-            target = np.where(moving & np.isfinite(lean), lean, math.pi / 2)
-        lean_r = np.exp(-(((self._Y[:, 0] - target) / 0.2) ** 2))
-        eff = self._effort(a)
-        reward = (0.7 * track + 0.3 * lean_r) * eff
-        truncated = ~terminated & (self._t >= e0.episode_seconds - 1e-9)
-        info = self._common_info(active, reason, nsub)
-        terms = [("reward_track", track), ("reward_lean", lean_r), ("effort_factor", eff),
-                 ("tracking_error", err), ("lean_target", target - math.pi / 2)]
-        if e0.rotor_penalty is not None:
-            penalty = rotor_penalty_term(e0.rotor_penalty, e0._rotor_scales,
-                                         self._torque[:, 1:3], self._Y[:, 8:10])
-            reward = reward - penalty
-            terms.append(("penalty_rotor", penalty))
-        for key, val in (*terms, ("is_success", ~terminated & (err < 0.25))):
-            info[key] = (val, active.copy())
-        return {"reward": reward, "terminated": terminated, "truncated": truncated,
-                "info": info}
+        ref = np.ascontiguousarray(self._reference_batch(self._t), dtype=np.float64)
+        terms, reward, codes, success = self._outputs(len(disk_task.TRACK_TERMS))
+        disk_task.track_outcome_batch(self._model, self._Y, self._torque, self._P, status, a,
+                                      ref, e0.task_args(), self._lean_cache, active, self._obs,
+                                      terms, reward, codes, success)
+        n_terms = len(disk_task.TRACK_TERMS) - (e0.rotor_penalty is None)
+        truncated = (codes == 0) & (self._t >= e0.episode_seconds - 1e-9)
+        return self._result(active, nsub, reward, codes, truncated, terms,
+                            disk_task.TRACK_TERMS[:n_terms], success)
 
 
 class DiskPointToPointVectorEnv(_DiskVectorEnv):
@@ -580,34 +470,19 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
 
     def _advance(self, active, a):
         e0 = self.envs[0]
-        reason, nsub = self._physics(active, a * self.action_scale)
-        terminated = reason != None  # noqa: E711
-        pos, vel, acc = self._contact_kinematics()
-        obs = np.concatenate([self._physical_obs(), self._target - pos,
-                              e0.final_velocity - vel, e0.final_acceleration - acc,
-                              ((e0.t_f - self._t) / e0.t_f)[:, None]], axis=1)
-        self._obs[active] = self._obs_clip(obs)[active]
-        dist = np.hypot(*(self._target - pos).T)
-        span = np.maximum(np.hypot(*(self._target - self._start).T), 1.0)
-        progress = np.exp(-dist / span)
-        lean = np.exp(-(((self._Y[:, 0] - math.pi / 2) / 0.2) ** 2))
-        eff = self._effort(a)
-        reward = 0.5 * e0.dt / e0.t_f * (progress + lean) * eff
-        final = active & ~terminated & (self._t >= e0.t_f - 1e-9)
-        ev = np.hypot(*(e0.final_velocity - vel).T)
-        reward = reward + np.where(final, 10 * np.exp(-((dist / 0.5) ** 2))
-                                   + 5 * np.exp(-((ev / 0.5) ** 2)), 0.0)
-        truncated = ~terminated & (self._t >= e0.episode_seconds - 1e-9)
-        info = self._common_info(active, reason, nsub)
-        for key, val in (("reward_progress", progress), ("reward_lean", lean),
-                         ("effort_factor", eff), ("distance", dist)):
-            info[key] = (val, active.copy())
+        status, nsub = self._physics(active, a * self.action_scale)
+        terms, reward, codes, success = self._outputs(len(disk_task.P2P_TERMS))
+        final = np.zeros(self.num_envs, dtype=np.bool_)
+        disk_task.p2p_outcome_batch(self._model, self._Y, self._torque, self._P, status,
+                                    self._t, a, self._target, self._start, e0.task_args(),
+                                    active, self._obs, terms, reward, codes, success, final)
+        truncated = (codes == 0) & (self._t >= e0.episode_seconds - 1e-9)
+        out = self._result(active, nsub, reward, codes, truncated, terms,
+                           disk_task.P2P_TERMS[:4], success)
         if np.any(final):
-            info["final_position_error"] = (dist, final)
-            info["final_velocity_error"] = (ev, final)
-        info["is_success"] = (final & (dist < 0.2) & (ev < 0.3), active.copy())
-        return {"reward": reward, "terminated": terminated, "truncated": truncated,
-                "info": info}
+            for j, key in enumerate(disk_task.P2P_TERMS[4:], start=4):
+                out["info"][key] = (terms[:, j].copy(), final)
+        return out
 
 
 class CraneTransportVectorEnv(_BatchedVectorEnv):
@@ -653,7 +528,8 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         self._torque[rows] = 0.0
         self._v_held[rows] = 0.0
         self._violations[rows] = 0
-        self._obs[rows] = self._observations(rows)
+        crane_task.observe_batch(self._Y, self._v_held, self._t, self.envs[0].task_args(),
+                                 rows, self._obs)
         self._add_info_column(infos, "time", rows, np.zeros(len(fast)))
         self._add_info_column(infos, "torque", rows, np.zeros((len(fast), 2)))
         self._add_info_column(infos, "params", rows, [self.envs[i].plant.params for i in fast])
@@ -664,20 +540,8 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         return (type(env) is CraneTransportEnv and not env.randomize
                 and env.plant is self._plants[i] and env.plant.params is env.base_params)
 
-    def _observations(self, rows) -> np.ndarray:
-        """The observations (CraneTransportEnv's table) of the batch rows ``rows``."""
-        task, e0 = self.envs[0].task, self.envs[0]
-        y = self._Y[rows]
-        v = y[:, 6:8] if self._mode == st.CRANE_DELTA else self._v_held[rows]
-        obs = np.stack([(y[:, 0] - task.x_f) / task.x_f, y[:, 3] / 2.0, y[:, 1], y[:, 4],
-                        y[:, 2] / task.gamma1, y[:, 5] / task.gamma2,
-                        v[:, 0] / self.action_scale[0], v[:, 1] / self.action_scale[1],
-                        (e0.t_f - self._t[rows]) / e0.t_f], -1)
-        return self._obs_clip(obs)
-
     def _advance(self, active, a):
         e0 = self.envs[0]
-        task = e0.task
         n = self.num_envs
         phys = a * self.action_scale
         lanes = self._model == k.EXACT and self._nominal_model == k.EXACT
@@ -687,37 +551,19 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         ok = active & (status == st.OK)
         if self._mode == st.CRANE_V:
             self._v_held[ok] = phys[ok]
-        reason = self._terminations(n)
-        reason[active & (status == st.SINGULAR_LAYER)] = "singular"
-        self._status_terminations(reason, active, status)
-        y = self._Y
-        th, al, dal = y[:, 1], y[:, 2], y[:, 5]
-        free = active & (reason == None)  # noqa: E711
-        out_of_range = (th < self._theta_range[:, 0]) | (th > self._theta_range[:, 1])
-        reason[free & out_of_range] = "out_of_range"
-        terminated = reason != None  # noqa: E711
-        cost = (np.maximum(task.theta_min - th, 0.0) + np.maximum(th - task.theta_max, 0.0)
-                + np.maximum(np.abs(al) - task.gamma1, 0.0)
-                + np.maximum(np.abs(dal) - task.gamma2, 0.0))
-        self._violations[active] += (cost[active] > 0).astype(np.int64)
-        truncated = ~terminated & (self._t >= e0.t_f - 1e-9)
-        closeness = np.maximum(0.0, 1.0 - np.abs(y[:, 0] - task.x_f) / task.x_f)
-        reward = e0.dt / e0.t_f * closeness * np.where(cost > 0, 0.1, 1.0)
-        in_af = ((np.abs(y[:, 0] - task.x_f) <= task.eps1) & (np.abs(y[:, 3]) <= task.eps2)
-                 & (np.abs(y[:, 4]) <= task.eps4))
-        bonus = np.where(truncated, 10.0 * in_af
-                         + 5.0 * np.exp(-((np.abs(y[:, 0] - task.x_f) / 0.5) ** 2)), 0.0)
-        reward = reward + bonus
-        self._obs[active] = self._observations(active)
-        info = {"time": (self._t.copy(), active.copy()),
-                "torque": (self._torque.copy(), active.copy()),
-                "substeps": (nsub, active.copy()), "cost": (cost, active.copy()),
-                "violations": (self._violations.copy(), active.copy()),
-                "reward_closeness": (closeness, active.copy()),
-                "reward_terminal": (bonus, active.copy()),
-                "in_terminal_set": (in_af, active.copy()),
-                "is_success": (truncated & in_af & (self._violations == 0), active.copy())}
-        if np.any(terminated):
-            info["termination"] = (reason, terminated & active)
-        return {"reward": reward, "terminated": terminated, "truncated": truncated,
+        terms = np.zeros((n, len(crane_task.TERMS)))
+        reward = np.zeros(n)
+        codes = np.zeros(n, dtype=np.int64)
+        truncated, in_af, success = (np.zeros(n, dtype=np.bool_) for _ in range(3))
+        crane_task.outcome_batch(self._Y, status, self._t, self._v_held, self._theta_range,
+                                 self._violations, e0.task_args(), active, self._obs, terms,
+                                 reward, codes, truncated, in_af, success)
+        info = self._step_info(active, nsub, codes, crane_task.TERMINATIONS)
+        info["cost"] = (terms[:, 0].copy(), active.copy())
+        info["violations"] = (self._violations.copy(), active.copy())
+        for j, key in enumerate(crane_task.TERMS[1:], start=1):
+            info[key] = (terms[:, j].copy(), active.copy())
+        info["in_terminal_set"] = (in_af, active.copy())
+        info["is_success"] = (success, active.copy())
+        return {"reward": reward, "terminated": codes != 0, "truncated": truncated,
                 "info": info}

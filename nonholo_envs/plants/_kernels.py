@@ -21,6 +21,18 @@ from nonholo_envs.plants._disk_generated import mass_bias as disk_exact_mass_bia
 
 EXACT = 0
 THESIS = 1
+_MODELS = {"exact": EXACT, "thesis": THESIS}
+
+
+def model_code(model: str) -> int:
+    """The kernels' code of a model name ("exact": (2.60) / (6.15) as derived, "thesis": the
+    dissertation's printed equations); ValueError naming the allowed names."""
+    try:
+        return _MODELS[model]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"unknown model {model!r}; allowed: {', '.join(repr(m) for m in _MODELS)}"
+        ) from None
 
 DISK_NQ = 5
 DISK_NY = 12

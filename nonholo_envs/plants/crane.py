@@ -14,13 +14,22 @@ from numba import njit
 
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants._crane_generated import mass_bias_input
+from nonholo_envs.plants._kernels import model_code
 from nonholo_envs.plants._validation import (
     as_batch,
     as_batches,
     check_nonnegative_field,
     check_positive_fields,
 )
-from nonholo_envs.plants.disk import model_code
+
+#: Section 6.7's start: theta = 1.45 rad (x = 0, alpha = 0, at rest)
+SECTION_6_7_THETA = 1.45
+
+
+def section_6_7_state() -> np.ndarray:
+    """Section 6.7's initial state (q, qd) (6): x = 0, theta = 1.45 rad, alpha = 0, at
+    rest."""
+    return np.array([0.0, SECTION_6_7_THETA, 0.0, 0.0, 0.0, 0.0])
 
 
 @dataclass(frozen=True)
@@ -161,6 +170,17 @@ class Crane:
 
     def __repr__(self) -> str:
         return f"Crane(params={self.params!r}, model={self.model!r})"
+
+    @property
+    def kernel_params(self) -> np.ndarray:
+        """The parameter vector the compiled kernels take (the derivation's ``PARAM_NAMES``
+        order; read-only by convention: the plant is immutable)."""
+        return self._p
+
+    @property
+    def kernel_model(self) -> int:
+        """The compiled kernels' code of :attr:`model`."""
+        return self._model
 
     def _full(self, q, qd):
         (Q, QD), single = as_batches((q, 3, "q"), (qd, 3, "qd"))

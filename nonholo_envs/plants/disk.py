@@ -17,24 +17,13 @@ from numba import njit
 
 from nonholo_envs.plants import _kernels as k
 from nonholo_envs.plants._disk_generated import mass_bias_terms
+from nonholo_envs.plants._kernels import model_code
 from nonholo_envs.plants._validation import (
     as_batch,
     as_batches,
     check_nonnegative_field,
     check_positive_fields,
 )
-
-_MODELS = {"exact": k.EXACT, "thesis": k.THESIS}
-
-
-def model_code(model: str) -> int:
-    """Map a model name to the kernels' code, with a clear error for unknown names."""
-    try:
-        return _MODELS[model]
-    except (KeyError, TypeError):
-        raise ValueError(
-            f"unknown model {model!r}; allowed: {', '.join(repr(m) for m in _MODELS)}"
-        ) from None
 
 
 @dataclass(frozen=True)
@@ -129,6 +118,33 @@ class DiskParams:
              self.I_D1, self.I_D3, self.I_R1, self.I_R3, self.I_rotor1, self.I_rotor2],
             dtype=np.float64,
         )
+
+
+#: Table 5.1's "system values" (chapter 5, cases 1-6): the plant's parameters that differ
+#: from :class:`DiskParams` (the controllers keep DiskParams(), the "controller values").
+TABLE_5_1 = {
+    1: dict(m_D=8.0, m_R1=0.6, m_R2=0.25, m_o1=0.4, m_o2=0.4),
+    2: dict(m_D=12.0, m_R1=0.9, m_R2=0.25, m_o1=0.6, m_o2=0.6),
+    3: dict(L11=0.2, L12=0.6, L13=0.41, L_o1=0.24, L_o2=0.24),
+    4: dict(L11=0.3, L12=0.9, L13=0.6, L_o1=0.36, L_o2=0.36),
+    5: dict(a=0.36),
+    6: dict(a=0.44),
+}
+
+
+def table_5_1(case: int) -> DiskParams:
+    """The plant of Table 5.1's ``case`` (1-6); ValueError for another case."""
+    if case not in TABLE_5_1:
+        raise ValueError(f"Table 5.1 has cases 1-6, got {case!r}")
+    return DiskParams(**TABLE_5_1[case])
+
+
+def section_3_3_state() -> np.ndarray:
+    """Section 3.3's initial state (q, qd, x_c, y_c) (12): theta = 60 deg, phi = pi/2,
+    psi1_dot = 4 rad/s, at the origin, everything else 0."""
+    y = np.zeros(12)
+    y[0], y[1], y[7] = math.radians(60.0), math.pi / 2, 4.0
+    return y
 
 
 @njit(cache=True)
@@ -246,6 +262,17 @@ class DiskRodRotors:
 
     def __repr__(self) -> str:
         return f"DiskRodRotors(params={self.params!r}, model={self.model!r})"
+
+    @property
+    def kernel_params(self) -> np.ndarray:
+        """The parameter vector the compiled kernels take (the derivation's ``PARAM_NAMES``
+        order; read-only by convention: the plant is immutable)."""
+        return self._p
+
+    @property
+    def kernel_model(self) -> int:
+        """The compiled kernels' code of :attr:`model`."""
+        return self._model
 
     # ---------------------------------------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:
