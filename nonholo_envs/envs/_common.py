@@ -9,14 +9,7 @@ import math
 
 import numpy as np
 
-from nonholo_envs.envs import _stepping as st
 from nonholo_envs.sim import MAX_SUBSTEPS
-
-#: Observations are clipped to [-OBS_BOUND, OBS_BOUND] (finite Box bounds).
-OBS_BOUND = 100.0
-
-#: ``info["termination"]`` of the step statuses that are not the layer's
-STATUS_TERMINATION = {st.FAILED: "integration_failure", st.SUBSTEP_LIMIT: "substep_limit"}
 
 
 def check_substeps(y: np.ndarray, dt: float, rule, omega_max) -> np.ndarray:
@@ -46,21 +39,6 @@ def raise_reset_needed(why: str) -> None:
         raise gym.error.ResetNeeded("Cannot call env.step() before calling env.reset()")
     raise gym.error.ResetNeeded("the episode has ended (terminated or truncated): call "
                                 "env.reset() before env.step()")
-
-
-def bounded_observation(obs: np.ndarray | list[float]) -> np.ndarray:
-    """NaN -> 0 and clipped to [-OBS_BOUND, OBS_BOUND], as float32 (any shape; a list of
-    floats is one env's observation)."""
-    if isinstance(obs, list) or (obs.ndim == 1 and obs.shape[0] <= 64):
-        b = OBS_BOUND  # one env's observation: Python beats 4 ufuncs on a few numbers
-        return np.array([0.0 if v != v else (b if v > b else (-b if v < -b else v))
-                         for v in (obs if isinstance(obs, list) else obs.tolist())],
-                        dtype=np.float32)
-    out = np.minimum(np.maximum(obs, -OBS_BOUND), OBS_BOUND).astype(np.float32)
-    nan = np.isnan(out)  # maximum/minimum propagate NaN
-    if nan.any():
-        out[nan] = 0.0
-    return out
 
 
 def check_action(action, n: int) -> np.ndarray:

@@ -14,7 +14,6 @@ from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     EPISODE_ENDED,
     NEVER_RESET,
-    OBS_BOUND,
     RenderedEnvMixin,
     check_action,
     check_choice,
@@ -29,7 +28,7 @@ from nonholo_envs.envs._common import (
 )
 from nonholo_envs.plants import SECTION_6_7_THETA, Crane, CraneParams, model_code
 from nonholo_envs.sim import CRANE_SUBSTEP, crane_omega_max
-from nonholo_envs.tasks import TaskSpec, spec
+from nonholo_envs.tasks import OBS_BOUND, TaskSpec, spec
 from nonholo_envs.tasks import crane as crane_task
 
 ACTION_MODES = ("torque", "v", "delta")
@@ -116,7 +115,9 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
     torques are clipped to ``limits`` (``None`` for unbounded).
 
     ## Observation space
-    ``Box(-100, 100, (9,), float32)`` (entries clipped to [-100, 100]):
+    ``Box(-100, 100, (9,), float32)`` (entries clipped to [-100, 100]; NaN -> 0).
+    ``env.unwrapped.task_spec`` (:class:`~nonholo_envs.tasks.TaskSpec`) names each entry
+    with its unit and scale, for controllers and tools:
 
     | idx | observation                                                          | unit   |
     |-----|----------------------------------------------------------------------|--------|

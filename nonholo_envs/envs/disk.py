@@ -15,7 +15,6 @@ from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     EPISODE_ENDED,
     NEVER_RESET,
-    OBS_BOUND,
     RenderedEnvMixin,
     check_action,
     check_choice,
@@ -31,7 +30,7 @@ from nonholo_envs.envs._common import (
 from nonholo_envs.envs.references import make_reference
 from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3_3_state
 from nonholo_envs.sim import DISK_SUBSTEP, disk_omega_max
-from nonholo_envs.tasks import TaskSpec, spec
+from nonholo_envs.tasks import OBS_BOUND, TaskSpec, spec
 from nonholo_envs.tasks import disk as disk_task
 
 ACTION_MODES = ("torque", "u", "nu")
@@ -322,7 +321,9 @@ class DiskTrackEnv(_DiskEnv):
     would push a rotor past its speed bound is cut).
 
     ## Observation space
-    ``Box(-100, 100, (25,), float32)`` (entries clipped to [-100, 100]):
+    ``Box(-100, 100, (25,), float32)`` (entries clipped to [-100, 100]; NaN -> 0).
+    ``env.unwrapped.task_spec`` (:class:`~nonholo_envs.tasks.TaskSpec`) names each entry
+    with its unit and scale, for controllers and tools:
 
     | idx   | observation                                             | unit      |
     |-------|---------------------------------------------------------|-----------|
@@ -487,7 +488,9 @@ class DiskPointToPointEnv(_DiskEnv):
     drawn uniformly in the square of half-side r around ``target`` at each reset).
 
     ## Observation space
-    ``Box(-100, 100, (20,), float32)`` (entries clipped to [-100, 100]):
+    ``Box(-100, 100, (20,), float32)`` (entries clipped to [-100, 100]; NaN -> 0).
+    ``env.unwrapped.task_spec`` (:class:`~nonholo_envs.tasks.TaskSpec`) names each entry
+    with its unit and scale, for controllers and tools:
 
     | idx   | observation                                                  | unit   |
     |-------|--------------------------------------------------------------|--------|
