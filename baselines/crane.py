@@ -25,8 +25,10 @@ import numpy as np
 from numba import njit, prange
 
 from baselines._env_access import env_attribute_getter, predict_batch
+from nonholo_envs.codes import OK
 from nonholo_envs.envs.crane import CraneTask
 from nonholo_envs.plants import SECTION_6_7_THETA, CraneParams
+from nonholo_envs.sim import rk4_substeps
 from nonholo_envs.tasks.spec import ObservationLayout, TaskSpec, crane_observation
 
 
@@ -175,12 +177,34 @@ def _deriv(z, d1, d2, l01, L, g, b1, b2, th_min, th_max, gam1, gam2, dz):
     dz[9] = _G(al, gam1) + _G(ald, gam2)
 
 
+@njit(cache=True, inline="always")
+def _planner_stage(t, z, args, dz, held, substep, stage):
+    """(6.21)-(6.23) and the integrands of (6.34) under the commands of ``c`` at time ``t``
+    (held over ``zoh_dt`` intervals from the step's start ``t0``, or interpolated by
+    (6.25)-(6.27)), as :func:`~nonholo_envs.sim.rk4_substeps` calls it."""
+    c, n_nodes, delta_t, zoh_dt, t0, consts = args
+    l01, L, g, b1, b2, th_min, th_max, gam1, gam2 = consts
+    tt = t
+    if zoh_dt > 0.0:  # held over [k zoh_dt, (k + 1) zoh_dt): use the step's start
+        tt = math.floor((t0 + 1e-9) / zoh_dt) * zoh_dt
+    j = min(int(tt / delta_t), n_nodes - 2)
+    B = (tt - j * delta_t) / delta_t
+    A = 1.0 - B
+    d1 = A * c[j] + B * c[j + 1]
+    d2 = A * c[n_nodes + j] + B * c[n_nodes + j + 1]
+    if stage == 0:
+        held[0] = d1
+        held[1] = d2
+    _deriv(z, d1, d2, l01, L, g, b1, b2, th_min, th_max, gam1, gam2, dz)
+    return OK
+
+
 @njit(cache=True)
 def rollout(c, z0, t_f, n_nodes, steps_per_interval, consts, zoh_dt, keep):
     """Integrate (6.21)-(6.23) under the commands of c; returns the final augmented state and,
     if ``keep``, the samples at every RK4 step.  ``zoh_dt > 0`` holds delta over intervals of
     that length (as an environment does) instead of interpolating it (6.25)-(6.27)."""
-    l01, L, g, b1, b2, th_min, th_max, gam1, gam2 = consts
+    b1 = consts[3]
     delta_t = t_f / (n_nodes - 1)
     n_steps = (n_nodes - 1) * steps_per_interval
     h = t_f / n_steps
@@ -188,38 +212,16 @@ def rollout(c, z0, t_f, n_nodes, steps_per_interval, consts, zoh_dt, keep):
     z[:8] = z0
     out = np.empty((n_steps + 1 if keep else 1, 10))
     out[0] = z
-    k1 = np.empty(10)
-    k2 = np.empty(10)
-    k3 = np.empty(10)
-    k4 = np.empty(10)
-    zt = np.empty(10)
+    k1, k2, k3, k4, zt = (np.empty(10), np.empty(10), np.empty(10), np.empty(10),
+                          np.empty(10))
+    held = np.empty(2)  # the command at the step's start
     for i in range(n_steps):
         t = i * h
-        ds = np.empty((3, 2))
-        for s, ts in enumerate((t, t + 0.5 * h, t + h)):
-            tt = ts
-            if zoh_dt > 0.0:  # held over [k zoh_dt, (k + 1) zoh_dt): use the step's start
-                tt = math.floor((t + 1e-9) / zoh_dt) * zoh_dt
-            j = min(int(tt / delta_t), n_nodes - 2)
-            B = (tt - j * delta_t) / delta_t
-            A = 1.0 - B
-            ds[s, 0] = A * c[j] + B * c[j + 1]
-            ds[s, 1] = A * c[n_nodes + j] + B * c[n_nodes + j + 1]
-        _deriv(z, ds[0, 0], ds[0, 1], l01, L, g, b1, b2, th_min, th_max, gam1, gam2, k1)
-        for m in range(10):
-            zt[m] = z[m] + 0.5 * h * k1[m]
-        _deriv(zt, ds[1, 0], ds[1, 1], l01, L, g, b1, b2, th_min, th_max, gam1, gam2, k2)
-        for m in range(10):
-            zt[m] = z[m] + 0.5 * h * k2[m]
-        _deriv(zt, ds[1, 0], ds[1, 1], l01, L, g, b1, b2, th_min, th_max, gam1, gam2, k3)
-        for m in range(10):
-            zt[m] = z[m] + h * k3[m]
-        _deriv(zt, ds[2, 0], ds[2, 1], l01, L, g, b1, b2, th_min, th_max, gam1, gam2, k4)
-        for m in range(10):
-            z[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
+        rk4_substeps(_planner_stage, t, z, 1, h, (c, n_nodes, delta_t, zoh_dt, t, consts), held,
+                     k1, k2, k3, k4, zt, False)
         if b1 <= 0.0:  # record the command in force as v
-            z[6] = ds[0, 0]
-            z[7] = ds[0, 1]
+            z[6] = held[0]
+            z[7] = held[1]
         if keep:
             out[i + 1] = z
     if not keep:

@@ -23,9 +23,10 @@ from numba import njit
 
 from baselines._env_access import env_attribute_getter, predict_batch
 from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs.codes import FAILED, OK
 from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3_3_state
 from nonholo_envs.plants import _kernels as k
-from nonholo_envs.sim import disk_omega_max, substep_count
+from nonholo_envs.sim import disk_omega_max, rk4_substeps, substep_count
 from nonholo_envs.tasks.spec import ObservationLayout, TaskSpec, track_observation
 
 
@@ -127,9 +128,21 @@ def _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, dy, tau, ws
     if not k.disk_rhs(y[0:12], tau, pp, mp, dy[0:12], M, h, qdd):
         return False
     dy[12] = du3
-    dy[13] = a_c * y[7] * math.sin(y[1])  # the controller's (2.73) with its own radius
-    dy[14] = -a_c * y[7] * math.cos(y[1])
+    dy[13], dy[14] = idl.contact_velocity(a_c, y[1], y[7])  # (2.73) with its own radius
     return True
+
+
+@njit(cache=True, inline="always")
+def _closed_loop_stage(t, y, args, dy, ws, substep, stage):
+    """:func:`_closed_loop_rhs` as :func:`~nonholo_envs.sim.rk4_substeps` calls it; the torque
+    of the interval's first evaluation (at the sample time) is kept."""
+    pp, mp, pn, mn, a_c, gains, rk, R, w, cf = args
+    loop_ws, tau, first = ws
+    ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, dy, tau, loop_ws)
+    if substep == 0 and stage == 0:
+        for j in range(3):
+            first[j] = tau[j]
+    return OK if ok else FAILED
 
 
 @njit(cache=True)
@@ -138,43 +151,28 @@ def _simulate(y0, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, t_end, dt_out, h_max
     out = np.empty((n_out + 1, 15))
     torques = np.zeros((n_out + 1, 3))
     out[0] = y0
-    ws = (np.empty((5, 5)), np.empty(5), np.empty((3, 3)), np.empty(3), np.empty(5),
-          np.empty(3), np.empty((4, 2)))
-    k1 = np.empty(15)
-    k2 = np.empty(15)
-    k3 = np.empty(15)
-    k4 = np.empty(15)
-    yt = np.empty(15)
+    loop_ws = (np.empty((5, 5)), np.empty(5), np.empty((3, 3)), np.empty(3), np.empty(5),
+               np.empty(3), np.empty((4, 2)))
     tau = np.empty(3)
+    ws = (loop_ws, tau, np.empty(3))
+    k1, k2, k3, k4, yt = (np.empty(15), np.empty(15), np.empty(15), np.empty(15),
+                          np.empty(15))
+    args = (pp, mp, pn, mn, a_c, gains, rk, R, w, cf)
     y = y0.copy()
     t = 0.0
     for i in range(n_out):
         n = substep_count(dt_out, disk_omega_max(y), h_max, angle_step)
         hs = dt_out / n
-        for sub in range(n):
-            ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k1, tau, ws)
-            if sub == 0:  # torque at the sample time
-                for j in range(3):
-                    torques[i, j] = tau[j]
-            for j in range(15):
-                yt[j] = y[j] + 0.5 * hs * k1[j]
-            ok &= _closed_loop_rhs(t + 0.5 * hs, yt, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k2,
-                                   tau, ws)
-            for j in range(15):
-                yt[j] = y[j] + 0.5 * hs * k2[j]
-            ok &= _closed_loop_rhs(t + 0.5 * hs, yt, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k3,
-                                   tau, ws)
-            for j in range(15):
-                yt[j] = y[j] + hs * k3[j]
-            ok &= _closed_loop_rhs(t + hs, yt, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k4,
-                                   tau, ws)
-            if not ok:
-                return out[: i + 1], torques[: i + 1], False
-            for j in range(15):
-                y[j] += hs / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        status = rk4_substeps(_closed_loop_stage, t, y, n, hs, args, ws, k1, k2, k3, k4, yt,
+                              False)
+        for j in range(3):  # the torque at the sample time
+            torques[i, j] = ws[2][j]
+        if status != OK:
+            return out[: i + 1], torques[: i + 1], False
+        for _ in range(n):
             t += hs
         out[i + 1] = y
-    ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k1, tau, ws)
+    ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k1, tau, loop_ws)
     for j in range(3):
         torques[n_out, j] = tau[j]
     return out, torques, ok
@@ -380,7 +378,7 @@ class TrackingController:
             x = o * lay.scales  # the physical values
             lean, th_d, sp, cp, ph_d = x[i_lean], x[i_thd], x[i_sp], x[i_cp], x[i_phd]
             psi_d = x[i_psid]
-            v_hat = a_c * psi_d * np.array([sp, -cp])
+            v_hat = np.array(idl.contact_velocity_terms(a_c, sp, cp, psi_d))  # (2.73)
             ev = v_hat - x[ref_v]
             if starts[i]:  # estimate starts at the true error
                 st[i] = (x[error][0], x[error][1], ev[0], ev[1], 0.0)

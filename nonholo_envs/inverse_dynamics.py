@@ -134,7 +134,13 @@ def contact_jerk(a, phi, phi_d, psi1_d, u3, du3, u2):
 @njit(cache=True, inline="always")
 def contact_velocity(a, phi, psi1_d):
     """(x_c', y_c') of (2.73): the contact point rolls along the disk's heading."""
-    return a * psi1_d * sin(phi), -a * psi1_d * cos(phi)
+    return contact_velocity_terms(a, sin(phi), cos(phi), psi1_d)
+
+
+@njit(cache=True, inline="always")
+def contact_velocity_terms(a, sin_phi, cos_phi, psi1_d):
+    """:func:`contact_velocity` from sin(phi), cos(phi) (e.g. as observed)."""
+    return a * psi1_d * sin_phi, -a * psi1_d * cos_phi
 
 
 @njit(cache=True, inline="always")

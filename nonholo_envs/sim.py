@@ -18,6 +18,14 @@ angle_step = 0.05 rad) ``tests/test_sim.py`` asserts a state error below 1e-6 ag
 DOP853 (rtol 1e-13) over 10 s for rotor rates from 0 to 10,000 rad/s (measured: 6e-7 at
 10,000 rad/s, 1e-7 at 1,000 rad/s; 0.02 rad gives 5e-7 and 2e-7, which is the reference's own
 error, at 2.5 times the cost).
+
+One integrator
+--------------
+:func:`rk4_substeps` is the one RK4 loop of the package, specialised by numba for each
+right-hand side it is given: the plants here, the environments' actuated control interval
+(:mod:`nonholo_envs.envs._stepping`), the chapter 3 closed loop and the chapter 6 planner
+(:mod:`baselines`).  (The batched envs' SIMD lane kernels run the same arithmetic four envs
+at a time.)
 """
 
 from __future__ import annotations
@@ -28,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from nonholo_envs.codes import FAILED, OK
 from nonholo_envs.plants import _kernels as k
 
 
@@ -97,68 +106,79 @@ def crane_omega_max(y):
     return max(abs(y[4]), abs(y[5]))
 
 
+@njit(cache=True, inline="always")
+def rk4_substeps(rhs, t, y, n, h, args, ws, k1, k2, k3, k4, yt, check_finite):
+    """``n`` classical RK4 steps of size ``h`` of dy/dt = f(t, y), in place on ``y``.
+
+    ``rhs(t, y, args, dy, ws, substep, stage)`` writes f into ``dy`` and returns a status
+    (``OK`` = 0; ``substep`` and ``stage``, 0-3, let it record what it computed at a given
+    stage); ``k1``-``k4`` and ``yt`` are scratch arrays of ``y``'s length.  Returns the first
+    status that is not ``OK`` (``y`` is then left mid-step) or, with ``check_finite``,
+    ``FAILED`` after a substep that made the state non-finite; else ``OK``.
+    """
+    m = y.shape[0]
+    for sub in range(n):
+        s = rhs(t, y, args, k1, ws, sub, 0)
+        if s != OK:
+            return s
+        for i in range(m):
+            yt[i] = y[i] + 0.5 * h * k1[i]
+        s = rhs(t + 0.5 * h, yt, args, k2, ws, sub, 1)
+        if s != OK:
+            return s
+        for i in range(m):
+            yt[i] = y[i] + 0.5 * h * k2[i]
+        s = rhs(t + 0.5 * h, yt, args, k3, ws, sub, 2)
+        if s != OK:
+            return s
+        for i in range(m):
+            yt[i] = y[i] + h * k3[i]
+        s = rhs(t + h, yt, args, k4, ws, sub, 3)
+        if s != OK:
+            return s
+        for i in range(m):
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if check_finite and not k.all_finite(y):
+            return FAILED
+        t += h
+    return OK
+
+
+@njit(cache=True, inline="always")
+def _disk_plant_rhs(t, y, args, dy, ws, substep, stage):
+    tau, p, model = args
+    M, hv, qdd = ws
+    return OK if k.disk_rhs(y, tau, p, model, dy, M, hv, qdd) else FAILED
+
+
+@njit(cache=True, inline="always")
+def _crane_plant_rhs(t, y, args, dy, ws, substep, stage):
+    u, p, model = args
+    qdd, reduced = ws
+    return OK if k.crane_rhs(y, u, p, model, dy, qdd, reduced) else FAILED
+
+
 @njit(cache=True)
 def disk_rk4(y, tau, p, model, h, n):
     """Advance a disk state ``n`` RK4 steps of size ``h`` with constant torque ``tau``.
 
     Returns (y_new, ok); ``ok`` is False when M became singular or the state non-finite.
     """
-    M = np.empty((5, 5))
-    hv = np.empty(5)
-    qdd = np.empty(5)
-    k1 = np.empty(12)
-    k2 = np.empty(12)
-    k3 = np.empty(12)
-    k4 = np.empty(12)
-    yt = np.empty(12)
     y = y.copy()
-    ok = True
-    for _ in range(n):
-        ok &= k.disk_rhs(y, tau, p, model, k1, M, hv, qdd)
-        for i in range(12):
-            yt[i] = y[i] + 0.5 * h * k1[i]
-        ok &= k.disk_rhs(yt, tau, p, model, k2, M, hv, qdd)
-        for i in range(12):
-            yt[i] = y[i] + 0.5 * h * k2[i]
-        ok &= k.disk_rhs(yt, tau, p, model, k3, M, hv, qdd)
-        for i in range(12):
-            yt[i] = y[i] + h * k3[i]
-        ok &= k.disk_rhs(yt, tau, p, model, k4, M, hv, qdd)
-        for i in range(12):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if not ok or not k.all_finite(y):
-            return y, False
-    return y, ok
+    ws = (np.empty((5, 5)), np.empty(5), np.empty(5))
+    status = rk4_substeps(_disk_plant_rhs, 0.0, y, n, h, (tau, p, model), ws, np.empty(12),
+                          np.empty(12), np.empty(12), np.empty(12), np.empty(12), True)
+    return y, status == OK
 
 
 @njit(cache=True)
 def crane_rk4(y, u, p, model, h, n):
     """Advance a crane state ``n`` RK4 steps of size ``h`` with constant wheel torques ``u``."""
-    qdd = np.empty(3)
-    ws = k.crane_reduced_workspace()
-    k1 = np.empty(6)
-    k2 = np.empty(6)
-    k3 = np.empty(6)
-    k4 = np.empty(6)
-    yt = np.empty(6)
     y = y.copy()
-    ok = True
-    for _ in range(n):
-        ok &= k.crane_rhs(y, u, p, model, k1, qdd, ws)
-        for i in range(6):
-            yt[i] = y[i] + 0.5 * h * k1[i]
-        ok &= k.crane_rhs(yt, u, p, model, k2, qdd, ws)
-        for i in range(6):
-            yt[i] = y[i] + 0.5 * h * k2[i]
-        ok &= k.crane_rhs(yt, u, p, model, k3, qdd, ws)
-        for i in range(6):
-            yt[i] = y[i] + h * k3[i]
-        ok &= k.crane_rhs(yt, u, p, model, k4, qdd, ws)
-        for i in range(6):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if not ok or not k.all_finite(y):
-            return y, False
-    return y, ok
+    ws = (np.empty(3), k.crane_reduced_workspace())
+    status = rk4_substeps(_crane_plant_rhs, 0.0, y, n, h, (u, p, model), ws, np.empty(6),
+                          np.empty(6), np.empty(6), np.empty(6), np.empty(6), True)
+    return y, status == OK
 
 
 @njit(cache=True)

@@ -28,7 +28,13 @@ from nonholo_envs.codes import (  # noqa: F401 - the codes the envs read from he
     SUBSTEP_LIMIT,
 )
 from nonholo_envs.plants import _kernels as k
-from nonholo_envs.sim import MAX_SUBSTEPS, crane_omega_max, disk_omega_max, substep_count
+from nonholo_envs.sim import (
+    MAX_SUBSTEPS,
+    crane_omega_max,
+    disk_omega_max,
+    rk4_substeps,
+    substep_count,
+)
 
 
 @njit(cache=True, inline="always")
@@ -132,41 +138,27 @@ def disk_env_step_into(y0, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_mi
     n = substep_count(dt, disk_omega_max(y0), h_max, angle_step)
     if n > MAX_SUBSTEPS:
         return SUBSTEP_LIMIT, n
-    hs = dt / n
     for i in range(13):
         y[i] = y0[i]
     for i in range(3):
         tau_last[i] = 0.0
-    for _ in range(n):
-        st = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k1,
-                          tau, ws)
-        if st != OK:
-            return st, n
+    args = (mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist)
+    return rk4_substeps(_disk_env_stage, 0.0, y, n, dt / n, args, (ws, tau, tau_last), k1, k2,
+                        k3, k4, yt, True), n
+
+
+@njit(cache=True, inline="always")
+def _disk_env_stage(t, y, args, dy, ws, substep, stage):
+    """:func:`disk_env_rhs` as :func:`~nonholo_envs.sim.rk4_substeps` calls it; the torque of
+    each substep's first stage is kept (the last one is the step's ``info["torque"]``)."""
+    mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist = args
+    layer_ws, tau, tau_last = ws
+    status = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dy,
+                          tau, layer_ws)
+    if stage == 0 and status == OK:
         for i in range(3):
             tau_last[i] = tau[i]
-        for i in range(13):
-            yt[i] = y[i] + 0.5 * hs * k1[i]
-        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k2,
-                          tau, ws)
-        if st != OK:
-            return st, n
-        for i in range(13):
-            yt[i] = y[i] + 0.5 * hs * k2[i]
-        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k3,
-                          tau, ws)
-        if st != OK:
-            return st, n
-        for i in range(13):
-            yt[i] = y[i] + hs * k3[i]
-        st = disk_env_rhs(yt, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, k4,
-                          tau, ws)
-        if st != OK:
-            return st, n
-        for i in range(13):
-            y[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if not k.all_finite(y):
-            return FAILED, n
-    return OK, n
+    return status
 
 
 @njit(cache=True)
@@ -246,37 +238,27 @@ def crane_env_step_into(y0, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, a
     n = substep_count(dt, crane_omega_max(y0), h_max, angle_step)
     if n > MAX_SUBSTEPS:
         return SUBSTEP_LIMIT, n
-    hs = dt / n
     for i in range(8):
         y[i] = y0[i]
     u_last[0] = 0.0
     u_last[1] = 0.0
-    for _ in range(n):
-        st = crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, k1, u, v, ws_nom, ws_plant)
-        if st != OK:
-            return st, n
+    args = (mode, act, pp, mp, pn, mn, u_max, beta)
+    return rk4_substeps(_crane_env_stage, 0.0, y, n, dt / n, args,
+                        (ws_nom, ws_plant, u, v, u_last), k1, k2, k3, k4, yt, True), n
+
+
+@njit(cache=True, inline="always")
+def _crane_env_stage(t, y, args, dy, ws, substep, stage):
+    """:func:`crane_env_rhs` as :func:`~nonholo_envs.sim.rk4_substeps` calls it; the torques
+    of each substep's first stage are kept."""
+    mode, act, pp, mp, pn, mn, u_max, beta = args
+    ws_nom, ws_plant, u, v, u_last = ws
+    status = crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom,
+                           ws_plant)
+    if stage == 0 and status == OK:
         u_last[0] = u[0]
         u_last[1] = u[1]
-        for i in range(8):
-            yt[i] = y[i] + 0.5 * hs * k1[i]
-        st = crane_env_rhs(yt, mode, act, pp, mp, pn, mn, u_max, beta, k2, u, v, ws_nom, ws_plant)
-        if st != OK:
-            return st, n
-        for i in range(8):
-            yt[i] = y[i] + 0.5 * hs * k2[i]
-        st = crane_env_rhs(yt, mode, act, pp, mp, pn, mn, u_max, beta, k3, u, v, ws_nom, ws_plant)
-        if st != OK:
-            return st, n
-        for i in range(8):
-            yt[i] = y[i] + hs * k3[i]
-        st = crane_env_rhs(yt, mode, act, pp, mp, pn, mn, u_max, beta, k4, u, v, ws_nom, ws_plant)
-        if st != OK:
-            return st, n
-        for i in range(8):
-            y[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if not k.all_finite(y):
-            return FAILED, n
-    return OK, n
+    return status
 
 
 @njit(cache=True)

@@ -13,8 +13,8 @@ import numpy as np
 from numba import njit
 
 from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants._base import CompiledPlant
 from nonholo_envs.plants._crane_generated import mass_bias_input
-from nonholo_envs.plants._kernels import model_code
 from nonholo_envs.plants._validation import (
     as_batch,
     as_batches,
@@ -138,7 +138,7 @@ def _energy_batch(Q, QD, p, out):  # noqa: N803
         out[i] = k.crane_energy(Q[i], QD[i], p)
 
 
-class Crane:
+class Crane(CompiledPlant):
     """The articulated crane plant, (6.15)-(6.16), no Gymnasium.
 
     Parameters
@@ -155,32 +155,9 @@ class Crane:
     Methods accept one state (shape (3,)) or a batch (shape (N, 3)).
     """
 
+    params_type = CraneParams
     n_q = 3
     n_u = 2
-
-    def __init__(self, params: CraneParams | None = None, model: str = "exact") -> None:
-        if params is None:
-            params = CraneParams()
-        if not isinstance(params, CraneParams):
-            raise TypeError(f"params must be a CraneParams, got {type(params).__name__}")
-        self.params = params
-        self.model = model
-        self._model = model_code(model)
-        self._p = params.as_array()
-
-    def __repr__(self) -> str:
-        return f"Crane(params={self.params!r}, model={self.model!r})"
-
-    @property
-    def kernel_params(self) -> np.ndarray:
-        """The parameter vector the compiled kernels take (the derivation's ``PARAM_NAMES``
-        order; read-only by convention: the plant is immutable)."""
-        return self._p
-
-    @property
-    def kernel_model(self) -> int:
-        """The compiled kernels' code of :attr:`model`."""
-        return self._model
 
     def _full(self, q, qd):
         (Q, QD), single = as_batches((q, 3, "q"), (qd, 3, "qd"))

@@ -16,8 +16,8 @@ import numpy as np
 from numba import njit
 
 from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants._base import CompiledPlant
 from nonholo_envs.plants._disk_generated import mass_bias_terms
-from nonholo_envs.plants._kernels import model_code
 from nonholo_envs.plants._validation import (
     as_batch,
     as_batches,
@@ -228,7 +228,7 @@ def _balance_lean(model, p, turn_rate, psi1_rate, alpha1, alpha2):
     return np.nan
 
 
-class DiskRodRotors:
+class DiskRodRotors(CompiledPlant):
     """The disk-rod-rotors plant: equations (2.60) and (2.73), no Gymnasium.
 
     Parameters
@@ -247,32 +247,9 @@ class DiskRodRotors:
     returns results of the matching shape.  Torque arrays have 3 entries per state.
     """
 
+    params_type = DiskParams
     n_q = 5
     n_tau = 3
-
-    def __init__(self, params: DiskParams | None = None, model: str = "exact") -> None:
-        if params is None:
-            params = DiskParams()
-        if not isinstance(params, DiskParams):
-            raise TypeError(f"params must be a DiskParams, got {type(params).__name__}")
-        self.params = params
-        self.model = model
-        self._model = model_code(model)
-        self._p = params.as_array()
-
-    def __repr__(self) -> str:
-        return f"DiskRodRotors(params={self.params!r}, model={self.model!r})"
-
-    @property
-    def kernel_params(self) -> np.ndarray:
-        """The parameter vector the compiled kernels take (the derivation's ``PARAM_NAMES``
-        order; read-only by convention: the plant is immutable)."""
-        return self._p
-
-    @property
-    def kernel_model(self) -> int:
-        """The compiled kernels' code of :attr:`model`."""
-        return self._model
 
     # ---------------------------------------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:
