@@ -32,10 +32,11 @@ from baselines.tracking import (
     observed_disk_state,
     polynomial_reference,
     rotor_rate_scale,
+    set_disk_policy_settings,
 )
 from nonholo_envs import inverse_dynamics as idl
 from nonholo_envs.plants import DiskParams, DiskRodRotors
-from nonholo_envs.tasks.spec import point_to_point_observation, track_observation
+from nonholo_envs.tasks.spec import point_to_point_observation
 
 _LEAK = 0.01  # 1/s, see design_steady_turn
 _N_Z = 9  # lean, lean rate, heading, turn rate, spin rate, 2 rotor rates, along, lateral
@@ -222,14 +223,7 @@ class LeanAwareTrackingController:
                  omega_scale: float = 400.0, torque_limits=(20.0, 5.0, 5.0),
                  nominal_params: DiskParams | None = None,
                  weights: LeanTrackingWeights | None = None, model: str = "exact") -> None:
-        if action_mode not in self.modes:
-            raise ValueError(f"LeanAwareTrackingController supports action modes {self.modes}, "
-                             f"got {action_mode!r}")
-        self.dt = float(dt)
-        self.action_scale = np.asarray(action_scale, dtype=np.float64)
-        self.action_mode = action_mode
-        self.omega_scale = float(omega_scale)
-        self.layout = track_observation(self.omega_scale)
+        set_disk_policy_settings(self, dt, action_scale, action_mode, omega_scale)
         lay = self.layout
         self._ref_v, self._ref_a = (lay.span(f"reference {d}_x", f"reference {d}_y")
                                     for d in "va")

@@ -286,6 +286,21 @@ def observed_disk_state(o: np.ndarray, layout: ObservationLayout
     return q, qd
 
 
+def set_disk_policy_settings(policy, dt: float, action_scale, action_mode: str,
+                             omega_scale: float) -> None:
+    """The settings every disk policy keeps (``dt``, ``action_scale``, ``action_mode``,
+    ``omega_scale`` and the DiskTrack observation ``layout`` at that scale); ValueError
+    unless ``action_mode`` is one of ``policy.modes``."""
+    if action_mode not in policy.modes:
+        raise ValueError(f"{type(policy).__name__} supports action modes {policy.modes}, "
+                         f"got {action_mode!r}")
+    policy.dt = float(dt)
+    policy.action_scale = np.asarray(action_scale, dtype=np.float64)
+    policy.action_mode = action_mode
+    policy.omega_scale = float(omega_scale)
+    policy.layout = track_observation(policy.omega_scale)
+
+
 def disk_task_spec(env, env_id: str, controller: str) -> TaskSpec:
     """The :class:`~nonholo_envs.tasks.TaskSpec` of a disk env (``gym.make`` through any
     wrappers, or a vector env of them); ValueError unless it is ``env_id``'s task."""
@@ -338,14 +353,7 @@ class TrackingController:
     def __init__(self, dt: float, action_scale, action_mode: str = "nu",
                  omega_scale: float = 400.0, nominal_params: DiskParams | None = None,
                  gains: TrackingGains | None = None, model: str = "exact") -> None:
-        if action_mode not in self.modes:
-            raise ValueError(f"TrackingController supports action modes {self.modes}, "
-                             f"got {action_mode!r}")
-        self.dt = float(dt)
-        self.action_scale = np.asarray(action_scale, dtype=np.float64)
-        self.action_mode = action_mode
-        self.omega_scale = float(omega_scale)
-        self.layout = track_observation(self.omega_scale)
+        set_disk_policy_settings(self, dt, action_scale, action_mode, omega_scale)
         self.nominal = DiskRodRotors(nominal_params or DiskParams(), model=model)
         self.gains = gains or TrackingGains()
         self._g = self.gains.as_array()

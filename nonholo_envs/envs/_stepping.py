@@ -11,6 +11,8 @@ Crane augmented state: (x, theta, alpha, rates, v1, v2) (8)
 # ruff: noqa: N803, N806
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -35,6 +37,24 @@ from nonholo_envs.sim import (
     rk4_substeps,
     substep_count,
 )
+
+
+class DiskActuation(NamedTuple):
+    """What the disk's control interval takes besides state, action and plant: the action
+    mode's code, the actuator limits and the layer's singularity bound."""
+
+    mode: int
+    tau_max: np.ndarray  # |Gamma_psi1|, |Gamma_alpha1|, |Gamma_alpha2| bounds, N m
+    omega_max: np.ndarray  # rotor-speed bounds, rad/s
+    psi_min: float  # |psi1_dot| below which (3.8) is singular, rad/s
+
+
+class CraneActuation(NamedTuple):
+    """What the crane's control interval takes besides state, action and plant."""
+
+    mode: int
+    u_max: np.ndarray  # wheel-torque bounds, N m
+    beta: np.ndarray  # the filter time constants of (6.23), s
 
 
 @njit(cache=True, inline="always")

@@ -292,6 +292,19 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
             self.render()
         return obs, float(reward), terminated, bool(truncated), info
 
+    @property
+    def actuation(self) -> st.CraneActuation:
+        """The action mode and actuator limits as the compiled control interval takes them."""
+        return st.CraneActuation(self._mode, self._u_max, self.beta)
+
+    def episode_state(self) -> dict[str, Any]:
+        """What an episode carries from step to step: the augmented state ``y`` (8), the time
+        ``t``, the last wheel ``torque``, the held ``v`` (v mode) and the count of
+        ``violations`` of (6.24) (what the batched env copies from this env after its
+        reset)."""
+        return {"y": self._y, "t": self._t, "torque": self._torque, "v_held": self._v_held,
+                "violations": self._violations}
+
     def task_args(self) -> crane_task.CraneArgs:
         """The task's parameters as :func:`nonholo_envs.tasks.crane.outcome` takes them (read
         at each reset)."""

@@ -235,6 +235,17 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
 
     # ------------------------------------------------------------------------------------
     @property
+    def actuation(self) -> st.DiskActuation:
+        """The action mode and actuator limits as the compiled control interval takes them."""
+        return st.DiskActuation(self._mode, self._tau_max, self._omega_max, self.psi_min)
+
+    def episode_state(self) -> dict[str, Any]:
+        """What an episode carries from step to step: the augmented state ``y`` (13), the
+        time ``t`` and the last actuator ``torque`` (what the batched env copies from this
+        env after its reset)."""
+        return {"y": self._y, "t": self._t, "torque": self._torque}
+
+    @property
     def omega_scale(self) -> float:
         """The rotor rates' observation scale (rad/s): the rotor-speed limit, or 1000 rad/s
         without limits."""

@@ -135,10 +135,10 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._PN = np.tile(e0.nominal.kernel_params, (n, 1))
         self._autoreset = np.zeros(n, dtype=bool)
         self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=np.float32)
-        self._mode = e0._mode
+        self._mode = e0.actuation.mode
         self._model = e0.plant.kernel_model
         self._nominal_model = e0.nominal.kernel_model
-        self._torque = np.zeros((n, e0._torque.shape[0]))
+        self._torque = np.zeros((n, self.single_action_space.shape[0]))
         self._plants: list = [None] * n  # the plant object each row of _P was loaded from
         self._needs_reset: str | None = NEVER_RESET
 
@@ -146,13 +146,14 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
     def _load(self, i: int) -> None:
         """Copy template i's state (after its reset) into the batch arrays."""
         env = self.envs[i]
-        self._Y[i] = env._y
-        self._t[i] = env._t
+        state = env.episode_state()
+        self._Y[i] = state["y"]
+        self._t[i] = state["t"]
         if env.plant is not self._plants[i]:  # a new (randomised) plant at this reset
             self._plants[i] = env.plant
             self._P[i] = env.plant.kernel_params
             self._new_plant(i)
-        self._torque[i] = env._torque
+        self._torque[i] = state["torque"]
         self._elapsed[i] = 0
 
     def _new_plant(self, i: int) -> None:
@@ -372,7 +373,8 @@ class _DiskVectorEnv(_BatchedVectorEnv):
                 dist[i] = env.np_random.normal(0.0, 1.0, 3) * env.torque_disturbance
         lanes = self._model == k.EXACT and self._nominal_model == k.EXACT
         kernel = disk_step_lanes if lanes else _disk_step_batch
-        return self._integrate(kernel, active, phys, e0._tau_max, e0._omega_max, e0.psi_min,
+        act = e0.actuation
+        return self._integrate(kernel, active, phys, act.tau_max, act.omega_max, act.psi_min,
                                dist, e0.dt, DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step)
 
     def _outputs(self, n_terms: int):
@@ -501,8 +503,9 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
     def _load(self, i: int) -> None:
         super()._load(i)
         env = self.envs[i]
-        self._v_held[i] = env._v_held
-        self._violations[i] = env._violations
+        state = env.episode_state()
+        self._v_held[i] = state["v_held"]
+        self._violations[i] = state["violations"]
 
     def _new_plant(self, i: int) -> None:
         params = self.envs[i].plant.params
@@ -546,7 +549,8 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         phys = a * self.action_scale
         lanes = self._model == k.EXACT and self._nominal_model == k.EXACT
         kernel = crane_step_lanes if lanes else _crane_step_batch
-        status, nsub = self._integrate(kernel, active, phys, e0._u_max, e0.beta, e0.dt,
+        act = e0.actuation
+        status, nsub = self._integrate(kernel, active, phys, act.u_max, act.beta, e0.dt,
                                        CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step)
         ok = active & (status == st.OK)
         if self._mode == st.CRANE_V:
