@@ -14,24 +14,31 @@ from contextlib import contextmanager
 #: seconds a first use may take before the notice is printed
 NOTICE_AFTER = 3.0
 _done: set[str] = set()
+_said: set[str] = set()
+
+
+def _announce(what: str) -> None:
+    if what not in _said:  # once per kind of kernel, however many blocks are slow
+        _said.add(what)
+        print(f"nonholo_envs: compiling the {what} kernels (first use after an install or an "
+              f"update: up to a minute; numba caches them, so later runs start at once)",
+              file=sys.stderr, flush=True)
 
 
 @contextmanager
-def first_use_notice(what: str):
-    """Print one line to stderr if the first run of the block for ``what`` in this process
-    takes longer than :data:`NOTICE_AFTER` seconds (the kernels are compiling); later runs
-    pass straight through."""
-    if what in _done:
+def first_use_notice(what: str, key: str | None = None):
+    """Print one line to stderr if the first run of the block ``key`` (default ``what``) in
+    this process takes longer than :data:`NOTICE_AFTER` seconds (the kernels of ``what`` are
+    compiling); later runs pass straight through."""
+    key = what if key is None else key
+    if key in _done:
         yield
         return
-    timer = threading.Timer(NOTICE_AFTER, print, args=(
-        f"nonholo_envs: compiling the {what} kernels (first use after an install or an "
-        f"update: up to a minute; numba caches them, so later runs start at once)",),
-        kwargs={"file": sys.stderr, "flush": True})
+    timer = threading.Timer(NOTICE_AFTER, _announce, args=(what,))
     timer.daemon = True
     timer.start()
     try:
         yield
     finally:
         timer.cancel()
-        _done.add(what)
+        _done.add(key)

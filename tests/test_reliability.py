@@ -158,3 +158,27 @@ def test_set_attr_is_honoured_per_env_or_refused():
     with pytest.raises(ValueError, match="base_params must be a DiskParams"):
         venv.set_attr("base_params", 3.0)
     venv.close()
+
+
+def test_a_slow_first_use_prints_one_notice(monkeypatch, capsys):
+    import time
+
+    from nonholo_envs import _notice
+
+    monkeypatch.setattr(_notice, "NOTICE_AFTER", 0.05)
+    monkeypatch.setattr(_notice, "_done", set())
+    monkeypatch.setattr(_notice, "_said", set())
+    for _ in range(2):  # the first run is slow (compiling): one line; the second is silent
+        with _notice.first_use_notice("disk environment", "test.step"):
+            time.sleep(0.3)
+    with _notice.first_use_notice("disk environment", "test.reset"):  # said once per kind
+        time.sleep(0.3)
+    err = capsys.readouterr().err
+    assert err.count("nonholo_envs: compiling the disk environment kernels") == 1
+    with _notice.first_use_notice("crane environment"):  # a fast first use says nothing
+        pass
+    assert capsys.readouterr().err == ""
+    env = gym.make("nonholo/CraneTransport-v0")  # the envs' first reset and step go through it
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    assert {"CraneTransportEnv.reset", "CraneTransportEnv.step"} <= _notice._done

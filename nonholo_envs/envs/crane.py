@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from nonholo_envs._notice import first_use_notice
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     EPISODE_ENDED,
@@ -217,6 +218,7 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         self._fig = None
         self._trace: list[tuple[float, float, float]] = []
         self._needs_reset: str | None = NEVER_RESET
+        self._warm = False  # a step ran: the kernels are compiled (see _notice)
 
     def physical_state(self) -> dict[str, Any]:
         """Physical state: q = (x, theta, alpha), qd, v of (6.23) (delta mode), t."""
@@ -224,6 +226,10 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         return {"q": y[0:3].copy(), "qd": y[3:6].copy(), "v": y[6:8].copy(), "t": self._t}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        with first_use_notice("crane environment", f"{type(self).__name__}.reset"):
+            return self._reset(seed=seed, options=options)
+
+    def _reset(self, *, seed: int | None = None, options: dict | None = None):
         options = check_options(options, ("initial_state",))
         super().reset(seed=seed)
         params = randomized_params(self.base_params, self.randomize, self.np_random)
@@ -260,6 +266,14 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
                                      "params": params}
 
     def step(self, action):
+        if self._warm:
+            return self._step(action)
+        with first_use_notice("crane environment", f"{type(self).__name__}.step"):
+            out = self._step(action)
+        self._warm = True
+        return out
+
+    def _step(self, action):
         if self._needs_reset:
             raise_reset_needed(self._needs_reset)
         a = check_action(action, 2)

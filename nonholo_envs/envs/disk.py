@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from nonholo_envs._notice import first_use_notice
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     EPISODE_ENDED,
@@ -142,6 +143,7 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         self._fig = None
         self._trace: list[np.ndarray] = []
         self._needs_reset: str | None = NEVER_RESET
+        self._warm = False  # a step ran: the kernels are compiled (see _notice)
 
     # ------------------------------------------------------------------------------------
     def physical_state(self) -> dict[str, Any]:
@@ -183,6 +185,10 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
 
     # ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        with first_use_notice("disk environment", f"{type(self).__name__}.reset"):
+            return self._reset(seed=seed, options=options)
+
+    def _reset(self, *, seed: int | None = None, options: dict | None = None):
         options = check_options(options, ("initial_state",))
         super().reset(seed=seed)
         params = randomized_params(self.base_params, self.randomize, self.np_random)
@@ -203,6 +209,14 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         return obs, info
 
     def step(self, action):
+        if self._warm:
+            return self._step(action)
+        with first_use_notice("disk environment", f"{type(self).__name__}.step"):
+            out = self._step(action)
+        self._warm = True
+        return out
+
+    def _step(self, action):
         if self._needs_reset:
             raise_reset_needed(self._needs_reset)
         a = check_action(action, 3)

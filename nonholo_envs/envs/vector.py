@@ -13,9 +13,10 @@ the same kwargs as ``gym.make`` and reproduces N single envs step for step.  Its
 * **step** advances every env in one numba ``prange`` call of the *same* compiled control
   interval the single env uses (:func:`nonholo_envs.envs._stepping.disk_env_step`: substep
   rule, layer at every RK4 stage, limits), each env with its own plant parameters, and then
-  computes observations, rewards, terminations and infos vectorised over the batch.  For the
-  exact models the interval runs in SIMD lanes (:mod:`nonholo_envs.envs._lanes`), bit for bit
-  the scalar kernel's arithmetic, 4 envs per vector instruction.
+  calls the task's compiled observation, reward, success and termination on each env in
+  parallel: the functions the single env calls (:mod:`nonholo_envs.tasks`).  For the exact
+  models the interval runs in SIMD lanes (:mod:`nonholo_envs.envs._lanes`), bit for bit the
+  scalar kernel's arithmetic, 4 envs per vector instruction.
 
 ``metadata["autoreset_mode"]`` is ``NEXT_STEP`` by default (Gymnasium's default) or
 ``SAME_STEP`` (``autoreset_mode=`` argument), with ``final_obs`` / ``final_info`` in the infos.
@@ -32,6 +33,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 from numba import njit, prange
 
+from nonholo_envs._notice import first_use_notice
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.envs._common import (
     NEVER_RESET,
@@ -141,6 +143,7 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._torque = np.zeros((n, self.single_action_space.shape[0]))
         self._plants: list = [None] * n  # the plant object each row of _P was loaded from
         self._needs_reset: str | None = NEVER_RESET
+        self._warm = False  # a step ran: the kernels are compiled (see _notice)
 
     # -- subclass hooks ------------------------------------------------------------------
     def _load(self, i: int) -> None:
@@ -218,6 +221,10 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
 
     # -- Gymnasium API --------------------------------------------------------------------
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
+        with first_use_notice("batched environment", f"{type(self).__name__}.reset"):
+            return self._reset(seed=seed, options=options)
+
+    def _reset(self, *, seed: int | list | None = None, options: dict | None = None):
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -247,6 +254,14 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         return np.clip(a, -1.0, 1.0)
 
     def step(self, actions):
+        if self._warm:
+            return self._step(actions)
+        with first_use_notice("batched environment", f"{type(self).__name__}.step"):
+            out = self._step(actions)
+        self._warm = True
+        return out
+
+    def _step(self, actions):
         if self._needs_reset:
             raise_reset_needed(self._needs_reset)
         a = self._check_actions(actions)
