@@ -211,8 +211,8 @@ _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
 def check_agent_name(name: str) -> str:
-    """``name`` if it can name a shipped agent; else ValueError (no path
-    separators, no "..", no absolute paths: a name never reaches outside the zoo)."""
+    """``name`` if it can name a shipped agent; else ValueError (no path separators, no
+    "..", no absolute paths: a name never reaches outside the zoo)."""
     if not isinstance(name, str) or not _NAME.fullmatch(name) or ".." in name:
         raise ValueError(f"agent name {name!r} must be letters, digits, '.', '_' and '-' "
                          f"(a name, not a path)")
