@@ -34,7 +34,7 @@ from baselines.tracking import (
     rotor_rate_scale,
     set_disk_policy_settings,
 )
-from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 from nonholo_envs.tasks.spec import point_to_point_observation
 
@@ -119,7 +119,7 @@ def _error_rates(plant: DiskRodRotors, mode: str, x, v, turn):
         tau = tau0 + v
     else:  # (3.1) with u = (u1, u2, u3); in nu mode u3 is the state x[9], v[2] = du3/dt
         u = np.array([v[0], v[1], x[9] if mode == "nu" else v[2]])
-        tau = idl.disk_torques_from_u(plant, q, qd, u)
+        tau = layers.disk_torques_from_u(plant, q, qd, u)
     qdd = plant.accelerations(q, qd, tau)
     a = plant.params.a
     along, cross, heading = x[7], x[8], x[2]
@@ -274,7 +274,7 @@ class LeanAwareTrackingController:
             return np.clip(d.torque + v, -self.torque_limits, self.torque_limits)
         if self.action_mode == "u":
             return v
-        nu = idl.contact_jerk(self.nominal.params.a, q[1], qd[1], qd[2], u3, v[2], v[1])
+        nu = layers.contact_jerk(self.nominal.params.a, q[1], qd[1], qd[2], u3, v[2], v[1])
         return np.array([v[0], nu[0], nu[1]])
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):

@@ -25,7 +25,7 @@ from baselines.tracking import (
     thesis_initial_state,
     tracking_law,
 )
-from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 from nonholo_envs.tasks.spec import point_to_point_observation
 
@@ -210,7 +210,7 @@ class PointToPointController:
             x = o * lay.scales  # the physical values
             sp, cp, ph_d, psi_d = x[i_sp], x[i_cp], x[i_phd], x[i_psid]
             u3 = x[i_u3] if self.action_mode == "nu" else st[i, 16]
-            v_hat = np.array(idl.contact_velocity_terms(a_c, sp, cp, psi_d))  # (2.73)
+            v_hat = np.array(layers.contact_velocity_terms(a_c, sp, cp, psi_d))  # (2.73)
             t = self.t_f * (1.0 - o[i_left])  # the entry is (t_f - t) / t_f
             if starts[i]:
                 pos = self.q2[0] - x[to_target]

@@ -30,7 +30,7 @@ from baselines.tracking import (
     simulate_tracking,
     tracking_law,
 )
-from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.plants import TABLE_5_1, DiskParams, DiskRodRotors, table_5_1
 
 DEFAULT_ANGLE_STEP = 0.2
@@ -49,7 +49,7 @@ def auxiliary_inputs(t: np.ndarray, states: np.ndarray, reference, a_c: float,
         reference(ti, ref)
         u1, nu1, nu2 = tracking_law(y[0], y[5], y[1], y[6], y[7], y[12], y[13], y[14], ref,
                                     a_c, gains)
-        _, u2 = idl.auxiliary_nu(a_c, y[1], y[6], y[7], y[12], nu1, nu2)
+        _, u2 = layers.auxiliary_nu(a_c, y[1], y[6], y[7], y[12], nu1, nu2)
         out[i] = (u1, u2, y[12])
     return out
 

@@ -22,10 +22,10 @@ import numpy as np
 from numba import njit
 
 from baselines._env_access import env_attribute_getter, predict_batch
-from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.codes import FAILED, OK
 from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3_3_state
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.sim import disk_omega_max, rk4_substeps, substep_count
 from nonholo_envs.tasks.spec import ObservationLayout, TaskSpec, track_observation
 
@@ -119,16 +119,16 @@ def _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, dy, tau, ws
                                 gains)
     if abs(y[7]) < 1e-9:
         return False
-    du3, u2 = idl.auxiliary_nu(a_c, y[1], y[6], y[7], y[12], nu1, nu2)
+    du3, u2 = layers.auxiliary_nu(a_c, y[1], y[6], y[7], y[12], nu1, nu2)
     uvec[0] = u1
     uvec[1] = u2
     uvec[2] = y[12]
-    if not idl.inverse_dynamics_u(mn, y[0:5], y[5:10], uvec, pn, tau, M, h, Om, F):
+    if not layers.inverse_dynamics_u(mn, y[0:5], y[5:10], uvec, pn, tau, M, h, Om, F):
         return False
-    if not k.disk_rhs(y[0:12], tau, pp, mp, dy[0:12], M, h, qdd):
+    if not kernels.disk_rhs(y[0:12], tau, pp, mp, dy[0:12], M, h, qdd):
         return False
     dy[12] = du3
-    dy[13], dy[14] = idl.contact_velocity(a_c, y[1], y[7])  # (2.73) with its own radius
+    dy[13], dy[14] = layers.contact_velocity(a_c, y[1], y[7])  # (2.73) with its own radius
     return True
 
 
@@ -262,11 +262,11 @@ def mode_action(mode: str, u1: float, nu1: float, nu2: float, o: np.ndarray, u3:
         return np.array([u1, nu1, nu2]), u3
     q, qd = observed_disk_state(o, layout)
     phi, ph_d, psi_d = q[1], qd[1], qd[2]
-    du3, u2 = idl.disk_nu_layer(nominal.params.a, phi, ph_d, psi_d, u3, [nu1, nu2])
+    du3, u2 = layers.disk_nu_layer(nominal.params.a, phi, ph_d, psi_d, u3, [nu1, nu2])
     uvec = np.array([u1, u2, u3])
     if mode == "u":
         return uvec, u3 + dt * du3
-    return idl.disk_torques_from_u(nominal, q, qd, uvec), u3 + dt * du3
+    return layers.disk_torques_from_u(nominal, q, qd, uvec), u3 + dt * du3
 
 
 def observed_disk_state(o: np.ndarray, layout: ObservationLayout
@@ -386,7 +386,7 @@ class TrackingController:
             x = o * lay.scales  # the physical values
             lean, th_d, sp, cp, ph_d = x[i_lean], x[i_thd], x[i_sp], x[i_cp], x[i_phd]
             psi_d = x[i_psid]
-            v_hat = np.array(idl.contact_velocity_terms(a_c, sp, cp, psi_d))  # (2.73)
+            v_hat = np.array(layers.contact_velocity_terms(a_c, sp, cp, psi_d))  # (2.73)
             ev = v_hat - x[ref_v]
             if starts[i]:  # estimate starts at the true error
                 st[i] = (x[error][0], x[error][1], ev[0], ev[1], 0.0)

@@ -16,7 +16,7 @@ from numba import njit
 from nonholo_envs.derivation import crane as crane_derivation
 from nonholo_envs.derivation import disk as disk_derivation
 from nonholo_envs.plants import Crane, DiskRodRotors
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.sim import crane_rk4, disk_rk4
 
 
@@ -38,7 +38,7 @@ def _disk_rhs_loop(y, tau, p, n):
     acc = 0.0
     for i in range(n):
         y[7] = 4.0 + 1e-9 * i  # defeat hoisting
-        k.disk_rhs(y, tau, p, 0, dy, M, h, qdd)
+        kernels.disk_rhs(y, tau, p, 0, dy, M, h, qdd)
         acc += dy[5]
     return acc
 
@@ -47,11 +47,11 @@ def _disk_rhs_loop(y, tau, p, n):
 def _crane_rhs_loop(y, u, p, n):
     qdd = np.empty(3)
     dy = np.empty(6)
-    ws = k.crane_reduced_workspace()
+    ws = kernels.crane_reduced_workspace()
     acc = 0.0
     for i in range(n):
         y[3] = 0.5 + 1e-9 * i
-        k.crane_rhs(y, u, p, 0, dy, qdd, ws)
+        kernels.crane_rhs(y, u, p, 0, dy, qdd, ws)
         acc += dy[3]
     return acc
 

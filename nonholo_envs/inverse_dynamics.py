@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from nonholo_envs.plants import Crane, DiskRodRotors
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.plants._validation import as_batches
 
 
@@ -86,7 +86,7 @@ def inverse_dynamics_u(model, q, qd, u, p, tau, M, h, Om, F):
     s = sin(q[0])
     if abs(s) < 1e-12:
         return False
-    k.disk_mass_bias(model, q, qd, p, M, h)
+    kernels.disk_mass_bias(model, q, qd, p, M, h)
     disk_omega_F(M, h, s, Om, F)
     tau[0], tau[1], tau[2] = gamma_terms(Om[0, 1], Om[0, 2], Om[1, 0], Om[1, 1], Om[2, 0],
                                          Om[2, 1], Om[2, 2], F[0], F[1], F[2], u[0], u[1], u[2])
@@ -156,7 +156,7 @@ def contact_acceleration(a, phi, phi_d, psi1_d, psi1_dd):
 def inverse_dynamics_v(model, q, qd, v, p, u, ws):
     """Wheel torques u = E^{-1} (N v + f) of (6.20); False where cos(theta/2) = 0."""
     N, f, E, H, work = ws
-    k.crane_reduced(model, q, qd, p, N, f, E, H, work)
+    kernels.crane_reduced(model, q, qd, p, N, f, E, H, work)
     ok, u0, u1 = wheel_torques_terms(N[0, 0], N[0, 1], N[1, 0], N[1, 1], f[0], f[1], E[0, 0],
                                      E[0, 1], E[1, 0], E[1, 1], v[0], v[1])
     if ok:
@@ -206,7 +206,7 @@ def _u_batch(model, Q, QD, U, p, out):  # noqa: N803
 
 @njit(cache=True)
 def _v_batch(model, Q, QD, V, p, out):  # noqa: N803
-    ws = k.crane_reduced_workspace()
+    ws = kernels.crane_reduced_workspace()
     ok = np.empty(Q.shape[0], dtype=np.bool_)
     for i in range(Q.shape[0]):
         ok[i] = inverse_dynamics_v(model, Q[i], QD[i], V[i], p, out[i], ws)

@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from nonholo_envs.codes import FAILED, OK
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants import _kernels as kernels
 
 
 @dataclass(frozen=True)
@@ -138,7 +138,7 @@ def rk4_substeps(rhs, t, y, n, h, args, ws, k1, k2, k3, k4, yt, check_finite):
             return s
         for i in range(m):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if check_finite and not k.all_finite(y):
+        if check_finite and not kernels.all_finite(y):
             return FAILED
         t += h
     return OK
@@ -148,14 +148,14 @@ def rk4_substeps(rhs, t, y, n, h, args, ws, k1, k2, k3, k4, yt, check_finite):
 def _disk_plant_rhs(t, y, args, dy, ws, substep, stage):
     tau, p, model = args
     M, hv, qdd = ws
-    return OK if k.disk_rhs(y, tau, p, model, dy, M, hv, qdd) else FAILED
+    return OK if kernels.disk_rhs(y, tau, p, model, dy, M, hv, qdd) else FAILED
 
 
 @njit(cache=True, inline="always")
 def _crane_plant_rhs(t, y, args, dy, ws, substep, stage):
     u, p, model = args
     qdd, reduced = ws
-    return OK if k.crane_rhs(y, u, p, model, dy, qdd, reduced) else FAILED
+    return OK if kernels.crane_rhs(y, u, p, model, dy, qdd, reduced) else FAILED
 
 
 @njit(cache=True)
@@ -175,7 +175,7 @@ def disk_rk4(y, tau, p, model, h, n):
 def crane_rk4(y, u, p, model, h, n):
     """Advance a crane state ``n`` RK4 steps of size ``h`` with constant wheel torques ``u``."""
     y = y.copy()
-    ws = (np.empty(3), k.crane_reduced_workspace())
+    ws = (np.empty(3), kernels.crane_reduced_workspace())
     status = rk4_substeps(_crane_plant_rhs, 0.0, y, n, h, (u, p, model), ws, np.empty(6),
                           np.empty(6), np.empty(6), np.empty(6), np.empty(6), True)
     return y, status == OK
@@ -284,15 +284,15 @@ def make_rhs(plant):
 
         def f(y, u):
             dy = np.empty(12)
-            k.disk_rhs(np.asarray(y, np.float64), np.asarray(u, np.float64), p, model, dy, M,
-                       h, qdd)
+            kernels.disk_rhs(np.asarray(y, np.float64), np.asarray(u, np.float64), p, model, dy, M,
+                             h, qdd)
             return dy
     else:
-        qdd, ws = np.empty(3), k.crane_reduced_workspace()
+        qdd, ws = np.empty(3), kernels.crane_reduced_workspace()
 
         def f(y, u):
             dy = np.empty(6)
-            k.crane_rhs(np.asarray(y, np.float64), np.asarray(u, np.float64), p, model, dy,
-                        qdd, ws)
+            kernels.crane_rhs(np.asarray(y, np.float64), np.asarray(u, np.float64), p, model, dy,
+                              qdd, ws)
             return dy
     return f

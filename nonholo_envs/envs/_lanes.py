@@ -34,9 +34,9 @@ from math import cos, sin
 import numpy as np
 from numba import njit, prange
 
-from nonholo_envs import inverse_dynamics as idl
-from nonholo_envs.envs import _stepping as st
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs import inverse_dynamics as layers
+from nonholo_envs.envs import _stepping as stepping
+from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.plants._crane_generated import mass_bias_input_terms
 from nonholo_envs.plants._disk_generated import mass_bias_terms
 from nonholo_envs.sim import MAX_SUBSTEPS, crane_omega_max, disk_omega_max, substep_count
@@ -124,37 +124,37 @@ def _disk_rhs_lane(B, ln, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
     act2 = B[(_ACT + 2) * LANES + ln]
     bad = False
     du3 = 0.0
-    if mode == st.DISK_TORQUE:
+    if mode == stepping.DISK_TORQUE:
         t0 = act0
         t1 = act1
         t2 = act2
     else:
-        if mode == st.DISK_U:
+        if mode == stepping.DISK_U:
             v0 = act0
             v1 = act1
             v2 = act2
         else:
             bad = bad | (abs(ps_d) < psi_min)
-            du3, v1 = idl.auxiliary_nu_terms(B[_PN * LANES + ln], s_ph, c_ph, ph_d, ps_d, u3,
-                                             act1, act2)
+            du3, v1 = layers.auxiliary_nu_terms(B[_PN * LANES + ln], s_ph, c_ph, ph_d, ps_d, u3,
+                                                act1, act2)
             v0 = act0
             v2 = u3
         bad = bad | (abs(s_th) < 1e-12)
         n = _disk_terms(B, ln, _PN, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d,
                         a2_d)
-        o01, o02, o10, o11, o20, o21, o22, f0, f1, f2 = idl.omega_F_terms(
+        o01, o02, o10, o11, o20, o21, o22, f0, f1, f2 = layers.omega_F_terms(
             n[0], n[1], n[5], n[6], n[9], n[12], n[14], n[15], n[16], n[17], n[18], n[19], s_th)
-        t0, t1, t2 = idl.gamma_terms(o01, o02, o10, o11, o20, o21, o22, f0, f1, f2, v0, v1, v2)
-    t0 = st.clip_torque(t0, tm0)
-    t1 = st.rotor_speed_cut(st.clip_torque(t1, tm1), a1_d, om1)
-    t2 = st.rotor_speed_cut(st.clip_torque(t2, tm2), a2_d, om2)
+        t0, t1, t2 = layers.gamma_terms(o01, o02, o10, o11, o20, o21, o22, f0, f1, f2, v0, v1, v2)
+    t0 = stepping.clip_torque(t0, tm0)
+    t1 = stepping.rotor_speed_cut(stepping.clip_torque(t1, tm1), a1_d, om1)
+    t2 = stepping.rotor_speed_cut(stepping.clip_torque(t2, tm2), a2_d, om2)
     m = _disk_terms(B, ln, _P, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d,
                     a2_d)
     b2 = (t0 + B[_DIST * LANES + ln]) - m[17]
     b3 = (t1 + B[(_DIST + 1) * LANES + ln]) - m[18]
     b4 = (t2 + B[(_DIST + 2) * LANES + ln]) - m[19]
-    ok, x0, x1, x2, x3, x4 = k.disk_mass_schur(m[0], m[1], m[3], m[5], m[6], m[8], m[9], m[12],
-                                               m[14], -m[15], -m[16], b2, b3, b4)
+    ok, x0, x1, x2, x3, x4 = kernels.disk_mass_schur(m[0], m[1], m[3], m[5], m[6], m[8], m[9],
+                                                     m[12], m[14], -m[15], -m[16], b2, b3, b4)
     bad = bad | (not ok)
     a = B[_P * LANES + ln]
     for i in range(5):
@@ -187,15 +187,15 @@ def _disk_stage(B, mode, sub, C):
     (tau_max (3), omega_max (2), psi_min)."""
     tm0, tm1, tm2, om1, om2, psi_min = C[0], C[1], C[2], C[3], C[4], C[5]
     _disk_trig(B)
-    if mode == st.DISK_TORQUE:
+    if mode == stepping.DISK_TORQUE:
         for ln in range(LANES):
-            _disk_rhs_lane(B, ln, st.DISK_TORQUE, sub, tm0, tm1, tm2, om1, om2, psi_min)
-    elif mode == st.DISK_U:
+            _disk_rhs_lane(B, ln, stepping.DISK_TORQUE, sub, tm0, tm1, tm2, om1, om2, psi_min)
+    elif mode == stepping.DISK_U:
         for ln in range(LANES):
-            _disk_rhs_lane(B, ln, st.DISK_U, sub, tm0, tm1, tm2, om1, om2, psi_min)
+            _disk_rhs_lane(B, ln, stepping.DISK_U, sub, tm0, tm1, tm2, om1, om2, psi_min)
     else:
         for ln in range(LANES):
-            _disk_rhs_lane(B, ln, st.DISK_NU, sub, tm0, tm1, tm2, om1, om2, psi_min)
+            _disk_rhs_lane(B, ln, stepping.DISK_NU, sub, tm0, tm1, tm2, om1, om2, psi_min)
 
 
 @njit(cache=True, inline="always")
@@ -237,28 +237,28 @@ def _crane_rhs_lane(B, ln, mode, sub, um0, um1, be0, be1):
     bad = False
     dv0 = 0.0
     dv1 = 0.0
-    if mode == st.CRANE_TORQUE:
+    if mode == stepping.CRANE_TORQUE:
         u0 = act0
         u1 = act1
     else:
-        if mode == st.CRANE_V:
+        if mode == stepping.CRANE_V:
             v0 = act0
             v1 = act1
         else:
             v0 = B[(_YT + 6) * LANES + ln]
             v1 = B[(_YT + 7) * LANES + ln]
-            dv0, dv1 = idl.command_filter_terms(v0, v1, act0, act1, be0, be1)
+            dv0, dv1 = layers.command_filter_terms(v0, v1, act0, act1, be0, be1)
         n = _crane_terms(B, ln, _PN, s_al, c_al, s_h, c_h, x_d, th_d, al_d)
-        r = k.crane_reduce_terms(n[0], n[1], n[2], n[3], n[4], n[5], n[6], n[7], n[8])
-        ok_layer, u0, u1 = idl.wheel_torques_terms(r[0], r[1], r[2], r[3], r[4], r[5], n[9],
-                                                   n[10], n[11], n[12], v0, v1)
+        r = kernels.crane_reduce_terms(n[0], n[1], n[2], n[3], n[4], n[5], n[6], n[7], n[8])
+        ok_layer, u0, u1 = layers.wheel_torques_terms(r[0], r[1], r[2], r[3], r[4], r[5], n[9],
+                                                      n[10], n[11], n[12], v0, v1)
         bad = bad | (not ok_layer)
-    u0 = st.clip_torque(u0, um0)
-    u1 = st.clip_torque(u1, um1)
+    u0 = stepping.clip_torque(u0, um0)
+    u1 = stepping.clip_torque(u1, um1)
     m = _crane_terms(B, ln, _P, s_al, c_al, s_h, c_h, x_d, th_d, al_d)
-    r = k.crane_reduce_terms(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
-    ok, a0, a1, a2 = k.crane_qdd_terms(r[0], r[1], r[2], r[3], r[4], r[5], m[9], m[10], m[11],
-                                       m[12], r[6], r[7], r[8], u0, u1)
+    r = kernels.crane_reduce_terms(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
+    ok, a0, a1, a2 = kernels.crane_qdd_terms(r[0], r[1], r[2], r[3], r[4], r[5], m[9], m[10], m[11],
+                                             m[12], r[6], r[7], r[8], u0, u1)
     bad = bad | (not ok)
     B[_KD * LANES + ln] = x_d
     B[(_KD + 1) * LANES + ln] = th_d
@@ -279,15 +279,15 @@ def _crane_stage(B, mode, sub, C):
     beta (2))."""
     um0, um1, be0, be1 = C[0], C[1], C[2], C[3]
     _crane_trig(B)
-    if mode == st.CRANE_TORQUE:
+    if mode == stepping.CRANE_TORQUE:
         for ln in range(LANES):
-            _crane_rhs_lane(B, ln, st.CRANE_TORQUE, sub, um0, um1, be0, be1)
-    elif mode == st.CRANE_V:
+            _crane_rhs_lane(B, ln, stepping.CRANE_TORQUE, sub, um0, um1, be0, be1)
+    elif mode == stepping.CRANE_V:
         for ln in range(LANES):
-            _crane_rhs_lane(B, ln, st.CRANE_V, sub, um0, um1, be0, be1)
+            _crane_rhs_lane(B, ln, stepping.CRANE_V, sub, um0, um1, be0, be1)
     else:
         for ln in range(LANES):
-            _crane_rhs_lane(B, ln, st.CRANE_DELTA, sub, um0, um1, be0, be1)
+            _crane_rhs_lane(B, ln, stepping.CRANE_DELTA, sub, um0, um1, be0, be1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -389,7 +389,7 @@ def _step_lanes(plant, Y, mode, ACT, P, mp, PN, mn, C, DIST, dt, h_max, angle_st
     m = order.shape[0]
     while m > 0 and counts[m - 1] > MAX_SUBSTEPS:  # sorted: the envs over the bound are last
         m -= 1
-        status[order[m]] = st.SUBSTEP_LIMIT
+        status[order[m]] = stepping.SUBSTEP_LIMIT
         nsub[order[m]] = counts[m]
     n_blocks = (m + LANES - 1) // LANES
     handed = np.zeros(n_blocks, dtype=np.int64)
@@ -404,13 +404,13 @@ def _step_lanes(plant, Y, mode, ACT, P, mp, PN, mn, C, DIST, dt, h_max, angle_st
             if B[_BAD * LANES + ln] != 0.0:  # the scalar kernel (called, not inlined: rare)
                 handed[blk] += 1
                 if plant == DISK:
-                    y_new, s, last, n = st.disk_env_step(Y[i], mode, ACT[i], P[i], mp, PN[i],
-                                                         mn, C[0:3], C[3:5], C[5], DIST[i], dt,
-                                                         h_max, angle_step)
+                    y_new, s, last, n = stepping.disk_env_step(
+                        Y[i], mode, ACT[i], P[i], mp, PN[i], mn, C[0:3], C[3:5], C[5], DIST[i],
+                        dt, h_max, angle_step)
                 else:
-                    y_new, s, last, n = st.crane_env_step(Y[i], mode, ACT[i], P[i], mp, PN[i],
-                                                          mn, C[0:2], C[2:4], dt, h_max,
-                                                          angle_step)
+                    y_new, s, last, n = stepping.crane_env_step(
+                        Y[i], mode, ACT[i], P[i], mp, PN[i], mn, C[0:2], C[2:4], dt, h_max,
+                        angle_step)
                 Y_out[i] = y_new
                 status[i] = s
                 torque[i] = last
@@ -420,7 +420,7 @@ def _step_lanes(plant, Y, mode, ACT, P, mp, PN, mn, C, DIST, dt, h_max, angle_st
                     Y_out[i, c] = B[(_Y + c) * LANES + ln]
                 for c in range(torque.shape[1]):
                     torque[i, c] = B[(_TAU_LAST + c) * LANES + ln]
-                status[i] = st.OK
+                status[i] = stepping.OK
                 nsub[i] = counts[lo + ln]
     return handed.sum()
 

@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.codes import (  # noqa: F401 - the codes the envs read from here
     CRANE_DELTA,
     CRANE_TORQUE,
@@ -29,7 +29,7 @@ from nonholo_envs.codes import (  # noqa: F401 - the codes the envs read from he
     SINGULAR_LAYER,
     SUBSTEP_LIMIT,
 )
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.sim import (
     MAX_SUBSTEPS,
     crane_omega_max,
@@ -104,16 +104,16 @@ def disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist
         else:
             if abs(qd[2]) < psi_min:
                 return SINGULAR_LAYER
-            du3, u2 = idl.auxiliary_nu(pn[0], q[1], qd[1], qd[2], y[12], act[1], act[2])
+            du3, u2 = layers.auxiliary_nu(pn[0], q[1], qd[1], qd[2], y[12], act[1], act[2])
             uvec[0] = act[0]
             uvec[1] = u2
             uvec[2] = y[12]
-        if not idl.inverse_dynamics_u(mn, q, qd, uvec, pn, tau, M, h, Om, F):
+        if not layers.inverse_dynamics_u(mn, q, qd, uvec, pn, tau, M, h, Om, F):
             return SINGULAR_LAYER
     _limit(tau, tau_max, omega_max, qd)
     for i in range(3):
         uvec[i] = tau[i] + dist[i]
-    if not k.disk_rhs(y[0:12], uvec, pp, mp, dy[0:12], M, h, qdd):
+    if not kernels.disk_rhs(y[0:12], uvec, pp, mp, dy[0:12], M, h, qdd):
         return FAILED
     dy[12] = du3
     return OK
@@ -208,13 +208,13 @@ def crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom, w
         else:
             v[0] = y[6]
             v[1] = y[7]
-            dv0, dv1 = idl.command_filter(v, act, beta)
-        if not idl.inverse_dynamics_v(mn, q, qd, v, pn, u, ws_nom):
+            dv0, dv1 = layers.command_filter(v, act, beta)
+        if not layers.inverse_dynamics_v(mn, q, qd, v, pn, u, ws_nom):
             return SINGULAR_LAYER
     for i in range(2):
         u[i] = clip_torque(u[i], u_max[i])
     qdd = ws_plant
-    if not k.crane_accelerations(mp, q, qd, u, pp, qdd[0], qdd[1]):
+    if not kernels.crane_accelerations(mp, q, qd, u, pp, qdd[0], qdd[1]):
         return FAILED
     for i in range(3):
         dy[i] = y[3 + i]
@@ -227,7 +227,7 @@ def crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom, w
 @njit(cache=True)
 def crane_env_workspace():
     """Scratch arrays for :func:`crane_env_rhs`: (nominal layer, plant)."""
-    return k.crane_reduced_workspace(), (np.empty(3), k.crane_reduced_workspace())
+    return kernels.crane_reduced_workspace(), (np.empty(3), kernels.crane_reduced_workspace())
 
 
 @njit(cache=True)

@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from nonholo_envs._notice import first_use_notice
-from nonholo_envs.envs import _stepping as st
+from nonholo_envs.envs import _stepping as stepping
 from nonholo_envs.envs._common import (
     EPISODE_ENDED,
     NEVER_RESET,
@@ -33,7 +33,7 @@ from nonholo_envs.tasks import OBS_BOUND, TaskSpec, spec
 from nonholo_envs.tasks import crane as crane_task
 
 ACTION_MODES = ("torque", "v", "delta")
-_MODE_CODE = {"torque": st.CRANE_TORQUE, "v": st.CRANE_V, "delta": st.CRANE_DELTA}
+_MODE_CODE = {"torque": stepping.CRANE_TORQUE, "v": stepping.CRANE_V, "delta": stepping.CRANE_DELTA}
 DEFAULT_ACTION_SCALE = {
     "torque": (8000.0, 8000.0),  # N m: u1, u2
     "v": (2.0, 1.0),  # m/s^2, rad/s^2: x'', theta''
@@ -278,15 +278,15 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
             raise_reset_needed(self._needs_reset)
         a = check_action(action, 2)
         phys = a * self.action_scale
-        y, status, torque, n_sub = st.crane_env_step(
+        y, status, torque, n_sub = stepping.crane_env_step(
             self._y, self._mode, phys, self.plant.kernel_params, self.plant.kernel_model,
             self.nominal.kernel_params, self.nominal.kernel_model, self._u_max, self.beta,
             self.dt, CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step,
         )
-        if status == st.OK:
+        if status == stepping.OK:
             self._y, self._torque = y, torque
             self._t += self.dt
-            if self._mode == st.CRANE_V:
+            if self._mode == stepping.CRANE_V:
                 self._v_held = phys
         self._trace.append((self._t, self._y[0], self._y[2]))
         obs = np.empty(9, dtype=np.float32)
@@ -307,9 +307,9 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         return obs, float(reward), terminated, bool(truncated), info
 
     @property
-    def actuation(self) -> st.CraneActuation:
+    def actuation(self) -> stepping.CraneActuation:
         """The action mode and actuator limits as the compiled control interval takes them."""
-        return st.CraneActuation(self._mode, self._u_max, self.beta)
+        return stepping.CraneActuation(self._mode, self._u_max, self.beta)
 
     def episode_state(self) -> dict[str, Any]:
         """What an episode carries from step to step: the augmented state ``y`` (8), the time
@@ -325,7 +325,7 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         c = self.task
         return crane_task.CraneArgs(
             c.x_f, c.theta_min, c.theta_max, c.gamma1, c.gamma2, c.eps1, c.eps2, c.eps4,
-            self.t_f, self.dt, self._mode == st.CRANE_DELTA, float(self.action_scale[0]),
+            self.t_f, self.dt, self._mode == stepping.CRANE_DELTA, float(self.action_scale[0]),
             float(self.action_scale[1]))
 
     @property

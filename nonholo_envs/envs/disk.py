@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from nonholo_envs._notice import first_use_notice
-from nonholo_envs.envs import _stepping as st
+from nonholo_envs.envs import _stepping as stepping
 from nonholo_envs.envs._common import (
     EPISODE_ENDED,
     NEVER_RESET,
@@ -35,7 +35,7 @@ from nonholo_envs.tasks import OBS_BOUND, TaskSpec, spec
 from nonholo_envs.tasks import disk as disk_task
 
 ACTION_MODES = ("torque", "u", "nu")
-_MODE_CODE = {"torque": st.DISK_TORQUE, "u": st.DISK_U, "nu": st.DISK_NU}
+_MODE_CODE = {"torque": stepping.DISK_TORQUE, "u": stepping.DISK_U, "nu": stepping.DISK_NU}
 
 #: Physical value of action = +1 per mode (per component), documented in the class docstrings.
 DEFAULT_ACTION_SCALE = {
@@ -223,13 +223,13 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         phys = a * self.action_scale
         if self._disturbed:
             self._dist = self.np_random.normal(0.0, 1.0, 3) * self.torque_disturbance
-        y, status, torque, n_sub = st.disk_env_step(
+        y, status, torque, n_sub = stepping.disk_env_step(
             self._y, self._mode, phys, self.plant.kernel_params, self.plant.kernel_model,
             self.nominal.kernel_params, self.nominal.kernel_model, self._tau_max,
             self._omega_max, self.psi_min, self._dist, self.dt, DISK_SUBSTEP.h_max,
             DISK_SUBSTEP.angle_step,
         )
-        if status == st.OK:
+        if status == stepping.OK:
             self._y = y
             self._t += self.dt
             self._torque = torque
@@ -249,9 +249,9 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
 
     # ------------------------------------------------------------------------------------
     @property
-    def actuation(self) -> st.DiskActuation:
+    def actuation(self) -> stepping.DiskActuation:
         """The action mode and actuator limits as the compiled control interval takes them."""
-        return st.DiskActuation(self._mode, self._tau_max, self._omega_max, self.psi_min)
+        return stepping.DiskActuation(self._mode, self._tau_max, self._omega_max, self.psi_min)
 
     def episode_state(self) -> dict[str, Any]:
         """What an episode carries from step to step: the augmented state ``y`` (13), the
@@ -452,7 +452,7 @@ class DiskTrackEnv(_DiskEnv):
         w = self.rotor_penalty or (0.0, 0.0)
         rotor_torque = self.limits.torque[1:3] if self.limits else (5.0, 5.0)
         return disk_task.TrackArgs(
-            self._mode == st.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
+            self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
             math.inf if self.max_tracking_error is None else self.max_tracking_error,
             self.lean_target == "upright", self.rotor_penalty is not None, w[0], w[1],
             float(rotor_torque[0]), float(rotor_torque[1]))
@@ -583,7 +583,7 @@ class DiskPointToPointEnv(_DiskEnv):
         """DiskPointToPoint's parameters as :func:`nonholo_envs.tasks.disk.p2p_outcome` takes
         them (read at each reset)."""
         return disk_task.PointToPointArgs(
-            self._mode == st.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
+            self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
             *map(float, self.final_velocity), *map(float, self.final_acceleration),
             self.t_f, self.dt)
 

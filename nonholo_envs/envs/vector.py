@@ -34,7 +34,7 @@ from gymnasium.vector.utils import batch_space
 from numba import njit, prange
 
 from nonholo_envs._notice import first_use_notice
-from nonholo_envs.envs import _stepping as st
+from nonholo_envs.envs import _stepping as stepping
 from nonholo_envs.envs._common import (
     NEVER_RESET,
     check_positive,
@@ -46,7 +46,7 @@ from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
 from nonholo_envs.envs.crane import CraneTransportEnv, near_thesis_start
 from nonholo_envs.envs.disk import DiskPointToPointEnv, DiskTrackEnv
 from nonholo_envs.envs.references import make_reference, reference_batch
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
 from nonholo_envs.tasks import crane as crane_task
 from nonholo_envs.tasks import disk as disk_task
@@ -63,12 +63,12 @@ def _disk_step_batch(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, D
     n_env = Y.shape[0]
     size = (n_env + _CHUNKS - 1) // _CHUNKS
     for c in prange(_CHUNKS):
-        scratch = st.disk_step_scratch()
+        scratch = stepping.disk_step_scratch()
         for i in range(c * size, min(n_env, (c + 1) * size)):
             if active[i]:
-                s, n = st.disk_env_step_into(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, tau_max,
-                                             omega_max, psi_min, DIST[i], dt, h_max,
-                                             angle_step, scratch)
+                s, n = stepping.disk_env_step_into(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, tau_max,
+                                                   omega_max, psi_min, DIST[i], dt, h_max,
+                                                   angle_step, scratch)
                 Y_out[i] = scratch[8]
                 status[i] = s
                 torque[i] = scratch[7]
@@ -81,11 +81,11 @@ def _crane_step_batch(Y, mode, ACT, P, mp, PN, mn, u_max, beta, dt, h_max, angle
     n_env = Y.shape[0]
     size = (n_env + _CHUNKS - 1) // _CHUNKS
     for c in prange(_CHUNKS):
-        scratch = st.crane_step_scratch()
+        scratch = stepping.crane_step_scratch()
         for i in range(c * size, min(n_env, (c + 1) * size)):
             if active[i]:
-                s, n = st.crane_env_step_into(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, u_max,
-                                              beta, dt, h_max, angle_step, scratch)
+                s, n = stepping.crane_env_step_into(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, u_max,
+                                                    beta, dt, h_max, angle_step, scratch)
                 Y_out[i] = scratch[10]
                 status[i] = s
                 torque[i] = scratch[9]
@@ -210,7 +210,7 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         nsub = np.zeros(n, dtype=np.int64)
         kernel(self._Y, self._mode, phys, self._P, self._model, self._PN, self._nominal_model,
                *args, active, Y_out, status, torque, nsub)
-        ok = active & (status == st.OK)
+        ok = active & (status == stepping.OK)
         self._Y[ok] = Y_out[ok]
         self._torque[ok] = torque[ok]
         self._t[ok] += self.dt
@@ -386,7 +386,7 @@ class _DiskVectorEnv(_BatchedVectorEnv):
             for i in np.nonzero(active)[0]:
                 env = self.envs[i]
                 dist[i] = env.np_random.normal(0.0, 1.0, 3) * env.torque_disturbance
-        lanes = self._model == k.EXACT and self._nominal_model == k.EXACT
+        lanes = self._model == kernels.EXACT and self._nominal_model == kernels.EXACT
         kernel = disk_step_lanes if lanes else _disk_step_batch
         act = e0.actuation
         return self._integrate(kernel, active, phys, act.tau_max, act.omega_max, act.psi_min,
@@ -562,13 +562,13 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         e0 = self.envs[0]
         n = self.num_envs
         phys = a * self.action_scale
-        lanes = self._model == k.EXACT and self._nominal_model == k.EXACT
+        lanes = self._model == kernels.EXACT and self._nominal_model == kernels.EXACT
         kernel = crane_step_lanes if lanes else _crane_step_batch
         act = e0.actuation
         status, nsub = self._integrate(kernel, active, phys, act.u_max, act.beta, e0.dt,
                                        CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step)
-        ok = active & (status == st.OK)
-        if self._mode == st.CRANE_V:
+        ok = active & (status == stepping.OK)
+        if self._mode == stepping.CRANE_V:
             self._v_held[ok] = phys[ok]
         terms = np.zeros((n, len(crane_task.TERMS)))
         reward = np.zeros(n)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.plants._base import CompiledPlant
 from nonholo_envs.plants._crane_generated import mass_bias_input
 from nonholo_envs.plants._validation import (
@@ -118,24 +118,24 @@ def _full_batch(Q, QD, p, Ms, hs, Bs):  # noqa: N803
 
 @njit(cache=True)
 def _reduced_batch(model, Q, QD, p, Ns, fs, Es, Hs):  # noqa: N803
-    work = k.crane_workspace()
+    work = kernels.crane_workspace()
     for i in range(Q.shape[0]):
-        k.crane_reduced(model, Q[i], QD[i], p, Ns[i], fs[i], Es[i], Hs[i], work)
+        kernels.crane_reduced(model, Q[i], QD[i], p, Ns[i], fs[i], Es[i], Hs[i], work)
 
 
 @njit(cache=True)
 def _accel_batch(model, Q, QD, U, p, out):  # noqa: N803
     ok = np.empty(Q.shape[0], dtype=np.bool_)
-    ws = k.crane_reduced_workspace()
+    ws = kernels.crane_reduced_workspace()
     for i in range(Q.shape[0]):
-        ok[i] = k.crane_accelerations(model, Q[i], QD[i], U[i], p, out[i], ws)
+        ok[i] = kernels.crane_accelerations(model, Q[i], QD[i], U[i], p, out[i], ws)
     return ok
 
 
 @njit(cache=True)
 def _energy_batch(Q, QD, p, out):  # noqa: N803
     for i in range(Q.shape[0]):
-        out[i] = k.crane_energy(Q[i], QD[i], p)
+        out[i] = kernels.crane_energy(Q[i], QD[i], p)
 
 
 class Crane(CompiledPlant):

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.plants._base import CompiledPlant
 from nonholo_envs.plants._disk_generated import mass_bias_terms
 from nonholo_envs.plants._validation import (
@@ -150,7 +150,7 @@ def section_3_3_state() -> np.ndarray:
 @njit(cache=True)
 def _mass_bias_batch(model, Q, QD, p, Ms, hs):  # noqa: N803
     for i in range(Q.shape[0]):
-        k.disk_mass_bias(model, Q[i], QD[i], p, Ms[i], hs[i])
+        kernels.disk_mass_bias(model, Q[i], QD[i], p, Ms[i], hs[i])
 
 
 @njit(cache=True)
@@ -159,14 +159,14 @@ def _accel_batch(model, Q, QD, TAU, p, out):  # noqa: N803
     h = np.empty(5)
     ok = np.empty(Q.shape[0], dtype=np.bool_)
     for i in range(Q.shape[0]):
-        ok[i] = k.disk_accelerations(model, Q[i], QD[i], TAU[i], p, out[i], M, h)
+        ok[i] = kernels.disk_accelerations(model, Q[i], QD[i], TAU[i], p, out[i], M, h)
     return ok
 
 
 @njit(cache=True)
 def _energy_batch(model, Q, QD, p, out):  # noqa: N803
     for i in range(Q.shape[0]):
-        out[i] = k.disk_energy(model, Q[i], QD[i], p)
+        out[i] = kernels.disk_energy(model, Q[i], QD[i], p)
 
 
 _H_THETA = 15  # h_theta's place in mass_bias_terms' result (after M's 15 upper-triangle entries)
@@ -188,13 +188,13 @@ def _balance_lean(model, p, turn_rate, psi1_rate, alpha1, alpha2):
     c1, s1, c2, s2 = math.cos(alpha1), math.sin(alpha1), math.cos(alpha2), math.sin(alpha2)
 
     def h_theta(theta):
-        if model == k.EXACT:  # only h_theta's share of the generated arithmetic (same values)
+        if model == kernels.EXACT:  # only h_theta's share of the generated arithmetic (same values)
             return mass_bias_terms(c1, c2, math.cos(theta), s1, s2, math.sin(theta), 0.0,
                                    turn_rate, psi1_rate, 0.0, 0.0, p[0], p[1], p[2], p[3], p[4],
                                    p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
                                    p[13])[_H_THETA]
         q[0] = theta
-        k.disk_mass_bias(model, q, qd, p, M, h)
+        kernels.disk_mass_bias(model, q, qd, p, M, h)
         return h[0]
 
     step = 0.1

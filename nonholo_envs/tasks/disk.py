@@ -20,9 +20,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from nonholo_envs import inverse_dynamics as idl
+from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.codes import FAILED, SINGULAR_LAYER, SUBSTEP_LIMIT
-from nonholo_envs.plants import _kernels as k
+from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.plants.disk import _balance_lean
 from nonholo_envs.tasks.spec import OBS_BOUND
 
@@ -99,13 +99,13 @@ def contact_kinematics(model, y, torque, p, work, kin):
     """``kin`` = contact point position, velocity (2.73) and acceleration (its derivative,
     with psi1'' of (2.60) under ``torque``; 0 where M is singular), rows of (3, 2)."""
     qdd = work[6]
-    ok = k.disk_accelerations(model, y[0:5], y[5:10], torque, p, qdd, work[0:5], work[5])
+    ok = kernels.disk_accelerations(model, y[0:5], y[5:10], torque, p, qdd, work[0:5], work[5])
     psi_dd = qdd[2] if ok else 0.0
     a = p[0]
     kin[0, 0] = y[10]
     kin[0, 1] = y[11]
-    kin[1, 0], kin[1, 1] = idl.contact_velocity(a, y[1], y[7])
-    kin[2, 0], kin[2, 1] = idl.contact_acceleration(a, y[1], y[6], y[7], psi_dd)
+    kin[1, 0], kin[1, 1] = layers.contact_velocity(a, y[1], y[7])
+    kin[2, 0], kin[2, 1] = layers.contact_acceleration(a, y[1], y[6], y[7], psi_dd)
 
 
 @njit(cache=True)
