@@ -42,3 +42,23 @@ def first_use_notice(what: str, key: str | None = None):
     finally:
         timer.cancel()
         _done.add(key)
+
+
+class FirstUseNotice:
+    """Mixin of the envs: ``reset`` and ``step`` run the class's ``_reset`` / ``_step``, the
+    first ones inside :func:`first_use_notice` (``notice_label`` names the kernels)."""
+
+    notice_label = "environment"
+    _warm = False  # a step ran: the kernels are compiled
+
+    def reset(self, *, seed=None, options=None):
+        with first_use_notice(self.notice_label, f"{type(self).__name__}.reset"):
+            return self._reset(seed=seed, options=options)
+
+    def step(self, action):
+        if self._warm:
+            return self._step(action)
+        with first_use_notice(self.notice_label, f"{type(self).__name__}.step"):
+            out = self._step(action)
+        self._warm = True
+        return out

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from nonholo_envs._notice import first_use_notice
+from nonholo_envs._notice import FirstUseNotice
 from nonholo_envs.envs import _stepping as stepping
 from nonholo_envs.envs._common import (
     EPISODE_ENDED,
@@ -96,7 +96,7 @@ class CraneTask:
                                                float(y[4]), self.eps1, self.eps2, self.eps4))
 
 
-class CraneTransportEnv(RenderedEnvMixin, gym.Env):
+class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
     """Chapter 6's task: carry the crane from x = 0 to x_f = 20 m within t_f under the path
     constraints (6.24) and into the terminal set (6.29), parameters of section 6.7.
 
@@ -162,6 +162,7 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    notice_label = "crane environment"
 
     def __init__(
         self,
@@ -218,20 +219,15 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
         self._fig = None
         self._trace: list[tuple[float, float, float]] = []
         self._needs_reset: str | None = NEVER_RESET
-        self._warm = False  # a step ran: the kernels are compiled (see _notice)
 
     def physical_state(self) -> dict[str, Any]:
         """Physical state: q = (x, theta, alpha), qd, v of (6.23) (delta mode), t."""
         y = self._y
         return {"q": y[0:3].copy(), "qd": y[3:6].copy(), "v": y[6:8].copy(), "t": self._t}
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        with first_use_notice("crane environment", f"{type(self).__name__}.reset"):
-            return self._reset(seed=seed, options=options)
-
     def _reset(self, *, seed: int | None = None, options: dict | None = None):
         options = check_options(options, ("initial_state",))
-        super().reset(seed=seed)
+        gym.Env.reset(self, seed=seed)  # seeds np_random (FirstUseNotice.reset wraps this)
         params = randomized_params(self.base_params, self.randomize, self.np_random)
         if params is not self.plant.params:  # a new (randomised) plant; else keep the one
             self.plant = Crane(params, model=self.model)
@@ -264,14 +260,6 @@ class CraneTransportEnv(RenderedEnvMixin, gym.Env):
             self.render()
         return obs, {"time": 0.0, "torque": self._torque.copy(),
                                      "params": params}
-
-    def step(self, action):
-        if self._warm:
-            return self._step(action)
-        with first_use_notice("crane environment", f"{type(self).__name__}.step"):
-            out = self._step(action)
-        self._warm = True
-        return out
 
     def _step(self, action):
         if self._needs_reset:

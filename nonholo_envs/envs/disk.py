@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from nonholo_envs._notice import first_use_notice
+from nonholo_envs._notice import FirstUseNotice
 from nonholo_envs.envs import _stepping as stepping
 from nonholo_envs.envs._common import (
     EPISODE_ENDED,
@@ -69,11 +69,12 @@ class DiskLimits:
             object.__setattr__(self, name, tuple(float(v) for v in vals))
 
 
-class _DiskEnv(RenderedEnvMixin, gym.Env):
+class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
     """Shared machinery of the disk tasks (see the concrete classes for the documentation)."""
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
     n_task_obs = 0
+    notice_label = "disk environment"
 
     def __init__(
         self,
@@ -143,7 +144,6 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         self._fig = None
         self._trace: list[np.ndarray] = []
         self._needs_reset: str | None = NEVER_RESET
-        self._warm = False  # a step ran: the kernels are compiled (see _notice)
 
     # ------------------------------------------------------------------------------------
     def physical_state(self) -> dict[str, Any]:
@@ -184,13 +184,9 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         return y
 
     # ------------------------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        with first_use_notice("disk environment", f"{type(self).__name__}.reset"):
-            return self._reset(seed=seed, options=options)
-
     def _reset(self, *, seed: int | None = None, options: dict | None = None):
         options = check_options(options, ("initial_state",))
-        super().reset(seed=seed)
+        gym.Env.reset(self, seed=seed)  # seeds np_random (FirstUseNotice.reset wraps this)
         params = randomized_params(self.base_params, self.randomize, self.np_random)
         self.plant = DiskRodRotors(params, model=self.model)
         self._t = 0.0
@@ -207,14 +203,6 @@ class _DiskEnv(RenderedEnvMixin, gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs, info
-
-    def step(self, action):
-        if self._warm:
-            return self._step(action)
-        with first_use_notice("disk environment", f"{type(self).__name__}.step"):
-            out = self._step(action)
-        self._warm = True
-        return out
 
     def _step(self, action):
         if self._needs_reset:

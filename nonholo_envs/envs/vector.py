@@ -33,7 +33,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 from numba import njit, prange
 
-from nonholo_envs._notice import first_use_notice
+from nonholo_envs._notice import FirstUseNotice
 from nonholo_envs.envs import _stepping as stepping
 from nonholo_envs.envs._common import (
     NEVER_RESET,
@@ -93,10 +93,11 @@ def _crane_step_batch(Y, mode, ACT, P, mp, PN, mn, u_max, beta, dt, h_max, angle
 
 
 # ------------------------------------------------------------------------------------------
-class _BatchedVectorEnv(gym.vector.VectorEnv):
+class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
     """Shared machinery: templates, seeding, autoreset, info batching."""
 
     env_class: type = gym.Env
+    notice_label = "batched environment"
     n_state = 0
 
     def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode =
@@ -143,7 +144,6 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         self._torque = np.zeros((n, self.single_action_space.shape[0]))
         self._plants: list = [None] * n  # the plant object each row of _P was loaded from
         self._needs_reset: str | None = NEVER_RESET
-        self._warm = False  # a step ran: the kernels are compiled (see _notice)
 
     # -- subclass hooks ------------------------------------------------------------------
     def _load(self, i: int) -> None:
@@ -220,10 +220,6 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
         raise NotImplementedError
 
     # -- Gymnasium API --------------------------------------------------------------------
-    def reset(self, *, seed: int | list | None = None, options: dict | None = None):
-        with first_use_notice("batched environment", f"{type(self).__name__}.reset"):
-            return self._reset(seed=seed, options=options)
-
     def _reset(self, *, seed: int | list | None = None, options: dict | None = None):
         if seed is None:
             seeds = [None] * self.num_envs
@@ -252,14 +248,6 @@ class _BatchedVectorEnv(gym.vector.VectorEnv):
             bad = np.nonzero(~np.all(np.isfinite(a), axis=1))[0]
             raise ValueError(f"actions must be finite; envs {bad.tolist()} got NaN or inf")
         return np.clip(a, -1.0, 1.0)
-
-    def step(self, actions):
-        if self._warm:
-            return self._step(actions)
-        with first_use_notice("batched environment", f"{type(self).__name__}.step"):
-            out = self._step(actions)
-        self._warm = True
-        return out
 
     def _step(self, actions):
         if self._needs_reset:
