@@ -24,8 +24,9 @@ One integrator
 :func:`rk4_substeps` is the one RK4 loop of the package, specialised by numba for each
 right-hand side it is given: the plants here, the environments' actuated control interval
 (:mod:`nonholo_envs.envs._stepping`), the chapter 3 closed loop and the chapter 6 planner
-(:mod:`baselines`).  (The batched envs' SIMD lane kernels run the same arithmetic four envs
-at a time.)
+(:mod:`baselines`).  The batched envs' SIMD lane kernels, which lay many envs' states out
+component by component, apply its tableau functions (:func:`rk4_stage_state`,
+:func:`rk4_weight_sum`, :func:`rk4_update`) lane by lane.
 """
 
 from __future__ import annotations
@@ -107,37 +108,61 @@ def crane_omega_max(y):
 
 
 @njit(cache=True, inline="always")
-def rk4_substeps(rhs, t, y, n, h, args, ws, k1, k2, k3, k4, yt, check_finite):
+def rk4_stage_time(t, h, stage):
+    """Time of RK4 stage ``stage`` (0-3) of the substep [t, t + h]: t + c h with the classical
+    nodes c = 0, 1/2, 1/2, 1."""
+    if stage == 0:
+        return t
+    return t + 0.5 * h if stage < 3 else t + h
+
+
+@njit(cache=True, inline="always")
+def rk4_stage_state(y, k, h, stage):
+    """The state at which stage ``stage + 1`` evaluates, from stage ``stage``'s (0-2) derivative
+    ``k``: y + c h k with c = 1/2, 1/2, 1 (one component)."""
+    return y + (h if stage == 2 else 0.5 * h) * k
+
+
+@njit(cache=True, inline="always")
+def rk4_weight_sum(acc, k, stage):
+    """The running sum k1 + 2 k2 + 2 k3 after stage ``stage`` (0-2) (one component)."""
+    return k if stage == 0 else acc + 2.0 * k
+
+
+@njit(cache=True, inline="always")
+def rk4_update(y, acc, k4, h):
+    """The substep's result y + h/6 (k1 + 2 k2 + 2 k3 + k4) from the running sum ``acc``."""
+    return y + h / 6.0 * (acc + k4)
+
+
+@njit(cache=True, inline="always")
+def rk4_substeps(rhs, t, y, n, h, args, ws, k, acc, yt, check_finite):
     """``n`` classical RK4 steps of size ``h`` of dy/dt = f(t, y), in place on ``y``.
 
     ``rhs(t, y, args, dy, ws, substep, stage)`` writes f into ``dy`` and returns a status
     (``OK`` = 0; ``substep`` and ``stage``, 0-3, let it record what it computed at a given
-    stage); ``k1``-``k4`` and ``yt`` are scratch arrays of ``y``'s length.  Returns the first
-    status that is not ``OK`` (``y`` is then left mid-step) or, with ``check_finite``,
-    ``FAILED`` after a substep that made the state non-finite; else ``OK``.
+    stage); ``k`` (the stage derivative), ``acc`` (the running weighted sum) and ``yt`` (the
+    stage state) are scratch arrays of ``y``'s length.  The tableau is that of
+    :func:`rk4_stage_time`, :func:`rk4_stage_state`, :func:`rk4_weight_sum` and
+    :func:`rk4_update`, which the SIMD lane kernels apply too.  Returns the first status that
+    is not ``OK`` (``y`` is then left mid-step) or, with ``check_finite``, ``FAILED`` after a
+    substep that made the state non-finite; else ``OK``.
     """
     m = y.shape[0]
     for sub in range(n):
-        s = rhs(t, y, args, k1, ws, sub, 0)
-        if s != OK:
-            return s
         for i in range(m):
-            yt[i] = y[i] + 0.5 * h * k1[i]
-        s = rhs(t + 0.5 * h, yt, args, k2, ws, sub, 1)
-        if s != OK:
-            return s
-        for i in range(m):
-            yt[i] = y[i] + 0.5 * h * k2[i]
-        s = rhs(t + 0.5 * h, yt, args, k3, ws, sub, 2)
-        if s != OK:
-            return s
-        for i in range(m):
-            yt[i] = y[i] + h * k3[i]
-        s = rhs(t + h, yt, args, k4, ws, sub, 3)
-        if s != OK:
-            return s
-        for i in range(m):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            yt[i] = y[i]
+        for stage in range(4):
+            s = rhs(rk4_stage_time(t, h, stage), yt, args, k, ws, sub, stage)
+            if s != OK:
+                return s
+            if stage < 3:
+                for i in range(m):
+                    acc[i] = rk4_weight_sum(acc[i], k[i], stage)
+                    yt[i] = rk4_stage_state(y[i], k[i], h, stage)
+            else:
+                for i in range(m):
+                    y[i] = rk4_update(y[i], acc[i], k[i], h)
         if check_finite and not kernels.all_finite(y):
             return FAILED
         t += h
@@ -167,7 +192,7 @@ def disk_rk4(y, tau, p, model, h, n):
     y = y.copy()
     ws = (np.empty((5, 5)), np.empty(5), np.empty(5))
     status = rk4_substeps(_disk_plant_rhs, 0.0, y, n, h, (tau, p, model), ws, np.empty(12),
-                          np.empty(12), np.empty(12), np.empty(12), np.empty(12), True)
+                          np.empty(12), np.empty(12), True)
     return y, status == OK
 
 
@@ -177,7 +202,7 @@ def crane_rk4(y, u, p, model, h, n):
     y = y.copy()
     ws = (np.empty(3), kernels.crane_reduced_workspace())
     status = rk4_substeps(_crane_plant_rhs, 0.0, y, n, h, (u, p, model), ws, np.empty(6),
-                          np.empty(6), np.empty(6), np.empty(6), np.empty(6), True)
+                          np.empty(6), np.empty(6), True)
     return y, status == OK
 
 

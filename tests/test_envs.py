@@ -145,8 +145,7 @@ def test_disk_episode_matches_dop853_reference(mode, kwargs, amp):
 
     def derivative(z, act):
         dy, _, status = st.disk_env_derivative(
-            z, env._mode, act, env.plant._p, env.plant._model, env.nominal._p,
-            env.nominal._model, env._tau_max, env._omega_max, env.psi_min, np.zeros(3))
+            z, act, np.zeros(3), st.plant_pair(env.plant, env.nominal), env.actuation)
         assert status == st.OK
         return dy
 
@@ -166,8 +165,7 @@ def test_crane_episode_matches_dop853_reference():
 
     def derivative(z, act):
         dy, _, status = st.crane_env_derivative(
-            z, env._mode, act, env.plant._p, env.plant._model, env.nominal._p,
-            env.nominal._model, env._u_max, env.beta)
+            z, act, st.plant_pair(env.plant, env.nominal), env.actuation)
         assert status == st.OK
         return dy
 

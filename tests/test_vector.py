@@ -196,6 +196,12 @@ def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
     substep counts, randomised plants, disturbances, idle envs, and lanes that must be handed
     back (singular layer, a NaN action)."""
     from nonholo_envs.envs import _lanes
+    from nonholo_envs.envs._stepping import (
+        BatchOutputs,
+        DiskActuation,
+        PlantPair,
+        control_interval,
+    )
     from nonholo_envs.envs.vector import _disk_step_batch
     from nonholo_envs.plants import DiskRodRotors
     from nonholo_envs.sim import DISK_SUBSTEP
@@ -221,10 +227,11 @@ def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
     active[3:6] = True
     out = []
     for kernel in (_disk_step_batch, _lanes.disk_step_lanes):
-        res = (Y.copy(), np.full(n, -1), np.zeros((n, 3)), np.zeros(n, dtype=np.int64))
-        handed = kernel(Y, mode, act, P, 0, PN, 0, np.array([5.0, 5.0, 5.0]),
-                        np.array([400.0, 400.0]), 0.5, dist, 0.02, DISK_SUBSTEP.h_max,
-                        DISK_SUBSTEP.angle_step, active, *res)
+        res = BatchOutputs(Y.copy(), np.full(n, -1), np.zeros((n, 3)),
+                           np.zeros(n, dtype=np.int64))
+        handed = kernel(Y, act, dist, PlantPair(P, 0, PN, 0),
+                        DiskActuation(mode, np.array([5.0, 5.0, 5.0]), np.array([400.0, 400.0]),
+                                      0.5), control_interval(0.02, DISK_SUBSTEP), active, res)
         out.append((res, handed))
     (scalar, _), (lanes, handed) = out
     for a, b in zip(scalar, lanes):
@@ -241,6 +248,12 @@ def test_crane_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
     """As above for the crane: mixed substep counts, randomised plants, idle envs, and a lane
     the scalar kernel fails on (a NaN action)."""
     from nonholo_envs.envs import _lanes
+    from nonholo_envs.envs._stepping import (
+        BatchOutputs,
+        CraneActuation,
+        PlantPair,
+        control_interval,
+    )
     from nonholo_envs.envs.vector import _crane_step_batch
     from nonholo_envs.plants import Crane
     from nonholo_envs.sim import CRANE_SUBSTEP
@@ -262,9 +275,11 @@ def test_crane_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
     active[7] = True
     out = []
     for kernel in (_crane_step_batch, _lanes.crane_step_lanes):
-        res = (Y.copy(), np.full(n, -1), np.zeros((n, 2)), np.zeros(n, dtype=np.int64))
-        handed = kernel(Y, mode, act, P, 0, PN, 0, np.array([3.0, 3.0]), np.array([0.2, 0.3]),
-                        0.05, CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step, active, *res)
+        res = BatchOutputs(Y.copy(), np.full(n, -1), np.zeros((n, 2)),
+                           np.zeros(n, dtype=np.int64))
+        handed = kernel(Y, act, np.zeros((n, 0)), PlantPair(P, 0, PN, 0),
+                        CraneActuation(mode, np.array([3.0, 3.0]), np.array([0.2, 0.3])),
+                        control_interval(0.05, CRANE_SUBSTEP), active, res)
         out.append((res, handed))
     (scalar, _), (lanes, handed) = out
     for a, b in zip(scalar, lanes):

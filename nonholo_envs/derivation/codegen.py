@@ -79,6 +79,19 @@ def _unpack(names, source: str) -> list[str]:
     return [f"{n} = {source}[{i}]" for i, n in enumerate(names)]
 
 
+def _index_name(target: str) -> str:
+    """The index constant of an output: ``M_out[0, 1]`` -> ``M01``, ``h_out[2]`` -> ``H2``."""
+    array, _, rest = target.partition("_out[")
+    return array.upper() + "".join(ch for ch in rest if ch.isdigit())
+
+
+def _index_constants(name: str, outputs: list[tuple[str, sp.Expr]]) -> list[str]:
+    """Named positions in ``{name}``'s result tuple, for callers that read single entries."""
+    lines = [f"# positions in the tuple {name} returns"]
+    lines += [f"{_index_name(target)} = {i}" for i, (target, _) in enumerate(outputs)]
+    return lines
+
+
 #: Entries of the disk's M(q) that :func:`nonholo_envs.plants._kernels.solve_disk_mass` and the
 #: lane kernels of :mod:`nonholo_envs.envs._lanes` take to be zero (upper triangle).
 DISK_MASS_ZEROS: tuple[tuple[int, int], ...] = ((0, 2), (0, 4), (1, 3), (2, 3), (2, 4), (3, 4))
@@ -136,9 +149,10 @@ def _terms_and_filler(
     lines += [f"    {u}" for u in unpack]
     lines += [f"    {sym} = {printer.doprint(val)}" for sym, val in sines]
     lines.append(f"    r = {name}_terms({call})")
-    lines += [f"    {target} = r[{i}]" for i, (target, _) in enumerate(outputs)]
+    lines += [f"    {target} = r[{_index_name(target)}]" for target, _ in outputs]
     lines += [f"    {x}" for x in sym_lines]
-    return terms + "\n\n" + "\n".join(lines) + "\n"
+    constants = "\n".join(_index_constants(f"{name}_terms", outputs))
+    return constants + "\n\n\n" + terms + "\n\n" + "\n".join(lines) + "\n"
 
 
 def generate_disk_source(eq: disk_derivation.DiskEquations | None = None) -> str:

@@ -36,10 +36,20 @@ from numba import njit, prange
 
 from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.envs import _stepping as stepping
+from nonholo_envs.plants import _crane_generated as crane_gen  # the terms' index constants
+from nonholo_envs.plants import _disk_generated as disk_gen
 from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.plants._crane_generated import mass_bias_input_terms
 from nonholo_envs.plants._disk_generated import mass_bias_terms
-from nonholo_envs.sim import MAX_SUBSTEPS, crane_omega_max, disk_omega_max, substep_count
+from nonholo_envs.sim import (
+    MAX_SUBSTEPS,
+    crane_omega_max,
+    disk_omega_max,
+    rk4_stage_state,
+    rk4_update,
+    rk4_weight_sum,
+    substep_count,
+)
 
 LANES = 32  # envs per block: the vector loops' trip count (a compile-time constant); 32
 # rather than 64 so that N = 64 envs (the training default) still fill both cores
@@ -143,18 +153,22 @@ def _disk_rhs_lane(B, ln, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
         n = _disk_terms(B, ln, _PN, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d,
                         a2_d)
         o01, o02, o10, o11, o20, o21, o22, f0, f1, f2 = layers.omega_F_terms(
-            n[0], n[1], n[5], n[6], n[9], n[12], n[14], n[15], n[16], n[17], n[18], n[19], s_th)
+            n[disk_gen.M00], n[disk_gen.M01], n[disk_gen.M11], n[disk_gen.M12],
+            n[disk_gen.M22], n[disk_gen.M33], n[disk_gen.M44], n[disk_gen.H0], n[disk_gen.H1],
+            n[disk_gen.H2], n[disk_gen.H3], n[disk_gen.H4], s_th)
         t0, t1, t2 = layers.gamma_terms(o01, o02, o10, o11, o20, o21, o22, f0, f1, f2, v0, v1, v2)
     t0 = stepping.clip_torque(t0, tm0)
     t1 = stepping.rotor_speed_cut(stepping.clip_torque(t1, tm1), a1_d, om1)
     t2 = stepping.rotor_speed_cut(stepping.clip_torque(t2, tm2), a2_d, om2)
     m = _disk_terms(B, ln, _P, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d,
                     a2_d)
-    b2 = (t0 + B[_DIST * LANES + ln]) - m[17]
-    b3 = (t1 + B[(_DIST + 1) * LANES + ln]) - m[18]
-    b4 = (t2 + B[(_DIST + 2) * LANES + ln]) - m[19]
-    ok, x0, x1, x2, x3, x4 = kernels.disk_mass_schur(m[0], m[1], m[3], m[5], m[6], m[8], m[9],
-                                                     m[12], m[14], -m[15], -m[16], b2, b3, b4)
+    b2 = (t0 + B[_DIST * LANES + ln]) - m[disk_gen.H2]
+    b3 = (t1 + B[(_DIST + 1) * LANES + ln]) - m[disk_gen.H3]
+    b4 = (t2 + B[(_DIST + 2) * LANES + ln]) - m[disk_gen.H4]
+    ok, x0, x1, x2, x3, x4 = kernels.disk_mass_schur(
+        m[disk_gen.M00], m[disk_gen.M01], m[disk_gen.M03], m[disk_gen.M11], m[disk_gen.M12],
+        m[disk_gen.M14], m[disk_gen.M22], m[disk_gen.M33], m[disk_gen.M44],
+        -m[disk_gen.H0], -m[disk_gen.H1], b2, b3, b4)
     bad = bad | (not ok)
     a = B[_P * LANES + ln]
     for i in range(5):
@@ -222,6 +236,15 @@ def _crane_terms(B, ln, prow, s_al, c_al, s_h, c_h, x_d, th_d, al_d):
 
 
 @njit(cache=True, inline="always")
+def _crane_reduce(m):
+    """:func:`~nonholo_envs.plants._kernels.crane_reduce_terms` of the entries of M and h in
+    ``m`` (a :func:`_crane_terms` result): (n00, n01, n10, n11, f0, f1, H0, H1, H2)."""
+    return kernels.crane_reduce_terms(
+        m[crane_gen.M00], m[crane_gen.M01], m[crane_gen.M02], m[crane_gen.M11], m[crane_gen.M12],
+        m[crane_gen.M22], m[crane_gen.H0], m[crane_gen.H1], m[crane_gen.H2])
+
+
+@njit(cache=True, inline="always")
 def _crane_rhs_lane(B, ln, mode, sub, um0, um1, be0, be1):
     """:func:`~nonholo_envs.envs._stepping.crane_env_rhs` of lane ``ln`` (see
     :func:`_disk_rhs_lane`)."""
@@ -249,16 +272,18 @@ def _crane_rhs_lane(B, ln, mode, sub, um0, um1, be0, be1):
             v1 = B[(_YT + 7) * LANES + ln]
             dv0, dv1 = layers.command_filter_terms(v0, v1, act0, act1, be0, be1)
         n = _crane_terms(B, ln, _PN, s_al, c_al, s_h, c_h, x_d, th_d, al_d)
-        r = kernels.crane_reduce_terms(n[0], n[1], n[2], n[3], n[4], n[5], n[6], n[7], n[8])
-        ok_layer, u0, u1 = layers.wheel_torques_terms(r[0], r[1], r[2], r[3], r[4], r[5], n[9],
-                                                      n[10], n[11], n[12], v0, v1)
+        n00, n01, n10, n11, f0, f1, _, _, _ = _crane_reduce(n)
+        ok_layer, u0, u1 = layers.wheel_torques_terms(
+            n00, n01, n10, n11, f0, f1, n[crane_gen.B00], n[crane_gen.B01], n[crane_gen.B10],
+            n[crane_gen.B11], v0, v1)
         bad = bad | (not ok_layer)
     u0 = stepping.clip_torque(u0, um0)
     u1 = stepping.clip_torque(u1, um1)
     m = _crane_terms(B, ln, _P, s_al, c_al, s_h, c_h, x_d, th_d, al_d)
-    r = kernels.crane_reduce_terms(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
-    ok, a0, a1, a2 = kernels.crane_qdd_terms(r[0], r[1], r[2], r[3], r[4], r[5], m[9], m[10], m[11],
-                                             m[12], r[6], r[7], r[8], u0, u1)
+    n00, n01, n10, n11, f0, f1, H0, H1, H2 = _crane_reduce(m)
+    ok, a0, a1, a2 = kernels.crane_qdd_terms(
+        n00, n01, n10, n11, f0, f1, m[crane_gen.B00], m[crane_gen.B01], m[crane_gen.B10],
+        m[crane_gen.B11], H0, H1, H2, u0, u1)
     bad = bad | (not ok)
     B[_KD * LANES + ln] = x_d
     B[(_KD + 1) * LANES + ln] = th_d
@@ -292,36 +317,32 @@ def _crane_stage(B, mode, sub, C):
 
 @njit(cache=True, error_model="numpy")
 def _after_stage(B, stage, sub):
-    """RK4 bookkeeping after stage 1-4 (the scalar kernel's formulas and order): the next
-    stage state y + (c h) k, the sum k1 + 2 k2 + 2 k3 and, after stage 4, the update
-    y += h/6 (k1 + 2 k2 + 2 k3 + k4) of the lanes still in their substeps."""
-    if stage == 1:
+    """RK4 bookkeeping after stage 0-3 with the tableau of :func:`~nonholo_envs.sim.
+    rk4_substeps` (its functions, in its order): the sum k1 + 2 k2 + 2 k3 and the next stage
+    state or, after stage 3, the update of the lanes still in their substeps, whose new state
+    is also the next substep's first stage state."""
+    if stage < 3:
         for ln in range(LANES):
-            ch = 0.5 * B[_HS * LANES + ln]
+            h = B[_HS * LANES + ln]
             for i in range(13):
                 kd = B[(_KD + i) * LANES + ln]
-                B[(_ACC + i) * LANES + ln] = kd
-                B[(_YT + i) * LANES + ln] = B[(_Y + i) * LANES + ln] + ch * kd
-            active = sub < B[_NSUB * LANES + ln]
-            for i in range(3):
-                last = B[(_TAU_LAST + i) * LANES + ln]
-                B[(_TAU_LAST + i) * LANES + ln] = B[(_TAU + i) * LANES + ln] if active else last
-    elif stage == 2 or stage == 3:
-        c = 0.5 if stage == 2 else 1.0
-        for ln in range(LANES):
-            ch = c * B[_HS * LANES + ln]
-            for i in range(13):
-                kd = B[(_KD + i) * LANES + ln]
-                B[(_ACC + i) * LANES + ln] = B[(_ACC + i) * LANES + ln] + 2.0 * kd
-                B[(_YT + i) * LANES + ln] = B[(_Y + i) * LANES + ln] + ch * kd
+                B[(_ACC + i) * LANES + ln] = rk4_weight_sum(B[(_ACC + i) * LANES + ln], kd, stage)
+                B[(_YT + i) * LANES + ln] = rk4_stage_state(B[(_Y + i) * LANES + ln], kd, h,
+                                                            stage)
+        if stage == 0:  # the torque of the substep's first stage: info["torque"]
+            for ln in range(LANES):
+                active = sub < B[_NSUB * LANES + ln]
+                for i in range(3):
+                    last = B[(_TAU_LAST + i) * LANES + ln]
+                    B[(_TAU_LAST + i) * LANES + ln] = B[(_TAU + i) * LANES + ln] if active else last
     else:
         for ln in range(LANES):
             active = sub < B[_NSUB * LANES + ln]
-            h6 = B[_HS * LANES + ln] / 6.0
+            h = B[_HS * LANES + ln]
             finite = True
             for i in range(13):
                 y = B[(_Y + i) * LANES + ln]
-                new = y + h6 * (B[(_ACC + i) * LANES + ln] + B[(_KD + i) * LANES + ln])
+                new = rk4_update(y, B[(_ACC + i) * LANES + ln], B[(_KD + i) * LANES + ln], h)
                 finite = finite & (abs(new) <= _BIG)
                 new = new if active else y
                 B[(_Y + i) * LANES + ln] = new
@@ -334,7 +355,7 @@ def _after_stage(B, stage, sub):
 def _block(B, n_max, plant, mode, C):
     """The control interval of one block's lanes (RK4, ``n_max`` substeps at most)."""
     for sub in range(n_max):
-        for stage in range(1, 5):
+        for stage in range(4):
             if plant == DISK:
                 _disk_stage(B, mode, sub, C)
             else:
@@ -381,65 +402,71 @@ def fill_block(B, Y, ACT, P, PN, DIST, order, counts, lo, hi, dt):
 
 
 @njit(cache=True, parallel=True)
-def _step_lanes(plant, Y, mode, ACT, P, mp, PN, mn, C, DIST, dt, h_max, angle_step, active,
-                Y_out, status, torque, nsub):
-    """Blocks of ``LANES`` envs in parallel; returns how many envs went to the scalar
-    kernel."""
-    order, counts = order_by_substeps(plant, Y, active, dt, h_max, angle_step)
+def _step_lanes(plant, scalar_step, Y, ACT, DIST, plants, actuation, C, interval, active, out):
+    """Blocks of ``LANES`` envs in parallel (``C``: the constants of the block kernels;
+    ``scalar_step``: the plant's one-env control interval, for the lanes handed back);
+    returns how many envs went to the scalar kernel."""
+    dt = interval.dt
+    # the outputs bound by attribute before the prange loop (see _stepping.DiskScratch)
+    state, status, torque, substeps = out.state, out.status, out.torque, out.substeps
+    order, counts = order_by_substeps(plant, Y, active, dt, interval.h_max, interval.angle_step)
     m = order.shape[0]
     while m > 0 and counts[m - 1] > MAX_SUBSTEPS:  # sorted: the envs over the bound are last
         m -= 1
         status[order[m]] = stepping.SUBSTEP_LIMIT
-        nsub[order[m]] = counts[m]
+        substeps[order[m]] = counts[m]
     n_blocks = (m + LANES - 1) // LANES
     handed = np.zeros(n_blocks, dtype=np.int64)
     for blk in prange(n_blocks):
         B = np.zeros(_ROWS * LANES)
         lo = blk * LANES
         hi = min(m, lo + LANES)
-        n_max = fill_block(B, Y, ACT, P, PN, DIST, order, counts, lo, hi, dt)
-        _block(B, n_max, plant, mode, C)
+        n_max = fill_block(B, Y, ACT, plants.params, plants.nominal_params, DIST, order, counts,
+                           lo, hi, dt)
+        _block(B, n_max, plant, actuation.mode, C)
         for ln in range(hi - lo):
             i = order[lo + ln]
             if B[_BAD * LANES + ln] != 0.0:  # the scalar kernel (called, not inlined: rare)
                 handed[blk] += 1
-                if plant == DISK:
-                    y_new, s, last, n = stepping.disk_env_step(
-                        Y[i], mode, ACT[i], P[i], mp, PN[i], mn, C[0:3], C[3:5], C[5], DIST[i],
-                        dt, h_max, angle_step)
-                else:
-                    y_new, s, last, n = stepping.crane_env_step(
-                        Y[i], mode, ACT[i], P[i], mp, PN[i], mn, C[0:2], C[2:4], dt, h_max,
-                        angle_step)
-                Y_out[i] = y_new
+                y_new, s, last, n = scalar_step(Y[i], ACT[i], DIST[i],
+                                                stepping.plant_row(plants, i), actuation,
+                                                interval)
+                state[i] = y_new
                 status[i] = s
                 torque[i] = last
-                nsub[i] = n
+                substeps[i] = n
             else:
                 for c in range(Y.shape[1]):
-                    Y_out[i, c] = B[(_Y + c) * LANES + ln]
+                    state[i, c] = B[(_Y + c) * LANES + ln]
                 for c in range(torque.shape[1]):
                     torque[i, c] = B[(_TAU_LAST + c) * LANES + ln]
                 status[i] = stepping.OK
-                nsub[i] = counts[lo + ln]
+                substeps[i] = counts[lo + ln]
     return handed.sum()
 
 
 @njit(cache=True)
-def disk_step_lanes(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, DIST, dt, h_max,
-                    angle_step, active, Y_out, status, torque, nsub):
+def disk_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out):
     """Drop-in for the disk's scalar batch kernel of :mod:`nonholo_envs.envs.vector` (same
-    arguments and outputs) for ``mp = mn = EXACT``.  Returns how many envs were handed to
-    the scalar kernel."""
-    C = np.array([tau_max[0], tau_max[1], tau_max[2], omega_max[0], omega_max[1], psi_min])
-    return _step_lanes(DISK, Y, mode, ACT, P, mp, PN, mn, C, DIST, dt, h_max, angle_step,
-                       active, Y_out, status, torque, nsub)
+    arguments and outputs) for exact plant and nominal models.  Returns how many envs were
+    handed to the scalar kernel."""
+    tm = actuation.tau_max
+    om = actuation.omega_max
+    C = np.array([tm[0], tm[1], tm[2], om[0], om[1], actuation.psi_min])
+    return _step_lanes(DISK, stepping.disk_env_step, Y, ACT, DIST, plants, actuation, C,
+                       interval, active, out)
 
 
 @njit(cache=True)
-def crane_step_lanes(Y, mode, ACT, P, mp, PN, mn, u_max, beta, dt, h_max, angle_step, active,
-                     Y_out, status, torque, nsub):
+def crane_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out):
     """Drop-in for the crane's scalar batch kernel (see :func:`disk_step_lanes`)."""
-    C = np.array([u_max[0], u_max[1], beta[0], beta[1]])
-    return _step_lanes(CRANE, Y, mode, ACT, P, mp, PN, mn, C, np.zeros((Y.shape[0], 0)), dt,
-                       h_max, angle_step, active, Y_out, status, torque, nsub)
+    C = np.array([actuation.u_max[0], actuation.u_max[1], actuation.beta[0], actuation.beta[1]])
+    return _step_lanes(CRANE, _crane_scalar_step, Y, ACT, DIST, plants, actuation, C, interval,
+                       active, out)
+
+
+@njit(cache=True)
+def _crane_scalar_step(y, act, dist, plants, actuation, interval):
+    """:func:`~nonholo_envs.envs._stepping.crane_env_step` with the disk's arguments (the
+    crane has no disturbance)."""
+    return stepping.crane_env_step(y, act, plants, actuation, interval)

@@ -39,6 +39,30 @@ from nonholo_envs.sim import (
 )
 
 
+class PlantPair(NamedTuple):
+    """The plant an env integrates and the nominal model its inverse-dynamics layer inverts:
+    the ``kernel_params`` and ``kernel_model`` of each (a batch holds one row of parameters
+    per env, with one model code for all)."""
+
+    params: np.ndarray
+    model: int
+    nominal_params: np.ndarray
+    nominal_model: int
+
+
+def plant_pair(plant, nominal) -> PlantPair:
+    """:class:`PlantPair` of an env's ``plant`` and ``nominal`` model (compiled plants)."""
+    return PlantPair(plant.kernel_params, plant.kernel_model, nominal.kernel_params,
+                     nominal.kernel_model)
+
+
+@njit(cache=True, inline="always")
+def plant_row(plants, i):
+    """Env ``i``'s :class:`PlantPair` from a batch's (parameters one row per env)."""
+    return PlantPair(plants.params[i], plants.model, plants.nominal_params[i],
+                     plants.nominal_model)
+
+
 class DiskActuation(NamedTuple):
     """What the disk's control interval takes besides state, action and plant: the action
     mode's code, the actuator limits and the layer's singularity bound."""
@@ -55,6 +79,63 @@ class CraneActuation(NamedTuple):
     mode: int
     u_max: np.ndarray  # wheel-torque bounds, N m
     beta: np.ndarray  # the filter time constants of (6.23), s
+
+
+class Interval(NamedTuple):
+    """A control interval's length ``dt`` (s) and the substep rule that cuts it
+    (:class:`~nonholo_envs.sim.SubstepRule`'s ``h_max`` and ``angle_step``)."""
+
+    dt: float
+    h_max: float
+    angle_step: float
+
+
+def control_interval(dt: float, rule) -> Interval:
+    """:class:`Interval` of length ``dt`` under the :class:`~nonholo_envs.sim.SubstepRule`
+    ``rule``."""
+    return Interval(float(dt), float(rule.h_max), float(rule.angle_step))
+
+
+class DiskScratch(NamedTuple):
+    """Preallocated arrays of one disk control interval (:func:`disk_env_step_into`).
+
+    In a ``prange`` body numba loses a store ``bundle.field[i] = x`` into an array reached
+    through a NamedTuple (numba issues #5872, #7135, #10338); binding the array to a name
+    first (``a = bundle.field; a[i] = x``) stores.  The kernels here and in
+    :mod:`~nonholo_envs.envs.vector` and :mod:`~nonholo_envs.envs._lanes` only write that way,
+    and the batch tests compare every output with the single env's.
+    """
+
+    layer: tuple  # the workspace of :func:`disk_env_rhs`
+    k: np.ndarray  # RK4 stage derivative (13)
+    acc: np.ndarray  # RK4 running weighted sum (13)
+    yt: np.ndarray  # RK4 stage state (13)
+    tau: np.ndarray  # actuator torque at the stage (3)
+    tau_last: np.ndarray  # torque at the start of the last substep (3): info["torque"]
+    y: np.ndarray  # the state, new after the interval (13)
+
+
+class CraneScratch(NamedTuple):
+    """Preallocated arrays of one crane control interval (:func:`crane_env_step_into`)."""
+
+    layer: tuple  # nominal reduced-model workspace of the layer (6.20)
+    plant: tuple  # the plant's accelerations and reduced-model workspace
+    k: np.ndarray  # (8), as in DiskScratch
+    acc: np.ndarray
+    yt: np.ndarray
+    u: np.ndarray  # wheel torques at the stage (2)
+    v: np.ndarray  # the command v at the stage (2)
+    u_last: np.ndarray  # wheel torques at the start of the last substep (2)
+    y: np.ndarray  # the state, new after the interval (8)
+
+
+class BatchOutputs(NamedTuple):
+    """What a batch kernel writes per env: new state, status, last torque, substep count."""
+
+    state: np.ndarray
+    status: np.ndarray
+    torque: np.ndarray
+    substeps: np.ndarray
 
 
 @njit(cache=True, inline="always")
@@ -84,13 +165,17 @@ def _limit(tau, tau_max, omega_max, qd):
 
 
 @njit(cache=True, inline="always")
-def disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dy, tau, ws):
+def disk_env_rhs(y, act, dist, plants, actuation, dy, tau, ws):
     """d/dt of the augmented disk state under the action mode; returns a status code.
 
-    ``tau`` receives the actuator torque (layer output after the limits); the plant is driven
-    by ``tau + dist`` (``dist``: an external torque disturbance, zeros for none).
+    ``act``: the physical action; ``plants``: :class:`PlantPair`; ``actuation``:
+    :class:`DiskActuation`.  ``tau`` receives the actuator torque (layer output after the
+    limits); the plant is driven by ``tau + dist`` (``dist``: an external torque disturbance,
+    zeros for none).
     """
     M, h, Om, F, qdd, uvec = ws
+    mode = actuation.mode
+    pn = plants.nominal_params
     q = y[0:5]
     qd = y[5:10]
     du3 = 0.0
@@ -102,18 +187,19 @@ def disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist
             for i in range(3):
                 uvec[i] = act[i]
         else:
-            if abs(qd[2]) < psi_min:
+            if abs(qd[2]) < actuation.psi_min:
                 return SINGULAR_LAYER
             du3, u2 = layers.auxiliary_nu(pn[0], q[1], qd[1], qd[2], y[12], act[1], act[2])
             uvec[0] = act[0]
             uvec[1] = u2
             uvec[2] = y[12]
-        if not layers.inverse_dynamics_u(mn, q, qd, uvec, pn, tau, M, h, Om, F):
+        if not layers.inverse_dynamics_u(plants.nominal_model, q, qd, uvec, pn, tau, M, h, Om,
+                                          F):
             return SINGULAR_LAYER
-    _limit(tau, tau_max, omega_max, qd)
+    _limit(tau, actuation.tau_max, actuation.omega_max, qd)
     for i in range(3):
         uvec[i] = tau[i] + dist[i]
-    if not kernels.disk_rhs(y[0:12], uvec, pp, mp, dy[0:12], M, h, qdd):
+    if not kernels.disk_rhs(y[0:12], uvec, plants.params, plants.model, dy[0:12], M, h, qdd):
         return FAILED
     dy[12] = du3
     return OK
@@ -128,53 +214,53 @@ def disk_env_workspace():
 
 @njit(cache=True)
 def disk_step_scratch():
-    """Scratch for :func:`disk_env_step_into`: (layer workspace, k1-k4, stage state, torque,
-    last torque, state)."""
-    return (disk_env_workspace(), np.empty(13), np.empty(13), np.empty(13), np.empty(13),
-            np.empty(13), np.empty(3), np.empty(3), np.empty(13))
+    """:class:`DiskScratch` for :func:`disk_env_step_into`."""
+    return DiskScratch(disk_env_workspace(), np.empty(13), np.empty(13), np.empty(13),
+                       np.empty(3), np.empty(3), np.empty(13))
 
 
 @njit(cache=True)
-def disk_env_step(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dt, h_max,
-                  angle_step):
-    """One control interval (RK4, substep rule of :mod:`nonholo_envs.sim`).
+def disk_env_step(y, act, dist, plants, actuation, interval):
+    """One control interval (RK4, substep rule of :mod:`nonholo_envs.sim`) from state ``y``
+    under the physical action ``act`` and torque disturbance ``dist`` (:class:`PlantPair`,
+    :class:`DiskActuation`, :class:`Interval`).
 
     Returns (y_new, status, torque applied at the start of the last substep, n_substeps).
     """
     scratch = disk_step_scratch()
-    status, n = disk_env_step_into(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min,
-                                   dist, dt, h_max, angle_step, scratch)
-    return scratch[8].copy(), status, scratch[7].copy(), n
+    status, n = disk_env_step_into(y, act, dist, plants, actuation, interval, scratch)
+    return scratch.y.copy(), status, scratch.tau_last.copy(), n
 
 
 # inline="always": called across a function boundary from a prange body (the batch kernels of
 # envs/vector.py) the same loop ran 2-2.5x slower (measured on the crane, 2 cores)
 @njit(cache=True, inline="always")
-def disk_env_step_into(y0, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dt,
-                       h_max, angle_step, scratch):
-    """:func:`disk_env_step` into preallocated ``scratch`` (:func:`disk_step_scratch`): the new
-    state lands in ``scratch[8]``, the last torque in ``scratch[7]``; returns (status, n)."""
-    ws, k1, k2, k3, k4, yt, tau, tau_last, y = scratch
-    n = substep_count(dt, disk_omega_max(y0), h_max, angle_step)
+def disk_env_step_into(y0, act, dist, plants, actuation, interval, scratch):
+    """:func:`disk_env_step` into preallocated ``scratch`` (:class:`DiskScratch`): the new
+    state lands in ``scratch.y``, the last torque in ``scratch.tau_last``; returns
+    (status, n)."""
+    dt = interval.dt
+    n = substep_count(dt, disk_omega_max(y0), interval.h_max, interval.angle_step)
     if n > MAX_SUBSTEPS:
         return SUBSTEP_LIMIT, n
+    y = scratch.y  # arrays bound before writing: see the note on numba at DiskScratch
+    tau_last = scratch.tau_last
     for i in range(13):
         y[i] = y0[i]
     for i in range(3):
         tau_last[i] = 0.0
-    args = (mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist)
-    return rk4_substeps(_disk_env_stage, 0.0, y, n, dt / n, args, (ws, tau, tau_last), k1, k2,
-                        k3, k4, yt, True), n
+    return rk4_substeps(_disk_env_stage, 0.0, y, n, dt / n, (act, dist, plants, actuation),
+                        (scratch.layer, scratch.tau, tau_last), scratch.k, scratch.acc,
+                        scratch.yt, True), n
 
 
 @njit(cache=True, inline="always")
 def _disk_env_stage(t, y, args, dy, ws, substep, stage):
     """:func:`disk_env_rhs` as :func:`~nonholo_envs.sim.rk4_substeps` calls it; the torque of
     each substep's first stage is kept (the last one is the step's ``info["torque"]``)."""
-    mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist = args
+    act, dist, plants, actuation = args
     layer_ws, tau, tau_last = ws
-    status = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dy,
-                          tau, layer_ws)
+    status = disk_env_rhs(y, act, dist, plants, actuation, dy, tau, layer_ws)
     if stage == 0 and status == OK:
         for i in range(3):
             tau_last[i] = tau[i]
@@ -182,18 +268,19 @@ def _disk_env_stage(t, y, args, dy, ws, substep, stage):
 
 
 @njit(cache=True)
-def disk_env_derivative(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist):
+def disk_env_derivative(y, act, dist, plants, actuation):
     """(d y/dt, torque, status) of the augmented disk state, for reference integrators."""
     dy = np.empty(13)
     tau = np.empty(3)
-    st = disk_env_rhs(y, mode, act, pp, mp, pn, mn, tau_max, omega_max, psi_min, dist, dy, tau,
-                      disk_env_workspace())
+    st = disk_env_rhs(y, act, dist, plants, actuation, dy, tau, disk_env_workspace())
     return dy, tau, st
 
 
 @njit(cache=True, inline="always")
-def crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom, ws_plant):
-    """d/dt of the augmented crane state under the action mode; returns a status code."""
+def crane_env_rhs(y, act, plants, actuation, dy, u, v, ws_nom, ws_plant):
+    """d/dt of the augmented crane state under the action mode (:class:`PlantPair`,
+    :class:`CraneActuation`); returns a status code."""
+    mode = actuation.mode
     q = y[0:3]
     qd = y[3:6]
     dv0 = 0.0
@@ -208,13 +295,14 @@ def crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom, w
         else:
             v[0] = y[6]
             v[1] = y[7]
-            dv0, dv1 = layers.command_filter(v, act, beta)
-        if not layers.inverse_dynamics_v(mn, q, qd, v, pn, u, ws_nom):
+            dv0, dv1 = layers.command_filter(v, act, actuation.beta)
+        if not layers.inverse_dynamics_v(plants.nominal_model, q, qd, v, plants.nominal_params,
+                                          u, ws_nom):
             return SINGULAR_LAYER
     for i in range(2):
-        u[i] = clip_torque(u[i], u_max[i])
+        u[i] = clip_torque(u[i], actuation.u_max[i])
     qdd = ws_plant
-    if not kernels.crane_accelerations(mp, q, qd, u, pp, qdd[0], qdd[1]):
+    if not kernels.crane_accelerations(plants.model, q, qd, u, plants.params, qdd[0], qdd[1]):
         return FAILED
     for i in range(3):
         dy[i] = y[3 + i]
@@ -232,49 +320,48 @@ def crane_env_workspace():
 
 @njit(cache=True)
 def crane_step_scratch():
-    """Scratch for :func:`crane_env_step_into`: (layer and plant workspaces, k1-k4, stage state,
-    u, v, last torques, state)."""
+    """:class:`CraneScratch` for :func:`crane_env_step_into`."""
     ws_nom, ws_plant = crane_env_workspace()
-    return (ws_nom, ws_plant, np.empty(8), np.empty(8), np.empty(8), np.empty(8), np.empty(8),
-            np.empty(2), np.empty(2), np.empty(2), np.empty(8))
+    return CraneScratch(ws_nom, ws_plant, np.empty(8), np.empty(8), np.empty(8), np.empty(2),
+                        np.empty(2), np.empty(2), np.empty(8))
 
 
 @njit(cache=True)
-def crane_env_step(y, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, angle_step):
-    """One control interval of the crane; returns (y_new, status, last torques, n_substeps)."""
+def crane_env_step(y, act, plants, actuation, interval):
+    """One control interval of the crane (see :func:`disk_env_step`); returns (y_new, status,
+    last torques, n_substeps)."""
     scratch = crane_step_scratch()
-    status, n = crane_env_step_into(y, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max,
-                                    angle_step, scratch)
-    return scratch[10].copy(), status, scratch[9].copy(), n
+    status, n = crane_env_step_into(y, act, plants, actuation, interval, scratch)
+    return scratch.y.copy(), status, scratch.u_last.copy(), n
 
 
 @njit(cache=True, inline="always")  # see disk_env_step_into
-def crane_env_step_into(y0, mode, act, pp, mp, pn, mn, u_max, beta, dt, h_max, angle_step,
-                        scratch):
-    """:func:`crane_env_step` into preallocated ``scratch`` (:func:`crane_step_scratch`): the
-    new state lands in ``scratch[10]``, the last torques in ``scratch[9]``; returns
+def crane_env_step_into(y0, act, plants, actuation, interval, scratch):
+    """:func:`crane_env_step` into preallocated ``scratch`` (:class:`CraneScratch`): the new
+    state lands in ``scratch.y``, the last torques in ``scratch.u_last``; returns
     (status, n)."""
-    ws_nom, ws_plant, k1, k2, k3, k4, yt, u, v, u_last, y = scratch
-    n = substep_count(dt, crane_omega_max(y0), h_max, angle_step)
+    dt = interval.dt
+    n = substep_count(dt, crane_omega_max(y0), interval.h_max, interval.angle_step)
     if n > MAX_SUBSTEPS:
         return SUBSTEP_LIMIT, n
+    y = scratch.y  # see the note at DiskScratch
+    u_last = scratch.u_last
     for i in range(8):
         y[i] = y0[i]
     u_last[0] = 0.0
     u_last[1] = 0.0
-    args = (mode, act, pp, mp, pn, mn, u_max, beta)
-    return rk4_substeps(_crane_env_stage, 0.0, y, n, dt / n, args,
-                        (ws_nom, ws_plant, u, v, u_last), k1, k2, k3, k4, yt, True), n
+    return rk4_substeps(_crane_env_stage, 0.0, y, n, dt / n, (act, plants, actuation),
+                        (scratch.layer, scratch.plant, scratch.u, scratch.v, u_last),
+                        scratch.k, scratch.acc, scratch.yt, True), n
 
 
 @njit(cache=True, inline="always")
 def _crane_env_stage(t, y, args, dy, ws, substep, stage):
     """:func:`crane_env_rhs` as :func:`~nonholo_envs.sim.rk4_substeps` calls it; the torques
     of each substep's first stage are kept."""
-    mode, act, pp, mp, pn, mn, u_max, beta = args
+    act, plants, actuation = args
     ws_nom, ws_plant, u, v, u_last = ws
-    status = crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom,
-                           ws_plant)
+    status = crane_env_rhs(y, act, plants, actuation, dy, u, v, ws_nom, ws_plant)
     if stage == 0 and status == OK:
         u_last[0] = u[0]
         u_last[1] = u[1]
@@ -282,11 +369,11 @@ def _crane_env_stage(t, y, args, dy, ws, substep, stage):
 
 
 @njit(cache=True)
-def crane_env_derivative(y, mode, act, pp, mp, pn, mn, u_max, beta):
+def crane_env_derivative(y, act, plants, actuation):
     """(d y/dt, torques, status) of the augmented crane state, for reference integrators."""
     dy = np.empty(8)
     u = np.empty(2)
     v = np.empty(2)
     ws_nom, ws_plant = crane_env_workspace()
-    st = crane_env_rhs(y, mode, act, pp, mp, pn, mn, u_max, beta, dy, u, v, ws_nom, ws_plant)
+    st = crane_env_rhs(y, act, plants, actuation, dy, u, v, ws_nom, ws_plant)
     return dy, u, st

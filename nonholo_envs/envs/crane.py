@@ -267,10 +267,8 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         a = check_action(action, 2)
         phys = a * self.action_scale
         y, status, torque, n_sub = stepping.crane_env_step(
-            self._y, self._mode, phys, self.plant.kernel_params, self.plant.kernel_model,
-            self.nominal.kernel_params, self.nominal.kernel_model, self._u_max, self.beta,
-            self.dt, CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step,
-        )
+            self._y, phys, stepping.plant_pair(self.plant, self.nominal), self.actuation,
+            stepping.control_interval(self.dt, CRANE_SUBSTEP))
         if status == stepping.OK:
             self._y, self._torque = y, torque
             self._t += self.dt

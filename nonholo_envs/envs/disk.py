@@ -212,11 +212,8 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         if self._disturbed:
             self._dist = self.np_random.normal(0.0, 1.0, 3) * self.torque_disturbance
         y, status, torque, n_sub = stepping.disk_env_step(
-            self._y, self._mode, phys, self.plant.kernel_params, self.plant.kernel_model,
-            self.nominal.kernel_params, self.nominal.kernel_model, self._tau_max,
-            self._omega_max, self.psi_min, self._dist, self.dt, DISK_SUBSTEP.h_max,
-            DISK_SUBSTEP.angle_step,
-        )
+            self._y, phys, self._dist, stepping.plant_pair(self.plant, self.nominal),
+            self.actuation, stepping.control_interval(self.dt, DISK_SUBSTEP))
         if status == stepping.OK:
             self._y = y
             self._t += self.dt

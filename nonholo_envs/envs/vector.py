@@ -55,41 +55,47 @@ from nonholo_envs.tasks import disk as disk_task
 # compiled batch kernels
 # ------------------------------------------------------------------------------------------
 _CHUNKS = 64  # parallel chunks of a batch; each allocates its scratch once
+# (1) numba loses a prange body's stores through a NamedTuple (see _stepping.DiskScratch):
+# the kernels bind the output arrays by attribute before the loop.
 
 
 @njit(cache=True, parallel=True)
-def _disk_step_batch(Y, mode, ACT, P, mp, PN, mn, tau_max, omega_max, psi_min, DIST, dt,
-                     h_max, angle_step, active, Y_out, status, torque, nsub):
+def _disk_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out):
+    """:func:`~nonholo_envs.envs._stepping.disk_env_step` of every active env (rows of ``Y``,
+    ``ACT``, ``DIST`` and of ``plants``' parameters) into ``out``
+    (:class:`~nonholo_envs.envs._stepping.BatchOutputs`)."""
     n_env = Y.shape[0]
     size = (n_env + _CHUNKS - 1) // _CHUNKS
+    state, status, torque, substeps = out.state, out.status, out.torque, out.substeps  # (1)
     for c in prange(_CHUNKS):
         scratch = stepping.disk_step_scratch()
         for i in range(c * size, min(n_env, (c + 1) * size)):
             if active[i]:
-                s, n = stepping.disk_env_step_into(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, tau_max,
-                                                   omega_max, psi_min, DIST[i], dt, h_max,
-                                                   angle_step, scratch)
-                Y_out[i] = scratch[8]
+                s, n = stepping.disk_env_step_into(Y[i], ACT[i], DIST[i],
+                                                   stepping.plant_row(plants, i), actuation,
+                                                   interval, scratch)
+                state[i] = scratch.y
                 status[i] = s
-                torque[i] = scratch[7]
-                nsub[i] = n
+                torque[i] = scratch.tau_last
+                substeps[i] = n
 
 
 @njit(cache=True, parallel=True)
-def _crane_step_batch(Y, mode, ACT, P, mp, PN, mn, u_max, beta, dt, h_max, angle_step, active,
-                      Y_out, status, torque, nsub):
+def _crane_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out):
+    """As :func:`_disk_step_batch` for the crane (``DIST`` is unused: no disturbance)."""
     n_env = Y.shape[0]
     size = (n_env + _CHUNKS - 1) // _CHUNKS
+    state, status, torque, substeps = out.state, out.status, out.torque, out.substeps  # (1)
     for c in prange(_CHUNKS):
         scratch = stepping.crane_step_scratch()
         for i in range(c * size, min(n_env, (c + 1) * size)):
             if active[i]:
-                s, n = stepping.crane_env_step_into(Y[i], mode, ACT[i], P[i], mp, PN[i], mn, u_max,
-                                                    beta, dt, h_max, angle_step, scratch)
-                Y_out[i] = scratch[10]
+                s, n = stepping.crane_env_step_into(Y[i], ACT[i], stepping.plant_row(plants, i),
+                                                    actuation, interval, scratch)
+                state[i] = scratch.y
                 status[i] = s
-                torque[i] = scratch[9]
-                nsub[i] = n
+                torque[i] = scratch.u_last
+                substeps[i] = n
 
 
 # ------------------------------------------------------------------------------------------
@@ -198,23 +204,24 @@ class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
         """Hook: the task's validation of a settable attribute's value."""
         return value
 
-    def _integrate(self, kernel, active: np.ndarray, phys: np.ndarray, *args):
-        """One control interval of every active env with the batch ``kernel``
-        (``kernel(Y, mode, actions, P, model, PN, nominal model, *args, active, Y_out, status,
-        torque, nsub)``); the envs whose step succeeded take the new state, torque and time.
-        Returns (status, substeps)."""
+    def _integrate(self, kernel, active: np.ndarray, phys: np.ndarray, dist: np.ndarray,
+                   rule) -> tuple[np.ndarray, np.ndarray]:
+        """One control interval of every active env with the batch ``kernel`` (``kernel(Y,
+        actions, disturbances, plants, actuation, interval, active, outputs)``) under the
+        :class:`~nonholo_envs.sim.SubstepRule` ``rule``; the envs whose step succeeded take
+        the new state, torque and time.  Returns (status, substeps)."""
         n = self.num_envs
-        Y_out = self._Y.copy()
-        status = np.zeros(n, dtype=np.int64)
-        torque = self._torque.copy()
-        nsub = np.zeros(n, dtype=np.int64)
-        kernel(self._Y, self._mode, phys, self._P, self._model, self._PN, self._nominal_model,
-               *args, active, Y_out, status, torque, nsub)
-        ok = active & (status == stepping.OK)
-        self._Y[ok] = Y_out[ok]
-        self._torque[ok] = torque[ok]
+        e0 = self.envs[0]
+        out = stepping.BatchOutputs(self._Y.copy(), np.zeros(n, dtype=np.int64),
+                                    self._torque.copy(), np.zeros(n, dtype=np.int64))
+        plants = stepping.PlantPair(self._P, self._model, self._PN, self._nominal_model)
+        kernel(self._Y, phys, dist, plants, e0.actuation, stepping.control_interval(e0.dt, rule),
+               active, out)
+        ok = active & (out.status == stepping.OK)
+        self._Y[ok] = out.state[ok]
+        self._torque[ok] = out.torque[ok]
         self._t[ok] += self.dt
-        return status, nsub
+        return out.status, out.substeps
 
     def _advance(self, active: np.ndarray, phys: np.ndarray) -> dict[str, Any]:
         raise NotImplementedError
@@ -367,7 +374,6 @@ class _DiskVectorEnv(_BatchedVectorEnv):
 
     def _physics(self, active: np.ndarray, phys: np.ndarray):
         """One control interval of every active env; returns (status, substeps)."""
-        e0 = self.envs[0]
         n = self.num_envs
         dist = np.zeros((n, 3))
         if self._disturbed:
@@ -376,9 +382,7 @@ class _DiskVectorEnv(_BatchedVectorEnv):
                 dist[i] = env.np_random.normal(0.0, 1.0, 3) * env.torque_disturbance
         lanes = self._model == kernels.EXACT and self._nominal_model == kernels.EXACT
         kernel = disk_step_lanes if lanes else _disk_step_batch
-        act = e0.actuation
-        return self._integrate(kernel, active, phys, act.tau_max, act.omega_max, act.psi_min,
-                               dist, e0.dt, DISK_SUBSTEP.h_max, DISK_SUBSTEP.angle_step)
+        return self._integrate(kernel, active, phys, dist, DISK_SUBSTEP)
 
     def _outputs(self, n_terms: int):
         """Arrays the task kernels fill: terms, reward, code, success."""
@@ -552,9 +556,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         phys = a * self.action_scale
         lanes = self._model == kernels.EXACT and self._nominal_model == kernels.EXACT
         kernel = crane_step_lanes if lanes else _crane_step_batch
-        act = e0.actuation
-        status, nsub = self._integrate(kernel, active, phys, act.u_max, act.beta, e0.dt,
-                                       CRANE_SUBSTEP.h_max, CRANE_SUBSTEP.angle_step)
+        status, nsub = self._integrate(kernel, active, phys, np.zeros((n, 0)), CRANE_SUBSTEP)
         ok = active & (status == stepping.OK)
         if self._mode == stepping.CRANE_V:
             self._v_held[ok] = phys[ok]

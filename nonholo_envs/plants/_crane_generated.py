@@ -10,6 +10,24 @@ from math import cos, sin
 from numba import njit
 
 
+# positions in the tuple mass_bias_input_terms returns
+M00 = 0
+M01 = 1
+M02 = 2
+M11 = 3
+M12 = 4
+M22 = 5
+H0 = 6
+H1 = 7
+H2 = 8
+B00 = 9
+B01 = 10
+B10 = 11
+B11 = 12
+B20 = 13
+B21 = 14
+
+
 @njit(cache=True, inline="always")
 def mass_bias_input_terms(c_alpha, c_theta_1_2, s_alpha, s_theta_1_2, x_d, theta_d, alpha_d, M, m, m0, m_D, l, L, a, g, I_D, I_R):
     """M(q) (upper triangle, row by row), h(q, qd) and B(q) (row by row) of the crane, exact (Kane), from the sines and cosines of the angles, the rates and the parameters."""
@@ -75,21 +93,21 @@ def mass_bias_input(q, qd, p, M_out, h_out, B_out):
     s_alpha = sin(alpha)
     s_theta_1_2 = sin((1/2)*theta)
     r = mass_bias_input_terms(c_alpha, c_theta_1_2, s_alpha, s_theta_1_2, x_d, theta_d, alpha_d, M, m, m0, m_D, l, L, a, g, I_D, I_R)
-    M_out[0, 0] = r[0]
-    M_out[0, 1] = r[1]
-    M_out[0, 2] = r[2]
-    M_out[1, 1] = r[3]
-    M_out[1, 2] = r[4]
-    M_out[2, 2] = r[5]
-    h_out[0] = r[6]
-    h_out[1] = r[7]
-    h_out[2] = r[8]
-    B_out[0, 0] = r[9]
-    B_out[0, 1] = r[10]
-    B_out[1, 0] = r[11]
-    B_out[1, 1] = r[12]
-    B_out[2, 0] = r[13]
-    B_out[2, 1] = r[14]
+    M_out[0, 0] = r[M00]
+    M_out[0, 1] = r[M01]
+    M_out[0, 2] = r[M02]
+    M_out[1, 1] = r[M11]
+    M_out[1, 2] = r[M12]
+    M_out[2, 2] = r[M22]
+    h_out[0] = r[H0]
+    h_out[1] = r[H1]
+    h_out[2] = r[H2]
+    B_out[0, 0] = r[B00]
+    B_out[0, 1] = r[B01]
+    B_out[1, 0] = r[B10]
+    B_out[1, 1] = r[B11]
+    B_out[2, 0] = r[B20]
+    B_out[2, 1] = r[B21]
     M_out[1, 0] = M_out[0, 1]
     M_out[2, 0] = M_out[0, 2]
     M_out[2, 1] = M_out[1, 2]

@@ -10,6 +10,29 @@ from math import cos, sin
 from numba import njit
 
 
+# positions in the tuple mass_bias_terms returns
+M00 = 0
+M01 = 1
+M02 = 2
+M03 = 3
+M04 = 4
+M11 = 5
+M12 = 6
+M13 = 7
+M14 = 8
+M22 = 9
+M23 = 10
+M24 = 11
+M33 = 12
+M34 = 13
+M44 = 14
+H0 = 15
+H1 = 16
+H2 = 17
+H3 = 18
+H4 = 19
+
+
 @njit(cache=True, inline="always")
 def mass_bias_terms(c_alpha1, c_alpha2, c_theta, s_alpha1, s_alpha2, s_theta, theta_d, phi_d, psi1_d, alpha1_d, alpha2_d, a, g, m_D, m_R, m_o1, m_o2, L12, L13, I_D1, I_D3, I_R1, I_R3, I_O1, I_O2):
     """M(q) (upper triangle, row by row) and h(q, qd) of (2.60), exact (Kane), from the sines and cosines of the angles, the rates and the parameters."""
@@ -138,26 +161,26 @@ def mass_bias(q, qd, p, M_out, h_out):
     s_alpha2 = sin(alpha2)
     s_theta = sin(theta)
     r = mass_bias_terms(c_alpha1, c_alpha2, c_theta, s_alpha1, s_alpha2, s_theta, theta_d, phi_d, psi1_d, alpha1_d, alpha2_d, a, g, m_D, m_R, m_o1, m_o2, L12, L13, I_D1, I_D3, I_R1, I_R3, I_O1, I_O2)
-    M_out[0, 0] = r[0]
-    M_out[0, 1] = r[1]
-    M_out[0, 2] = r[2]
-    M_out[0, 3] = r[3]
-    M_out[0, 4] = r[4]
-    M_out[1, 1] = r[5]
-    M_out[1, 2] = r[6]
-    M_out[1, 3] = r[7]
-    M_out[1, 4] = r[8]
-    M_out[2, 2] = r[9]
-    M_out[2, 3] = r[10]
-    M_out[2, 4] = r[11]
-    M_out[3, 3] = r[12]
-    M_out[3, 4] = r[13]
-    M_out[4, 4] = r[14]
-    h_out[0] = r[15]
-    h_out[1] = r[16]
-    h_out[2] = r[17]
-    h_out[3] = r[18]
-    h_out[4] = r[19]
+    M_out[0, 0] = r[M00]
+    M_out[0, 1] = r[M01]
+    M_out[0, 2] = r[M02]
+    M_out[0, 3] = r[M03]
+    M_out[0, 4] = r[M04]
+    M_out[1, 1] = r[M11]
+    M_out[1, 2] = r[M12]
+    M_out[1, 3] = r[M13]
+    M_out[1, 4] = r[M14]
+    M_out[2, 2] = r[M22]
+    M_out[2, 3] = r[M23]
+    M_out[2, 4] = r[M24]
+    M_out[3, 3] = r[M33]
+    M_out[3, 4] = r[M34]
+    M_out[4, 4] = r[M44]
+    h_out[0] = r[H0]
+    h_out[1] = r[H1]
+    h_out[2] = r[H2]
+    h_out[3] = r[H3]
+    h_out[4] = r[H4]
     M_out[1, 0] = M_out[0, 1]
     M_out[2, 0] = M_out[0, 2]
     M_out[3, 0] = M_out[0, 3]
