@@ -24,6 +24,7 @@ from numba import njit, prange
 
 import nonholo_envs  # noqa: F401
 from nonholo_envs.envs import _lanes as lanes
+from nonholo_envs.envs._stepping import DiskActuation
 from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
 
 
@@ -79,12 +80,13 @@ def compiled_limit(envs, seconds: float) -> float:
     e0 = base.envs[0]
     n = base.num_envs
     phys = a * base.action_scale
-    if hasattr(e0, "_tau_max"):
+    act = e0.actuation
+    if isinstance(act, DiskActuation):
         plant, rule, dist = lanes.DISK, DISK_SUBSTEP, np.zeros((n, 3))
-        C = np.array([*e0._tau_max, *e0._omega_max, e0.psi_min])
+        C = np.array([*act.tau_max, *act.omega_max, act.psi_min])
     else:
         plant, rule, dist = lanes.CRANE, CRANE_SUBSTEP, np.zeros((n, 0))
-        C = np.array([*e0._u_max, *e0.beta])
+        C = np.array([*act.u_max, *act.beta])
     order, counts = lanes.order_by_substeps(plant, base._Y, np.ones(n, dtype=bool), base.dt,
                                             rule.h_max, rule.angle_step)
     n_blocks = (n + lanes.LANES - 1) // lanes.LANES
@@ -95,7 +97,7 @@ def compiled_limit(envs, seconds: float) -> float:
                       for b in range(n_blocks)])
 
     def call():
-        _lane_rhs_only(Bs, n_max, plant, e0._mode, C)
+        _lane_rhs_only(Bs, n_max, plant, act.mode, C)
 
     call()
     reps, t0 = 0, time.perf_counter()

@@ -33,6 +33,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 from numba import njit, prange
 
+from nonholo_envs._chunks import CHUNKS, chunk
 from nonholo_envs._notice import FirstUseNotice
 from nonholo_envs.envs import _stepping as stepping
 from nonholo_envs.envs._common import (
@@ -54,7 +55,6 @@ from nonholo_envs.tasks import disk as disk_task
 # ------------------------------------------------------------------------------------------
 # compiled batch kernels
 # ------------------------------------------------------------------------------------------
-_CHUNKS = 64  # parallel chunks of a batch; each allocates its scratch once
 # (1) numba loses a prange body's stores through a NamedTuple (see _stepping.DiskScratch):
 # the kernels bind the output arrays by attribute before the loop.
 
@@ -64,12 +64,11 @@ def _disk_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out):
     """:func:`~nonholo_envs.envs._stepping.disk_env_step` of every active env (rows of ``Y``,
     ``ACT``, ``DIST`` and of ``plants``' parameters) into ``out``
     (:class:`~nonholo_envs.envs._stepping.BatchOutputs`)."""
-    n_env = Y.shape[0]
-    size = (n_env + _CHUNKS - 1) // _CHUNKS
     state, status, torque, substeps = out.state, out.status, out.torque, out.substeps  # (1)
-    for c in prange(_CHUNKS):
+    for c in prange(CHUNKS):
         scratch = stepping.disk_step_scratch()
-        for i in range(c * size, min(n_env, (c + 1) * size)):
+        lo, hi = chunk(c, Y.shape[0])
+        for i in range(lo, hi):
             if active[i]:
                 s, n = stepping.disk_env_step_into(Y[i], ACT[i], DIST[i],
                                                    stepping.plant_row(plants, i), actuation,
@@ -83,12 +82,11 @@ def _disk_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out):
 @njit(cache=True, parallel=True)
 def _crane_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out):
     """As :func:`_disk_step_batch` for the crane (``DIST`` is unused: no disturbance)."""
-    n_env = Y.shape[0]
-    size = (n_env + _CHUNKS - 1) // _CHUNKS
     state, status, torque, substeps = out.state, out.status, out.torque, out.substeps  # (1)
-    for c in prange(_CHUNKS):
+    for c in prange(CHUNKS):
         scratch = stepping.crane_step_scratch()
-        for i in range(c * size, min(n_env, (c + 1) * size)):
+        lo, hi = chunk(c, Y.shape[0])
+        for i in range(lo, hi):
             if active[i]:
                 s, n = stepping.crane_env_step_into(Y[i], ACT[i], stepping.plant_row(plants, i),
                                                     actuation, interval, scratch)

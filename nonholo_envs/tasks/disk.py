@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit, prange
 
 from nonholo_envs import inverse_dynamics as layers
+from nonholo_envs._chunks import CHUNKS, chunk
 from nonholo_envs.codes import FAILED, SINGULAR_LAYER, SUBSTEP_LIMIT
 from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.plants.disk import _balance_lean
@@ -43,7 +44,6 @@ P2P_TERMS = ("reward_progress", "reward_lean", "effort_factor", "distance",
 #: The steady-turn lean is reused while the reference's turn rate and speed agree with the
 #: ones it was solved for to this relative tolerance (a circle: equal up to rounding).
 LEAN_CACHE_RTOL = 1e-14
-_CHUNKS = 64  # parallel chunks of a batch; each allocates its scratch once
 
 
 class TrackArgs(NamedTuple):
@@ -77,7 +77,8 @@ class PointToPointArgs(NamedTuple):
     dt: float  # s
 
 
-def new_scratch() -> tuple[np.ndarray, np.ndarray]:
+@njit(cache=True)
+def new_scratch():
     """The work arrays of one env's task functions: (work (7, 5), kinematics (3, 2))."""
     return np.empty((7, 5)), np.empty((3, 2))
 
@@ -224,12 +225,10 @@ def track_outcome(model, y, torque, p, status, action, ref, task, lean_cache, wo
 def track_outcome_batch(model, Y, TORQUE, P, STATUS, A, REF, task, LEAN_CACHE, active, OBS,
                         TERMS, REWARD, CODE, SUCCESS):
     """:func:`track_outcome` of every active env of a batch (rows of the arrays)."""
-    n = Y.shape[0]
-    size = (n + _CHUNKS - 1) // _CHUNKS
-    for c in prange(_CHUNKS):
-        work = np.empty((7, 5))
-        kin = np.empty((3, 2))
-        for i in range(c * size, min(n, (c + 1) * size)):
+    for c in prange(CHUNKS):
+        work, kin = new_scratch()
+        lo, hi = chunk(c, Y.shape[0])
+        for i in range(lo, hi):
             if active[i]:
                 REWARD[i], CODE[i], SUCCESS[i] = track_outcome(
                     model, Y[i], TORQUE[i], P[i], STATUS[i], A[i], REF[i], task,
@@ -286,12 +285,10 @@ def p2p_outcome(model, y, torque, p, status, t, action, target, start, task, wor
 def p2p_outcome_batch(model, Y, TORQUE, P, STATUS, T, A, TARGET, START, task, active, OBS,
                       TERMS, REWARD, CODE, SUCCESS, FINAL):
     """:func:`p2p_outcome` of every active env of a batch (rows of the arrays)."""
-    n = Y.shape[0]
-    size = (n + _CHUNKS - 1) // _CHUNKS
-    for c in prange(_CHUNKS):
-        work = np.empty((7, 5))
-        kin = np.empty((3, 2))
-        for i in range(c * size, min(n, (c + 1) * size)):
+    for c in prange(CHUNKS):
+        work, kin = new_scratch()
+        lo, hi = chunk(c, Y.shape[0])
+        for i in range(lo, hi):
             if active[i]:
                 REWARD[i], CODE[i], SUCCESS[i], FINAL[i] = p2p_outcome(
                     model, Y[i], TORQUE[i], P[i], STATUS[i], T[i], A[i], TARGET[i], START[i],
