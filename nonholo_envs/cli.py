@@ -147,6 +147,39 @@ def _card(args: argparse.Namespace) -> int:
     return 0
 
 
+def _benchmark(args: argparse.Namespace) -> int:
+    _require("ray", "rliable")
+    if args.action == "run":
+        from agents.benchmark.run import run
+
+        summary = run(args.spec, args.out, address=args.address,
+                      max_concurrent=args.max_concurrent)
+        if summary["failed"]:
+            for cell, err in summary["failed"].items():
+                print(f"failed: {cell}: {err}", file=sys.stderr)
+            print(f"{len(summary['failed'])} cell(s) failed; run the same command again to "
+                  f"retry them", file=sys.stderr)
+            return 1
+        print(f"benchmark complete in {args.out}; `nonholo benchmark report {args.out}` "
+              f"writes the report")
+        return 0
+    from agents.benchmark.report import report
+
+    dest = report(args.out)
+    print(f"wrote {dest / 'report.md'}, report.json and figures")
+    return 0
+
+
+def _require(*modules: str) -> None:
+    """ValueError naming the extra to install when an optional module is missing."""
+    import importlib.util
+
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ValueError(f"{', '.join(missing)} not installed: pip install -e "
+                         f"'.[benchmark]' (or pip install 'nonholo-envs[benchmark]')")
+
+
 def argv_is_cli() -> bool:
     """True when running as the ``nonholo`` command (sys.argv holds its arguments)."""
     return Path(sys.argv[0]).name in ("nonholo", "cli.py", "__main__.py")
@@ -298,6 +331,21 @@ def build_parser() -> argparse.ArgumentParser:
     im.add_argument("--overwrite", action="store_true",
                     help="replace the run already in --out (else it is refused)")
     im.set_defaults(func=_imitate)
+    bm = sub.add_parser("benchmark", help="learned vs analytic controllers over tasks, action "
+                                          "modes, algorithms and seeds, on Ray")
+    bm_sub = bm.add_subparsers(dest="action", required=True)
+    bm_run = bm_sub.add_parser("run", help="run every cell of SPEC.yml not yet done in --out")
+    bm_run.add_argument("spec", metavar="SPEC.yml", help="benchmark spec, e.g. "
+                        "agents/benchmark/default.yml")
+    bm_run.add_argument("--out", required=True, help="benchmark folder (a rerun continues it)")
+    bm_run.add_argument("--address", default=None, metavar="auto|ray://HOST:PORT",
+                        help="join a running Ray cluster (default: a local Ray in-process)")
+    bm_run.add_argument("--max-concurrent", type=POSITIVE_INT, default=None,
+                        help="cells in flight at most (default: CPUs / cpus_per_trial)")
+    bm_run.set_defaults(func=_benchmark)
+    bm_rep = bm_sub.add_parser("report", help="rliable statistics of a benchmark folder")
+    bm_rep.add_argument("out", metavar="DIR", help="benchmark folder")
+    bm_rep.set_defaults(func=_benchmark)
     for name, func, helptext in (("ship", _ship, "copy a training run into agents/zoo as NAME "
                                   "and write its card"),
                                  ("card", _card, "re-measure a shipped agent's card")):

@@ -1,0 +1,342 @@
+"""``nonholo benchmark report DIR``: rliable's statistics of a benchmark's episodes.
+
+Scores
+------
+* **success**: per training run and evaluation task (a task's evaluation set), the fraction
+  of its held-out episodes that succeeded.
+* **normalised return**: the run's mean return on the evaluation task, mapped so that the
+  random policy in the same action mode scores 0 and the best analytic controller 1.
+
+An *agent* is an algorithm in an action mode (``ppo/nu``); its score matrix has one row per
+training seed and one column per evaluation task it was run on.  Aggregates (median, IQM,
+mean, optimality gap) come with 95% stratified-bootstrap confidence intervals
+(:func:`rliable.library.get_interval_estimates`, ``reps`` replications, seeded: see
+:func:`seeded`), performance
+profiles with :func:`rliable.library.create_performance_profile`, and the probability of
+improvement between two agents on the evaluation tasks both ran
+(:func:`rliable.metrics.probability_of_improvement`).  Analytic controllers have no training
+seeds: they appear as reference values (their success with a Wilson 95% interval over
+episodes).  Sample-efficiency curves are the IQM over seeds of the training runs' own
+evaluations (``evaluations.npz``) against env steps.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents._io import save_figure, write_json, write_text
+
+METRICS = ("Median", "IQM", "Mean", "Optimality Gap")
+#: bootstrap replications of every interval (rliable's default is 50,000; 2,000 keeps a
+#: report of a few hundred runs under a minute and moves the 95% bounds by < 0.01)
+REPS = 2000
+
+
+@contextmanager
+def seeded(seed: int):
+    """numpy's global RNG seeded for the block, then restored: rliable 1.2's stratified
+    bootstrap draws its resamples from ``np.random`` and ignores its ``random_state``, so
+    this is what makes a report's intervals reproducible."""
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        yield np.random.RandomState(seed)
+    finally:
+        np.random.set_state(state)
+
+
+def read_episodes(out: str | Path) -> list[dict[str, Any]]:
+    """Every episode row of the finished cells of the benchmark folder ``out``."""
+    out = Path(out)
+    rows = []
+    for result in sorted((out / "cells").rglob("result.json")):
+        rows += [json.loads(line) for line in
+                 (result.parent / "episodes.jsonl").read_text().splitlines() if line]
+    if not rows:
+        raise ValueError(f"{out} holds no finished cell (cells/*/result.json): run "
+                         f"`nonholo benchmark run SPEC --out {out}` first")
+    return rows
+
+
+def _aggregate(x: np.ndarray) -> np.ndarray:
+    from rliable import metrics
+
+    return np.array([metrics.aggregate_median(x), metrics.aggregate_iqm(x),
+                     metrics.aggregate_mean(x), metrics.aggregate_optimality_gap(x)])
+
+
+def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score 95% interval of a success rate."""
+    if n == 0:
+        return math.nan, math.nan
+    p = successes / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return max(0.0, c - h), min(1.0, c + h)
+
+
+def score_matrices(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The per-run scores: {"tasks": {agent: [eval task, ...]}, "success": {agent: (seeds x
+    tasks)}, "return": {...}, "seeds": {agent: [...]}, "analytic": {eval task: {controller:
+    {...}}}, "random": {(eval task, mode): mean return}}."""
+    by_key: dict[tuple, list[dict]] = defaultdict(list)
+    for r in rows:
+        by_key[(r["kind"], r["policy"], r["action_mode"], r["train_seed"],
+                f"{r['task']}/{r['eval']}")].append(r)
+    analytic: dict[str, dict[str, Any]] = defaultdict(dict)
+    random: dict[tuple[str, str], float] = {}
+    learned: dict[str, dict[tuple[int, str], tuple[float, float]]] = defaultdict(dict)
+    for (kind, policy, mode, seed, etask), eps in by_key.items():
+        succ = float(np.mean([e["success"] for e in eps]))
+        ret = float(np.mean([e["return"] for e in eps]))
+        if kind == "analytic":
+            k = sum(bool(e["success"]) for e in eps)
+            analytic[etask][policy] = {"action_mode": mode, "success": succ,
+                                       "success_ci": wilson(k, len(eps)), "return": ret,
+                                       "episodes": len(eps)}
+        elif kind == "random":
+            random[(etask, mode)] = ret
+        else:
+            learned[f"{policy}/{mode}"][(seed, etask)] = (succ, ret)
+    out: dict[str, Any] = {"tasks": {}, "seeds": {}, "success": {}, "return": {},
+                           "analytic": dict(analytic), "random": random}
+    for agent, cells in sorted(learned.items()):
+        seeds = sorted({s for s, _ in cells})
+        tasks = sorted({t for _, t in cells})
+        mode = agent.split("/", 1)[1]
+        succ = np.full((len(seeds), len(tasks)), np.nan)
+        ret = np.full((len(seeds), len(tasks)), np.nan)
+        for i, s in enumerate(seeds):
+            for j, t in enumerate(tasks):
+                if (s, t) in cells:
+                    succ[i, j], raw = cells[(s, t)]
+                    ret[i, j] = _normalise(raw, t, mode, analytic, random)
+        out["tasks"][agent] = tasks
+        out["seeds"][agent] = seeds
+        out["success"][agent] = succ
+        out["return"][agent] = ret
+    return out
+
+
+def _normalise(raw: float, etask: str, mode: str, analytic, random) -> float:
+    best = max((a["return"] for a in analytic.get(etask, {}).values()), default=math.nan)
+    zero = random.get((etask, mode), math.nan)
+    if not (math.isfinite(best) and math.isfinite(zero)) or best == zero:
+        return math.nan
+    return (raw - zero) / (best - zero)
+
+
+def interval_estimates(scores: dict[str, np.ndarray], reps: int = REPS, seed: int = 0):
+    """rliable's (point estimates, 95% CIs) of :data:`METRICS` for every agent's matrix
+    (incomplete matrices, with a missing run, are left out)."""
+    from rliable import library as rly
+
+    full = {k: v for k, v in scores.items() if v.size and np.all(np.isfinite(v))}
+    if not full:
+        return {}, {}
+    with seeded(seed) as rs:
+        return rly.get_interval_estimates(full, _aggregate, reps=reps, random_state=rs)
+
+
+def improvement(scores: dict[str, np.ndarray], tasks: dict[str, list[str]],
+                reps: int = REPS, seed: int = 0) -> dict[str, dict[str, Any]]:
+    """P(X > Y) with its 95% CI for every pair of agents that share evaluation tasks (same
+    algorithm in two action modes, or two algorithms in one mode)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    agents = sorted(k for k, v in scores.items() if v.size and np.all(np.isfinite(v)))
+    pairs = {}
+    for i, x in enumerate(agents):
+        for y in agents[i + 1:]:
+            ax, mx = x.split("/", 1)
+            ay, my = y.split("/", 1)
+            if ax != ay and mx != my:
+                continue
+            shared = [t for t in tasks[x] if t in tasks[y]]
+            if not shared:
+                continue
+            sx = scores[x][:, [tasks[x].index(t) for t in shared]]
+            sy = scores[y][:, [tasks[y].index(t) for t in shared]]
+            pairs[f"{x} > {y}"] = (sx, sy, shared)
+    if not pairs:
+        return {}
+    with seeded(seed) as rs:
+        points, cis = rly.get_interval_estimates(
+            {k: (sx, sy) for k, (sx, sy, _) in pairs.items()},
+            metrics.probability_of_improvement, reps=reps, random_state=rs)
+    return {k: {"probability": float(points[k]), "ci": [float(c) for c in np.ravel(cis[k])],
+                "tasks": pairs[k][2]} for k in pairs}
+
+
+def learning_curves(out: Path, reps: int = REPS, seed: int = 0) -> dict[str, Any]:
+    """Per training task and agent: env steps, and the IQM over seeds (with 95% CI) of the
+    mean return of the runs' evaluations (``evaluations.npz``)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    runs: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
+    for result in sorted((out / "cells").rglob("result.json")):
+        rec = json.loads(result.read_text())
+        npz = result.parent / "run" / "evaluations.npz"
+        if rec.get("kind") != "learned" or not npz.is_file():
+            continue
+        data = np.load(npz)
+        runs[(rec["task"], f"{rec['policy']}/{rec['action_mode']}")].append(
+            (data["timesteps"], data["results"].mean(axis=1)))
+    curves: dict[str, Any] = {}
+    for (task, agent), series in sorted(runs.items()):
+        n = min(len(t) for t, _ in series)
+        if n == 0:
+            continue
+        steps = series[0][0][:n]
+        scores = np.stack([r[:n] for _, r in series])[:, None, :]  # runs x 1 task x frames
+
+        def per_frame(s):
+            return np.array([metrics.aggregate_iqm(s[..., f]) for f in range(s.shape[-1])])
+
+        with seeded(seed) as rs:
+            point, ci = rly.get_interval_estimates({agent: scores}, per_frame, reps=reps,
+                                                   random_state=rs)
+        curves.setdefault(task, {})[agent] = {"timesteps": steps.tolist(),
+                                              "iqm": point[agent].tolist(),
+                                              "ci": np.asarray(ci[agent]).tolist(),
+                                              "runs": len(series)}
+    return curves
+
+
+def _fmt_ci(point: float, ci) -> str:
+    return f"{point:.2f} [{ci[0]:.2f}, {ci[1]:.2f}]"
+
+
+def report(out: str | Path, reps: int = REPS) -> Path:
+    """Write ``out/report/report.md``, ``report.json`` and the figures; returns the folder."""
+    import warnings
+
+    with warnings.catch_warnings():  # arch 7 warns that rliable passes a RandomState
+        warnings.simplefilter("ignore", FutureWarning)
+        return _report(Path(out), reps)
+
+
+def _report(out: Path, reps: int) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import library as rly
+    from rliable import plot_utils
+
+    rows = read_episodes(out)
+    m = score_matrices(rows)
+    dest = out / "report"
+    dest.mkdir(parents=True, exist_ok=True)
+    result: dict[str, Any] = {"agents": {}, "analytic": m["analytic"],
+                              "random": {f"{t} ({mode})": v for (t, mode), v in
+                                         m["random"].items()},
+                              "metrics": list(METRICS), "reps": reps}
+    lines = ["# nonholo benchmark report", "",
+             f"{len(rows)} held-out episodes from {out}. Agents: an algorithm in an action "
+             f"mode, one score per training seed and evaluation task; 95% stratified-bootstrap "
+             f"confidence intervals ({reps} replications, rliable).", ""]
+    figures = []
+    for score in ("success", "return"):
+        points, cis = interval_estimates(m[score], reps)
+        for agent in m[score]:
+            entry = result["agents"].setdefault(agent, {"seeds": m["seeds"][agent],
+                                                        "tasks": m["tasks"][agent]})
+            entry[score] = m[score][agent].tolist()
+            if agent in points:
+                entry[f"{score}_aggregates"] = {
+                    name: {"point": float(points[agent][i]),
+                           "ci": [float(cis[agent][0][i]), float(cis[agent][1][i])]}
+                    for i, name in enumerate(METRICS)}
+        title = "Success rate" if score == "success" else "Normalised return (random 0, best " \
+                                                           "analytic 1)"
+        lines += [f"## {title}", "", "| agent | seeds | tasks | " + " | ".join(METRICS) + " |",
+                  "|---|---|---|" + "---|" * len(METRICS)]
+        for agent in m[score]:
+            if agent in points:
+                vals = [_fmt_ci(points[agent][i], (cis[agent][0][i], cis[agent][1][i]))
+                        for i in range(len(METRICS))]
+            else:
+                vals = ["incomplete"] * len(METRICS)
+            lines.append(f"| {agent} | {len(m['seeds'][agent])} | {len(m['tasks'][agent])} | "
+                         + " | ".join(vals) + " |")
+        lines.append("")
+        if points:
+            fig, _ = plot_utils.plot_interval_estimates(
+                points, cis, metric_names=list(METRICS), algorithms=sorted(points),
+                xlabel=title, xlabel_y_coordinate=-0.3)
+            figures.append(save_figure(fig, dest / f"aggregate_{score}.png"))
+            plt.close(fig)
+    # per evaluation task: every agent's IQM over seeds beside the analytic controllers
+    etasks = sorted({t for ts in m["tasks"].values() for t in ts} | set(m["analytic"]))
+    lines += ["## Per evaluation task (success rate)", "",
+              "Learned: IQM over training seeds [95% CI]; analytic: rate over episodes "
+              "[Wilson 95%].", "", "| evaluation task | policy | success | seeds |",
+              "|---|---|---|---|"]
+    per_task: dict[str, Any] = {}
+    for t in etasks:
+        for agent, tasks in m["tasks"].items():
+            if t not in tasks:
+                continue
+            col = m["success"][agent][:, [tasks.index(t)]]
+            point, ci = interval_estimates({agent: col}, reps)
+            if agent in point:
+                p, lo, hi = float(point[agent][1]), float(ci[agent][0][1]), float(ci[agent][1][1])
+                per_task.setdefault(t, {})[agent] = {"iqm": p, "ci": [lo, hi],
+                                                     "per_seed": col[:, 0].tolist()}
+                lines.append(f"| {t} | {agent} | {_fmt_ci(p, (lo, hi))} | "
+                             f"{', '.join(f'{v:.2f}' for v in col[:, 0])} |")
+        for ctrl, a in sorted(m["analytic"].get(t, {}).items()):
+            lines.append(f"| {t} | {ctrl} ({a['action_mode']}, analytic) | "
+                         f"{_fmt_ci(a['success'], a['success_ci'])} | - |")
+    result["per_task"] = per_task
+    lines.append("")
+    # performance profiles of the success rate, over the agents with complete matrices
+    full = {k: v for k, v in m["success"].items() if v.size and np.all(np.isfinite(v))}
+    if full:
+        taus = np.linspace(0.0, 1.0, 51)
+        with seeded(0):
+            prof, prof_cis = rly.create_performance_profile(full, taus, reps=reps)
+        fig, ax = plt.subplots(figsize=(6, 4))
+        plot_utils.plot_performance_profiles(prof, taus, performance_profile_cis=prof_cis,
+                                             xlabel=r"success rate $\tau$", ax=ax)
+        ax.legend(sorted(full), loc="lower left", fontsize=8)
+        figures.append(save_figure(fig, dest / "performance_profiles.png"))
+        plt.close(fig)
+    prob = improvement(m["success"], m["tasks"], reps)
+    result["probability_of_improvement"] = prob
+    if prob:
+        lines += ["## Probability of improvement (success rate)", "",
+                  "| pair | P(X > Y) | evaluation tasks |", "|---|---|---|"]
+        for k, v in prob.items():
+            lines.append(f"| {k} | {_fmt_ci(v['probability'], v['ci'])} | "
+                         f"{len(v['tasks'])} |")
+        lines.append("")
+    curves = learning_curves(out, reps)
+    result["learning_curves"] = curves
+    for task, agents in curves.items():
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for agent, c in agents.items():
+            x = np.asarray(c["timesteps"])
+            ax.plot(x, c["iqm"], label=f"{agent} ({c['runs']} runs)")
+            ax.fill_between(x, c["ci"][0], c["ci"][1], alpha=0.2)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel("evaluation return (IQM over seeds)")
+        ax.set_title(task)
+        ax.legend(fontsize=8)
+        figures.append(save_figure(fig, dest / f"curves_{task}.png"))
+        plt.close(fig)
+    lines += [f"![{f.stem}]({f.name})" for f in figures]
+    write_text(dest / "report.md", "\n".join(lines) + "\n")
+    write_json(dest / "report.json", result)
+    return dest

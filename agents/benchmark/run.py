@@ -1,0 +1,268 @@
+"""``nonholo benchmark run``: every cell of a spec on Ray, resumable.
+
+Layout of the output folder ``DIR``::
+
+    DIR/spec.json                     the spec the results belong to
+    DIR/cells/TASK/MODE/POLICY[/seedS]/
+        run/                          the training run (learned cells; rl-zoo3's layout)
+        episodes.jsonl                one line per evaluated episode
+        result.json                   written last: the cell is done
+
+A cell with ``result.json`` is never recomputed, so running the same command again continues
+an interrupted benchmark.  A learned cell whose run folder holds a partial run resumes it from
+its newest model (checkpoints every ``checkpoint_freq`` steps, or the model ``nonholo train``
+saves on SIGTERM); Ray retries a cell whose worker process dies, and the retry resumes so.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents._io import write_json, write_text
+from agents.benchmark.spec import BenchmarkSpec, Cell, EvalSet, load_spec
+
+#: Ray's retries of a cell whose worker died (each resumes the run)
+MAX_RETRIES = 3
+
+
+def cell_dir(out: Path, cell: Cell) -> Path:
+    """The folder of ``cell`` below the benchmark folder ``out``."""
+    return Path(out) / "cells" / cell.id
+
+
+def is_done(out: Path, cell: Cell) -> bool:
+    """Whether ``cell`` finished (its ``result.json`` exists)."""
+    return (cell_dir(out, cell) / "result.json").is_file()
+
+
+def eval_env_kwargs(cell: Cell, evalset: EvalSet) -> dict[str, Any]:
+    """The env kwargs of ``cell``'s episodes on ``evalset``: the scenario's, then the task's,
+    then the set's, and the cell's action mode."""
+    from agents.compare import scenario_kwargs
+
+    return {**scenario_kwargs(cell.task.env, evalset.scenario), **cell.task.env_kwargs,
+            **evalset.env_kwargs, "action_mode": cell.action_mode}
+
+
+class RandomPolicy:
+    """Uniform random actions in [-1, 1] (the zero of the normalised return), seeded."""
+
+    def __init__(self, env, seed: int) -> None:
+        self.space = env.action_space
+        self.space.seed(seed)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """A uniform sample of the action space."""
+        return self.space.sample(), state
+
+
+def _episode_rows(cell: Cell, evalset: EvalSet, records) -> list[dict[str, Any]]:
+    rows = []
+    for r in records:
+        row = {"cell": cell.id, "kind": cell.kind, "task": cell.task.name,
+               "env": cell.task.env, "eval": evalset.name, "action_mode": cell.action_mode,
+               "policy": cell.policy, "train_seed": cell.seed, "episode_seed": r.seed,
+               "success": r.success, "return": r.ret, "steps": r.steps,
+               "termination": r.termination}
+        row.update(r.metrics)
+        rows.append(row)
+    return rows
+
+
+def resumable_model(run: Path) -> Path | None:
+    """The newest model of the partial run in ``run`` that a resume can load: a complete zip
+    (a worker killed while saving leaves a torn one) with its statistics where the run
+    normalises observations.  None when there is none (the run starts again)."""
+    import zipfile
+
+    from agents.layout import BEST_MODEL, model_steps, read_run, stats_path
+
+    record = read_run(run / "run.json")
+    models = [p for p in run.glob("*.zip") if p.name != BEST_MODEL]
+    for model in sorted(models, key=model_steps, reverse=True):
+        try:
+            with zipfile.ZipFile(model) as z:
+                if z.testzip() is not None:
+                    continue
+        except (zipfile.BadZipFile, OSError):
+            continue
+        if record.get("normalize") and not stats_path(model).is_file():
+            continue
+        return model
+    return None
+
+
+def _train_cell(spec: BenchmarkSpec, cell: Cell, run: Path) -> dict[str, Any]:
+    """Train (or resume) the cell's run; returns its run.json."""
+    from agents.layout import read_run
+    from agents.train import train
+
+    algo = cell.algorithm
+    record = read_run(run / "run.json") if (run / "run.json").is_file() else {}
+    if record.get("status") == "finished":
+        return record
+    resume = resumable_model(run) if record else None
+    hp = dict(algo.hyperparams)
+    n_envs = hp.pop("n_envs", None)
+    train(cell.task.env, algo.name, out=run,
+          action_mode=cell.action_mode, timesteps=algo.timesteps, seed=cell.seed,
+          n_envs=n_envs, env_kwargs=cell.task.env_kwargs, hyperparams=hp,
+          residual=algo.residual, resume=resume, overwrite=resume is None and run.exists(),
+          progress_bar=False, command=f"nonholo benchmark run {spec.source} (cell {cell.id})",
+          **algo.schedule)
+    record = read_run(run / "run.json")
+    if record.get("status") != "finished":
+        raise RuntimeError(f"cell {cell.id}: training ended {record.get('status')}")
+    return record
+
+
+def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]:
+    """Do ``cell`` (train if learned, then evaluate on every set) unless it is done; returns
+    its result record.  Safe to call again after any interruption."""
+    import gymnasium as gym
+    import numba
+
+    import nonholo_envs  # noqa: F401
+    from agents.compare import evaluate
+    from agents.layout import final_model
+    from agents.policies import load_policy
+
+    here = cell_dir(Path(out), cell)
+    if (here / "result.json").is_file():
+        return json.loads((here / "result.json").read_text())
+    here.mkdir(parents=True, exist_ok=True)
+    write_text(here / "worker.pid", f"{os.getpid()}\n")
+    numba.set_num_threads(max(1, min(spec.cpus_per_trial, numba.config.NUMBA_NUM_THREADS)))
+    t0 = time.time()
+    result: dict[str, Any] = {"cell": cell.id, "kind": cell.kind, "task": cell.task.name,
+                              "env": cell.task.env, "action_mode": cell.action_mode,
+                              "policy": cell.policy, "train_seed": cell.seed}
+    if cell.kind == "learned":
+        record = _train_cell(spec, cell, here / "run")
+        result["train_wall_time_s"] = record.get("wall_time_s")
+        result["timesteps"] = record.get("timesteps")
+        model = final_model(here / "run", cell.task.env)
+    rows = []
+    for evalset in cell.task.evaluate:
+        env = gym.make(cell.task.env, **eval_env_kwargs(cell, evalset))
+        if cell.kind == "random":
+            policy = RandomPolicy(env, spec.eval_seed)
+        elif cell.kind == "analytic":
+            policy = load_policy(cell.policy, env)
+        else:
+            policy = load_policy(str(model), env)
+        rows += _episode_rows(cell, evalset, evaluate(policy, env, spec.episode_seeds(),
+                                                      record_traces=False))
+        env.close()
+    write_text(here / "episodes.jsonl", "".join(json.dumps(_plain(r)) + "\n" for r in rows))
+    result["episodes"] = len(rows)
+    result["success_rate"] = float(np.mean([r["success"] for r in rows]))
+    result["wall_time_s"] = round(time.time() - t0, 1)
+    write_json(here / "result.json", result)
+    return result
+
+
+def _plain(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in row.items()}
+
+
+def _format_eta(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    s = int(round(seconds))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def run(spec_path: str | Path, out: str | Path, address: str | None = None,
+        max_concurrent: int | None = None, stream=sys.stderr) -> dict[str, Any]:
+    """Run every cell of the spec at ``spec_path`` not yet done in ``out`` on Ray.
+
+    ``address``: None or "local" starts a Ray in this process (CPUs: this machine's);
+    "auto" or ``ray://HOST:PORT`` joins a running cluster.  ``max_concurrent``: cells in
+    flight at most (default: as many as the CPUs allow, ``cpus_per_trial`` each).  Prints
+    progress to ``stream``.  Returns {"done": [...], "failed": {cell: error}, "skipped": n}.
+    """
+    import ray
+
+    spec = load_spec(spec_path)
+    out = Path(out)
+    stored = out / "spec.json"
+    if stored.is_file():
+        previous = json.loads(stored.read_text())
+        previous.pop("source", None)
+        current = json.loads(json.dumps(spec.to_dict()))
+        current.pop("source", None)
+        if previous != current:
+            raise ValueError(f"{out} holds a benchmark of another spec ({stored}); give a "
+                             f"new --out or the spec it was run with")
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(stored, spec.to_dict())
+    cells = spec.cells()
+    todo = [c for c in cells if not is_done(out, c)]
+    skipped = len(cells) - len(todo)
+    print(f"benchmark: {len(cells)} cells, {skipped} already done, {len(todo)} to run "
+          f"({out})", file=stream, flush=True)
+    summary: dict[str, Any] = {"done": [], "failed": {}, "skipped": skipped}
+    if not todo:
+        return summary
+    if max_concurrent is not None and max_concurrent < 1:
+        raise ValueError(f"--max-concurrent must be >= 1, got {max_concurrent}")
+    started_here = not ray.is_initialized()
+    if started_here:
+        init: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                                "configure_logging": False}
+        if address in (None, "local"):
+            init["num_cpus"] = os.cpu_count() or 1
+        else:
+            init["address"] = address
+        ray.init(**init)
+    try:
+        total_cpus = int(ray.cluster_resources().get("CPU", 1))
+        if spec.cpus_per_trial > total_cpus:
+            raise ValueError(f"cpus_per_trial {spec.cpus_per_trial} exceeds the cluster's "
+                             f"{total_cpus} CPUs")
+        limit = max_concurrent or max(1, total_cpus // spec.cpus_per_trial)
+        remote = ray.remote(num_cpus=spec.cpus_per_trial, max_retries=MAX_RETRIES,
+                            retry_exceptions=False)(run_cell)
+        spec_ref = ray.put(spec)
+        pending = list(todo)
+        running: dict[Any, tuple[Cell, float]] = {}
+        durations: list[float] = []
+        t_start = time.time()
+        while pending or running:
+            while pending and len(running) < limit:
+                cell = pending.pop(0)
+                running[remote.remote(spec_ref, cell, str(out.resolve()))] = (cell, time.time())
+            ready, _ = ray.wait(list(running), num_returns=1, timeout=30.0)
+            for ref in ready:
+                cell, t0 = running.pop(ref)
+                try:
+                    ray.get(ref)
+                    summary["done"].append(cell.id)
+                    if cell.kind == "learned":
+                        durations.append(time.time() - t0)
+                    state = "done"
+                except Exception as err:  # a cell's failure must not end the others
+                    summary["failed"][cell.id] = " ".join(str(err).split())[-500:]
+                    write_text(cell_dir(out, cell) / "error.txt", str(err) + "\n")
+                    state = "FAILED"
+                left_learned = sum(c.kind == "learned" for c in pending) + sum(
+                    c.kind == "learned" for c, _ in running.values())
+                mean = float(np.mean(durations)) if durations else math.nan
+                eta = mean * left_learned / limit if left_learned else 0.0
+                print(f"[{len(summary['done'])}/{len(todo)} done, {len(running)} running, "
+                      f"{len(summary['failed'])} failed, {time.time() - t_start:.0f} s, "
+                      f"ETA {_format_eta(eta)}] {cell.id}: {state}", file=stream, flush=True)
+    finally:
+        if started_here:
+            ray.shutdown()
+    return summary

@@ -1,0 +1,293 @@
+"""The benchmark spec: what ``nonholo benchmark run SPEC.yml`` trains and evaluates.
+
+A spec (YAML) names tasks, algorithms with their budgets, training seeds, the analytic
+controllers and the evaluation::
+
+    seeds: [0, 1, 2, 3, 4]          # training seeds (5 or more for a published result)
+    episodes: 50                    # episodes per evaluation set
+    eval_seed: 7000                 # first held-out episode seed (training never sees them)
+    cpus_per_trial: 1               # CPUs each cell declares to Ray
+    tasks:
+      - name: track-random
+        env: nonholo/DiskTrack-v0
+        env_kwargs: {reference: random}   # training and evaluation
+        action_modes: [torque, nu]
+        controllers: [lean, thesis]       # evaluated in their natural action mode
+        evaluate:                         # evaluation sets (default: one, "nominal")
+          - name: random
+          - name: circle
+            env_kwargs: {reference: circle}
+          - name: case5
+            scenario: table5.1-case5
+    algorithms:
+      - name: ppo                   # agents/hyperparams/ppo.yml, the env's entry
+        timesteps: 2000000          # the same budget for every cell of the algorithm
+        hyperparams: {n_envs: 64}   # overrides of the YAML entry (optional)
+        residual: null              # or an analytic controller to learn a residual on
+        eval_freq: 20000            # nonholo train's schedule (optional; its defaults)
+        eval_episodes: 5
+        checkpoint_freq: 50000
+
+A learned cell is (task, action mode, algorithm, seed): a training run and its evaluation on
+every evaluation set.  An analytic cell is (task, controller) and a ``random`` cell (uniform
+random actions, the zero of the normalised return) is one per task and action mode.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+#: the training schedule keys an algorithm entry may set (``nonholo train``'s options)
+_SCHEDULE = ("eval_freq", "eval_episodes", "checkpoint_freq")
+
+
+def _fail(where: str, what: str) -> None:
+    raise ValueError(f"benchmark spec: {where}: {what}")
+
+
+def _check_keys(where: str, entry: dict, allowed: set[str], required: set[str]) -> None:
+    if not isinstance(entry, dict):
+        _fail(where, f"expected a mapping, got {type(entry).__name__}")
+    unknown = set(entry) - allowed
+    if unknown:
+        _fail(where, f"unknown key(s) {', '.join(sorted(unknown))}; allowed: "
+                     f"{', '.join(sorted(allowed))}")
+    missing = required - set(entry)
+    if missing:
+        _fail(where, f"missing key(s) {', '.join(sorted(missing))}")
+
+
+def _name(where: str, value: Any) -> str:
+    if not isinstance(value, str) or not _NAME.match(value):
+        _fail(where, f"name {value!r} must be letters, digits, '_', '.', '-'")
+    return value
+
+
+def _kwargs(where: str, value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        _fail(where, f"env_kwargs must be a mapping, got {type(value).__name__}")
+    return dict(value)
+
+
+@dataclass(frozen=True)
+class EvalSet:
+    """Episodes a policy is scored on: env kwargs (over the task's) and a compare scenario."""
+
+    name: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    scenario: str = "nominal"
+
+
+@dataclass(frozen=True)
+class Task:
+    """A registered env with its kwargs, action modes, controllers and evaluation sets."""
+
+    name: str
+    env: str
+    env_kwargs: dict[str, Any]
+    action_modes: tuple[str, ...]
+    controllers: tuple[str, ...]
+    evaluate: tuple[EvalSet, ...]
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """An SB3 algorithm with its budget (env steps) and overrides."""
+
+    name: str
+    timesteps: int
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    residual: str | None = None
+    schedule: dict[str, int] = field(default_factory=dict)  # eval_freq, eval_episodes, ...
+
+    @property
+    def label(self) -> str:
+        """The algorithm's name in reports: ``ppo``, or ``ppo+lean`` for a residual."""
+        return f"{self.name}+{self.residual}" if self.residual else self.name
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One unit of work: a training run and its evaluation, or a controller's evaluation."""
+
+    kind: str  # "learned", "analytic" or "random"
+    task: Task
+    action_mode: str
+    policy: str  # an algorithm label, a controller name or "random"
+    seed: int | None = None  # training seed (learned cells)
+    algorithm: Algorithm | None = None
+
+    @property
+    def id(self) -> str:
+        """The cell's folder below ``DIR/cells``."""
+        parts = [self.task.name, self.action_mode, self.policy]
+        if self.seed is not None:
+            parts.append(f"seed{self.seed}")
+        return "/".join(parts)
+
+
+@dataclass(frozen=True)
+class BenchmarkSpec:
+    """A parsed, checked spec (see the module doc)."""
+
+    tasks: tuple[Task, ...]
+    algorithms: tuple[Algorithm, ...]
+    seeds: tuple[int, ...]
+    episodes: int = 50
+    eval_seed: int = 7000
+    cpus_per_trial: int = 1
+    source: str = ""
+
+    def cells(self) -> list[Cell]:
+        """Every cell, learned ones first (they take longest), in a stable order."""
+        from agents.policies import NATURAL_MODE
+
+        learned, reference = [], []
+        for task in self.tasks:
+            for mode in task.action_modes:
+                for algo in self.algorithms:
+                    for seed in self.seeds:
+                        learned.append(Cell("learned", task, mode, algo.label, seed, algo))
+                reference.append(Cell("random", task, mode, "random"))
+            for ctrl in task.controllers:
+                reference.append(Cell("analytic", task, NATURAL_MODE[task.env][ctrl], ctrl))
+        return learned + reference
+
+    def episode_seeds(self) -> list[int]:
+        """The held-out episode seeds of every evaluation set."""
+        return list(range(self.eval_seed, self.eval_seed + self.episodes))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The spec as plain data (stored with the results)."""
+        return dataclasses.asdict(self)
+
+
+def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
+    """A :class:`BenchmarkSpec` from parsed YAML; ValueError naming the first problem."""
+    import nonholo_envs
+    from agents.compare import SCENARIOS, scenario_kwargs
+    from agents.policies import NATURAL_MODE
+    from agents.train import ALGOS
+
+    _check_keys("top level", data, {"tasks", "algorithms", "seeds", "episodes", "eval_seed",
+                                    "cpus_per_trial"}, {"tasks", "algorithms", "seeds"})
+    seeds = data["seeds"]
+    if (not isinstance(seeds, list) or not seeds
+            or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)):
+        _fail("seeds", f"expected a non-empty list of integers, got {seeds!r}")
+    if len(set(seeds)) != len(seeds):
+        _fail("seeds", f"repeated seeds in {seeds}")
+    numbers = {}
+    for key, default, minimum in (("episodes", 50, 1), ("eval_seed", 7000, 0),
+                                  ("cpus_per_trial", 1, 1)):
+        value = data.get(key, default)
+        if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+            _fail(key, f"expected an integer >= {minimum}, got {value!r}")
+        numbers[key] = value
+    if numbers["eval_seed"] < 1000 + 100 and numbers["eval_seed"] + numbers["episodes"] > 1000:
+        _fail("eval_seed", "episode seeds 1000-1099 are the shipped cards' (tuned on): pick "
+                           "held-out seeds, e.g. eval_seed: 7000")
+    tasks_data = data["tasks"]
+    if not isinstance(tasks_data, list) or not tasks_data:
+        _fail("tasks", "expected a non-empty list")
+    tasks = []
+    for i, t in enumerate(tasks_data):
+        where = f"tasks[{i}]"
+        _check_keys(where, t, {"name", "env", "env_kwargs", "action_modes", "controllers",
+                               "evaluate"}, {"name", "env", "action_modes"})
+        name = _name(where, t["name"])
+        where = f"task {name}"
+        if t["env"] not in nonholo_envs.ENV_IDS:
+            _fail(where, f"unknown env {t['env']!r}; registered: "
+                         f"{', '.join(nonholo_envs.ENV_IDS)}")
+        modes = t["action_modes"]
+        allowed_modes = _action_modes(t["env"])
+        if not isinstance(modes, list) or not modes or any(m not in allowed_modes for m in modes):
+            _fail(where, f"action_modes {modes!r}: expected a non-empty list of "
+                         f"{', '.join(allowed_modes)}")
+        controllers = t.get("controllers") or []
+        natural = NATURAL_MODE[t["env"]]
+        for c in controllers:
+            if c not in natural:
+                _fail(where, f"controller {c!r} has no {t['env']} version; allowed: "
+                             f"{', '.join(natural)}")
+        evals = []
+        for j, e in enumerate(t.get("evaluate") or [{"name": "nominal"}]):
+            ewhere = f"{where}, evaluate[{j}]"
+            _check_keys(ewhere, e, {"name", "env_kwargs", "scenario"}, {"name"})
+            scenario = e.get("scenario", "nominal")
+            if scenario not in SCENARIOS:
+                _fail(ewhere, f"unknown scenario {scenario!r}; allowed: {', '.join(SCENARIOS)}")
+            scenario_kwargs(t["env"], scenario)  # defined for this env
+            evals.append(EvalSet(_name(ewhere, e["name"]), _kwargs(ewhere, e.get("env_kwargs")),
+                                 scenario))
+        if len({e.name for e in evals}) != len(evals):
+            _fail(where, "evaluation set names repeat")
+        tasks.append(Task(name, t["env"], _kwargs(where, t.get("env_kwargs")), tuple(modes),
+                          tuple(controllers), tuple(evals)))
+    if len({t.name for t in tasks}) != len(tasks):
+        _fail("tasks", "task names repeat")
+    algos_data = data["algorithms"]
+    if not isinstance(algos_data, list) or not algos_data:
+        _fail("algorithms", "expected a non-empty list")
+    algos = []
+    for i, a in enumerate(algos_data):
+        where = f"algorithms[{i}]"
+        _check_keys(where, a, {"name", "timesteps", "hyperparams", "residual", *_SCHEDULE},
+                    {"name", "timesteps"})
+        if a["name"] not in ALGOS:
+            _fail(where, f"unknown algorithm {a['name']!r}; allowed: {', '.join(ALGOS)}")
+        steps = a["timesteps"]
+        if isinstance(steps, float) and steps.is_integer():
+            steps = int(steps)
+        if not isinstance(steps, int) or isinstance(steps, bool) or steps <= 0:
+            _fail(where, f"timesteps must be a positive integer, got {steps!r}")
+        hp = a.get("hyperparams") or {}
+        if not isinstance(hp, dict):
+            _fail(where, "hyperparams must be a mapping")
+        residual = a.get("residual")
+        if residual is not None:
+            for t in tasks:
+                if residual not in NATURAL_MODE[t.env]:
+                    _fail(where, f"residual {residual!r} has no controller for task {t.name} "
+                                 f"({t.env})")
+        schedule = {}
+        for key in _SCHEDULE:
+            if key in a:
+                v = a[key]
+                if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
+                    _fail(where, f"{key} must be a positive integer, got {v!r}")
+                schedule[key] = v
+        algos.append(Algorithm(a["name"], steps, dict(hp), residual, schedule))
+    if len({a.label for a in algos}) != len(algos):
+        _fail("algorithms", "two algorithms with the same name and residual")
+    return BenchmarkSpec(tuple(tasks), tuple(algos), tuple(seeds), numbers["episodes"],
+                         numbers["eval_seed"], numbers["cpus_per_trial"], source)
+
+
+def load_spec(path: str | Path) -> BenchmarkSpec:
+    """Read and check a spec file (see the module doc)."""
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"no benchmark spec at {path}")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path} is not valid YAML: {' '.join(str(err).split())}") from None
+    return parse_spec(data, str(path))
+
+
+def _action_modes(env_id: str) -> tuple[str, ...]:
+    from nonholo_envs.envs import crane, disk
+
+    table = crane.DEFAULT_ACTION_SCALE if "Crane" in env_id else disk.DEFAULT_ACTION_SCALE
+    return tuple(table)

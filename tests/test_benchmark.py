@@ -1,0 +1,248 @@
+"""`nonholo benchmark`: specs are checked, cells run on a local Ray, a killed worker's cell
+resumes, a rerun redoes nothing, and the report's statistics are rliable's."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from agents.benchmark import parse_spec
+from agents.benchmark.report import REPS, _aggregate, report, score_matrices, wilson
+from agents.benchmark.run import cell_dir, resumable_model
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
+
+
+def _spec(**over) -> dict:
+    spec = {"seeds": [0], "episodes": 2, "eval_seed": 7000,
+            "tasks": [{"name": "track", "env": "nonholo/DiskTrack-v0",
+                       "env_kwargs": {"episode_seconds": 1.0}, "action_modes": ["torque"],
+                       "controllers": ["lean"],
+                       "evaluate": [{"name": "circle"},
+                                    {"name": "line", "env_kwargs": {"reference": "line"}}]}],
+            "algorithms": [{"name": "ppo", "timesteps": 512, "hyperparams": TINY_PPO,
+                            "eval_freq": 256, "eval_episodes": 1, "checkpoint_freq": 128}]}
+    spec.update(over)
+    return spec
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"seeds": []}, "seeds: expected a non-empty list"),
+    ({"seeds": [0, 0]}, "repeated seeds"),
+    ({"eval_seed": 1000}, "1000-1099 are the shipped cards'"),
+    ({"colour": 1}, "unknown key(s) colour"),
+    ({"tasks": [{"name": "t", "env": "nonholo/Nope-v0", "action_modes": ["torque"]}]},
+     "unknown env 'nonholo/Nope-v0'"),
+    ({"tasks": [{"name": "t", "env": "nonholo/CraneTransport-v0", "action_modes": ["nu"]}]},
+     "expected a non-empty list of torque, v, delta"),
+    ({"tasks": [{"name": "t", "env": "nonholo/CraneTransport-v0", "action_modes": ["v"],
+                 "controllers": ["lean"]}]}, "controller 'lean' has no"),
+    ({"tasks": [{"name": "t", "env": "nonholo/CraneTransport-v0", "action_modes": ["v"],
+                 "evaluate": [{"name": "c5", "scenario": "table5.1-case5"}]}]},
+     "defined for the disk tasks"),
+    ({"algorithms": [{"name": "dqn", "timesteps": 10}]}, "unknown algorithm 'dqn'"),
+    ({"algorithms": [{"name": "ppo", "timesteps": -1}]}, "timesteps must be a positive"),
+])
+def test_a_bad_spec_is_refused_naming_what_is_wrong(change, message):
+    with pytest.raises(ValueError) as err:
+        parse_spec(_spec(**change))
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_cells_of_a_spec():
+    spec = parse_spec(_spec(seeds=[0, 1, 2], algorithms=[
+        {"name": "ppo", "timesteps": 100}, {"name": "ppo", "timesteps": 100,
+                                             "residual": "lean"}]))
+    ids = [c.id for c in spec.cells()]
+    assert ids == [f"track/torque/{a}/seed{s}" for a in ("ppo", "ppo+lean") for s in (0, 1, 2)
+                   ] + ["track/torque/random", "track/torque/lean"]
+    assert spec.episode_seeds() == [7000, 7001]
+
+
+def _wait_for(predicate, timeout: float, proc: subprocess.Popen) -> None:
+    t0 = time.time()
+    while not predicate():
+        if proc.poll() is not None:
+            raise AssertionError(f"the benchmark ended early: {proc.communicate()}")
+        if time.time() - t0 > timeout:
+            proc.kill()
+            raise AssertionError(f"timed out: {proc.communicate()}")
+        time.sleep(0.2)
+
+
+def test_benchmark_runs_on_ray_resumes_a_killed_worker_and_never_redoes_a_cell(tmp_path):
+    """A learned cell, the random policy and an analytic controller on a local Ray: the
+    learned cell's worker is SIGKILLed after its first checkpoint, Ray retries the cell and
+    the retry resumes the run from that checkpoint; a second run of the command redoes
+    nothing; the report is written from the episodes."""
+    spec = _spec()
+    spec["algorithms"][0]["timesteps"] = 6000
+    path = tmp_path / "spec.yml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "bench"
+    code = "import sys; from nonholo_envs.cli import main; sys.exit(main(sys.argv[1:]))"
+    cmd = [sys.executable, "-c", code, "benchmark", "run", str(path), "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, text=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    learned = out / "cells" / "track" / "torque" / "ppo" / "seed0"
+    run = learned / "run"
+    _wait_for(lambda: any(run.glob("rl_model_*_steps.zip")) and (learned / "worker.pid")
+              .is_file(), 240, proc)
+    os.kill(int((learned / "worker.pid").read_text()), signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=600)
+    assert proc.returncode == 0, stderr
+    assert "benchmark complete" in stdout
+    record = json.loads((run / "run.json").read_text())
+    assert record["status"] == "finished" and record["timesteps"] >= 6000
+    assert record["resumed_from"], "the retried cell started again instead of resuming"
+    cells = ["track/torque/ppo/seed0", "track/torque/random", "track/torque/lean"]
+    results = {c: out / "cells" / c / "result.json" for c in cells}
+    assert all(p.is_file() for p in results.values())
+    stamps = {c: p.stat().st_mtime_ns for c, p in results.items()}
+    for c in cells:
+        rows = [json.loads(x) for x in (out / "cells" / c / "episodes.jsonl").read_text()
+                .splitlines()]
+        assert [(r["eval"], r["episode_seed"]) for r in rows] == [
+            ("circle", 7000), ("circle", 7001), ("line", 7000), ("line", 7001)]
+        assert all(isinstance(r["success"], bool) and np.isfinite(r["return"]) for r in rows)
+    again = subprocess.run(cmd, cwd=ROOT, text=True, capture_output=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert "3 cells, 3 already done, 0 to run" in again.stderr
+    assert {c: p.stat().st_mtime_ns for c, p in results.items()} == stamps
+    other = tmp_path / "other.yml"
+    other.write_text(yaml.safe_dump(_spec(episodes=3)))
+    refused = subprocess.run([*cmd[:5], str(other), "--out", str(out)], cwd=ROOT, text=True,
+                             capture_output=True, timeout=300)
+    assert refused.returncode == 2
+    assert "holds a benchmark of another spec" in refused.stderr
+    dest = report(out, reps=200)
+    body = (dest / "report.md").read_text()
+    assert "| ppo/torque | 1 | 2 |" in body and "lean (torque, analytic)" in body
+    assert (dest / "performance_profiles.png").is_file()
+
+
+def _fake_cell(out: Path, cell: str, kind: str, policy: str, mode: str, seed, scores):
+    """A finished cell whose episodes have the given (eval set, success list, return)."""
+    here = out / "cells" / cell
+    here.mkdir(parents=True)
+    rows = []
+    for evalset, successes, ret in scores:
+        for k, s in enumerate(successes):
+            rows.append({"cell": cell, "kind": kind, "task": "t", "env": "nonholo/DiskTrack-v0",
+                         "eval": evalset, "action_mode": mode, "policy": policy,
+                         "train_seed": seed, "episode_seed": 7000 + k, "success": bool(s),
+                         "return": float(ret), "steps": 10, "termination": None})
+    (here / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (here / "result.json").write_text(json.dumps({"cell": cell, "kind": kind, "task": "t",
+                                                  "policy": policy, "action_mode": mode}))
+
+
+def test_report_statistics_are_rliables_on_a_fixed_record(tmp_path):
+    from rliable import library as rly
+    from rliable import metrics
+
+    rng = np.random.default_rng(3)
+    success = {"ppo": rng.random((5, 2)), "sac": rng.random((5, 2))}
+    out = tmp_path / "bench"
+    for algo, table in success.items():
+        for seed in range(5):
+            k = [round(10 * table[seed, j]) for j in range(2)]
+            scores = [(e, [1] * k[j] + [0] * (10 - k[j]), 100 + 50 * table[seed, j])
+                      for j, e in enumerate(("a", "b"))]
+            _fake_cell(out, f"t/torque/{algo}/seed{seed}", "learned", algo, "torque", seed,
+                       scores)
+    _fake_cell(out, "t/torque/random", "random", "random", "torque", None,
+               [("a", [0] * 10, 100.0), ("b", [0] * 10, 100.0)])
+    _fake_cell(out, "t/torque/lean", "analytic", "lean", "torque", None,
+               [("a", [1] * 9 + [0], 150.0), ("b", [1] * 8 + [0] * 2, 150.0)])
+    dest = report(out, reps=REPS)
+    got = json.loads((dest / "report.json").read_text())
+    rounded = {a: np.round(10 * t) / 10 for a, t in success.items()}
+    np.random.seed(0)  # rliable 1.2 draws from np.random (report.seeded)
+    points, cis = rly.get_interval_estimates({f"{a}/torque": t for a, t in rounded.items()},
+                                             _aggregate, reps=REPS)
+    for a in success:
+        agg = got["agents"][f"{a}/torque"]["success_aggregates"]
+        assert agg["IQM"]["point"] == pytest.approx(metrics.aggregate_iqm(rounded[a]))
+        for i, name in enumerate(("Median", "IQM", "Mean", "Optimality Gap")):
+            assert agg[name]["point"] == pytest.approx(points[f"{a}/torque"][i])
+            assert agg[name]["ci"] == pytest.approx(list(cis[f"{a}/torque"][:, i]))
+        # the normalised return: random 100 -> 0, the best analytic 150 -> 1
+        ret = np.array(got["agents"][f"{a}/torque"]["return"])
+        np.testing.assert_allclose(ret, success[a], atol=1e-12)
+    lean = got["analytic"]["t/a"]["lean"]
+    assert lean["success"] == 0.9 and lean["success_ci"] == pytest.approx(list(wilson(9, 10)))
+    prob = got["probability_of_improvement"]["ppo/torque > sac/torque"]
+    np.random.seed(0)
+    p, ci = rly.get_interval_estimates(
+        {"x": (rounded["ppo"], rounded["sac"])}, metrics.probability_of_improvement, reps=REPS)
+    assert prob["probability"] == pytest.approx(float(p["x"]))
+    assert prob["ci"] == pytest.approx([float(c) for c in np.ravel(ci["x"])])
+    assert score_matrices([])["success"] == {}
+
+
+def test_wilson_interval():
+    lo, hi = wilson(50, 50)
+    assert hi == pytest.approx(1.0) and 0.92 < lo < 0.94  # 95% Wilson bound of 50/50
+    assert wilson(0, 10)[0] == 0.0
+
+
+def test_benchmark_extra_pins_what_rliable_needs():
+    """rliable 1.2 needs pandas < 3 and arch < 8 (see pyproject.toml): the pins are in the
+    extra, and with what is installed rliable bootstraps with its default random_state."""
+    import arch
+    import pandas
+    import tomllib
+    from rliable import library as rly
+    from rliable import metrics
+
+    extra = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"]["benchmark"]
+    assert "pandas<3" in extra and "arch<8" in extra
+    assert int(pandas.__version__.split(".")[0]) < 3 and int(arch.__version__.split(".")[0]) < 8
+    point, ci = rly.get_interval_estimates({"a": np.linspace(0, 1, 10)[:, None]},
+                                           lambda x: np.array([metrics.aggregate_iqm(x)]),
+                                           reps=100)
+    assert ci["a"][0, 0] <= point["a"][0] <= ci["a"][1, 0]
+
+
+def test_resumable_model_skips_a_torn_checkpoint(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "run.json").write_text(json.dumps({"env_id": "nonholo/DiskTrack-v0",
+                                              "normalize": False, "timesteps": 0}))
+    assert resumable_model(run) is None
+    import zipfile
+
+    with zipfile.ZipFile(run / "rl_model_128_steps.zip", "w") as z:
+        z.writestr("data", "ok")
+    (run / "rl_model_256_steps.zip").write_bytes(b"PK\x03\x04 torn")
+    assert resumable_model(run) == run / "rl_model_128_steps.zip"
+    assert cell_dir(tmp_path, parse_spec(_spec()).cells()[0]) == (
+        tmp_path / "cells" / "track" / "torque" / "ppo" / "seed0")
+
+
+def test_the_default_spec_is_held_out_and_over_five_seeds():
+    from agents.benchmark import load_spec
+
+    spec = load_spec(ROOT / "agents" / "benchmark" / "default.yml")
+    assert len(spec.seeds) >= 5
+    assert min(spec.episode_seeds()) >= 7000  # not the cards' 1000-1099 nor training's
+    assert {t.env for t in spec.tasks} == {"nonholo/DiskTrack-v0",
+                                           "nonholo/DiskPointToPoint-v0",
+                                           "nonholo/CraneTransport-v0"}
+    assert {a.name for a in spec.algorithms} == {"ppo", "sac"}
+    track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v0")
+    trained_on = track.env_kwargs.get("reference")
+    assert any(e.env_kwargs.get("reference", trained_on) != trained_on for e in track.evaluate)
