@@ -9,7 +9,9 @@ agents the one they were trained in); the scenario sets the plant.
 
 from __future__ import annotations
 
+import json
 import math
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -24,6 +26,22 @@ from nonholo_envs.envs.references import Circle
 SCENARIOS = ("nominal", *(f"table5.1-case{k}" for k in range(1, 7)), "rotor-limits",
              "disturbed")
 DISK_IDS = ("nonholo/DiskTrack-v0", "nonholo/DiskPointToPoint-v0")
+
+
+#: what every policy's evaluation env gets unless the caller sets it: a DiskTrack episode whose
+#: contact point strays more than 5 m from the reference ends as ``lost_reference`` (a runaway
+#: reported as such, not as a "time limit" episode hundreds of metres away)
+EVAL_DEFAULTS: dict[str, dict[str, Any]] = {"nonholo/DiskTrack-v0": {"max_tracking_error": 5.0}}
+#: bootstrap replications of the medians' confidence intervals
+REPS = 2000
+
+
+def evaluation_kwargs(env_id: str, scenario: str = "nominal",
+                      env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The env kwargs of an evaluation: :data:`EVAL_DEFAULTS`, the scenario's, then the
+    caller's (which win)."""
+    return {**EVAL_DEFAULTS.get(env_id, {}), **scenario_kwargs(env_id, scenario),
+            **(env_kwargs or {})}
 
 
 def scenario_kwargs(env_id: str, scenario: str) -> dict[str, Any]:
@@ -65,19 +83,37 @@ class EpisodeRecord:
     traces: dict[str, list] = field(default_factory=dict)
 
 
-def _metrics(env_id: str, infos: list[dict], rotor: list[float]) -> dict[str, float]:
+def _metrics(env, infos: list[dict], rotor: list[float], ended: bool,
+             start_distance: float) -> dict[str, float]:
+    """The episode's metrics; ``ended``: it ended before its horizon (a termination).
+
+    Errors do not flatter an early end: DiskTrack's ``tracking_rmse`` runs over the whole
+    horizon, each step after the end counted at the lost bound (the env's
+    ``max_tracking_error``, else the largest error of the episode), and an ended episode's
+    ``final_error`` is that bound (``tracking_rmse_run``: over the steps run only);
+    DiskPointToPoint's ``final_error`` of an ended episode is at least the start's distance
+    from the target (no progress credited).  ``cost``: the sum of ``info["cost"]``."""
+    base = env.unwrapped
+    env_id = base.spec.id
     torque = np.array([i["torque"] for i in infos])
     out = {"effort_rms": float(np.sqrt(np.mean(np.sum(torque**2, axis=1))))}
     last = infos[-1]
     if env_id == "nonholo/DiskTrack-v0":
         err = np.array([i["tracking_error"] for i in infos])
-        out["tracking_rmse"] = float(np.sqrt(np.mean(err**2)))
-        out["final_error"] = float(err[-1])
+        horizon = max(len(err), int(round(base.episode_seconds / base.dt)))
+        bound = base.max_tracking_error or float(np.max(err))
+        lost = horizon - len(err) if ended else 0
+        out["tracking_rmse"] = float(np.sqrt((np.sum(err**2) + lost * bound**2) / horizon))
+        out["tracking_rmse_run"] = float(np.sqrt(np.mean(err**2)))
+        out["final_error"] = bound if ended else float(err[-1])
     elif env_id == "nonholo/DiskPointToPoint-v0":
-        out["final_error"] = float(last.get("final_position_error", last["distance"]))
+        dist = float(last.get("final_position_error", last["distance"]))
+        out["final_error"] = max(dist, start_distance) if ended else dist
         out["final_velocity_error"] = float(last.get("final_velocity_error", math.nan))
     else:
         out["violations"] = float(last["violations"])
+    if "cost" in last:
+        out["cost"] = float(sum(i["cost"] for i in infos))
     if rotor:
         out["peak_rotor_speed"] = float(np.max(rotor))
     return out
@@ -94,6 +130,9 @@ def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeReco
     records = []
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
+        base = env.unwrapped
+        start_distance = (float(np.hypot(*(base.target - base.start)))
+                          if env_id == "nonholo/DiskPointToPoint-v0" else math.nan)
         state, start = None, np.array([True])
         infos, rotor, ret = [], [], 0.0
         traces: dict[str, list] = {"t": [], "contact": [], "lean": [], "torque": [],
@@ -120,7 +159,7 @@ def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeReco
                     traces["lean"].append(float(phys["q"][2]))  # load swing alpha
             if terminated or truncated:
                 break
-        metrics = _metrics(env_id, infos, rotor)
+        metrics = _metrics(env, infos, rotor, terminated, start_distance)
         if not disk:  # the crane: distance from x_f at the end
             metrics["final_error"] = abs(float(phys["q"][0]) - env.unwrapped.task.x_f)
         ref = getattr(env.unwrapped, "reference", None)
@@ -134,41 +173,121 @@ def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeReco
     return records
 
 
+def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score 95% interval of a success rate of ``successes`` out of ``n``."""
+    if n == 0:
+        return math.nan, math.nan
+    p = successes / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return max(0.0, min(p, c - h)), min(1.0, max(p, c + h))  # p inside despite rounding
+
+
+def median_ci(values, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
+    """(median, 95% percentile-bootstrap interval) of the finite ``values``."""
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    boot = np.median(np.random.default_rng(seed).choice(v, (reps, v.size)), axis=1)
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    return float(np.median(v)), float(lo), float(hi)
+
+
 def _summary(name: str, mode: str, recs: list[EpisodeRecord]) -> dict[str, Any]:
+    """A policy's row: success with its Wilson interval; per metric the median over episodes
+    with its bootstrap interval (``KEY_ci``) and the mean (``KEY_mean``); terminations and
+    runaways (episodes ended ``lost_reference``)."""
     rets = np.array([r.ret for r in recs])
     keys = sorted({k for r in recs for k in r.metrics})
+    k = sum(r.success for r in recs)
     row = {"policy": name, "action_mode": mode, "episodes": len(recs),
-           "success_rate": float(np.mean([r.success for r in recs])),
+           "success_rate": k / len(recs), "success_ci": list(wilson(k, len(recs))),
            "return_mean": float(rets.mean()), "return_std": float(rets.std()),
-           "terminations": {}}
+           "return_median": float(np.median(rets)), "terminations": {},
+           "runaways": sum(r.termination == "lost_reference" for r in recs)}
     for r in recs:
         if r.termination:
             row["terminations"][r.termination] = row["terminations"].get(r.termination, 0) + 1
-    for k in keys:
-        vals = np.array([r.metrics.get(k, np.nan) for r in recs])
-        row[k] = float(np.nanmean(vals)) if np.any(np.isfinite(vals)) else math.nan
+    for key in keys:
+        vals = [r.metrics.get(key, math.nan) for r in recs]
+        med, lo, hi = median_ci(vals)
+        row[key] = med
+        row[f"{key}_ci"] = [lo, hi]
+        finite = [v for v in vals if math.isfinite(v)]
+        row[f"{key}_mean"] = float(np.mean(finite)) if finite else math.nan
     return row
 
 
-_COLUMNS = [("success_rate", "success", "{:.0%}"), ("tracking_rmse", "RMSE [m]", "{:.3g}"),
+#: the metric each task's pairing compares (lower is better)
+PAIRED_METRIC = {"nonholo/DiskTrack-v0": "tracking_rmse",
+                 "nonholo/DiskPointToPoint-v0": "final_error",
+                 "nonholo/CraneTransport-v0": "final_error"}
+
+
+def paired(reference: list[EpisodeRecord], other: list[EpisodeRecord],
+           metric: str) -> dict[str, Any]:
+    """``other`` against ``reference`` episode by episode (same seeds): the median of
+    other - reference of ``metric`` with its bootstrap 95% interval, the fraction of episodes
+    where ``other`` is lower, and the success counts (both, reference only, other only,
+    neither)."""
+    ref = {r.seed: r for r in reference}
+    pairs = [(ref[r.seed], r) for r in other if r.seed in ref]
+    diffs = [o.metrics.get(metric, math.nan) - a.metrics.get(metric, math.nan)
+             for a, o in pairs]
+    med, lo, hi = median_ci(diffs)
+    finite = [d for d in diffs if math.isfinite(d)]
+    return {"metric": metric, "episodes": len(pairs), "median_difference": med,
+            "ci": [lo, hi], "lower_fraction": (float(np.mean([d < 0 for d in finite]))
+                                               if finite else math.nan),
+            "both": sum(a.success and o.success for a, o in pairs),
+            "reference_only": sum(a.success and not o.success for a, o in pairs),
+            "other_only": sum(o.success and not a.success for a, o in pairs),
+            "neither": sum(not (a.success or o.success) for a, o in pairs)}
+
+
+def kwargs_notice(spec: str, trained: dict[str, Any], used: dict[str, Any]) -> str | None:
+    """One line naming the env kwargs in which a learned model's evaluation differs from its
+    training (None if none does): ``key: evaluated X, trained Y`` (``default``: not set)."""
+    def show(d, key):
+        return repr(d[key]) if key in d else "default"
+
+    diff = [key for key in sorted(set(trained) | set(used))
+            if json.dumps(trained.get(key), sort_keys=True, default=str)
+            != json.dumps(used.get(key), sort_keys=True, default=str)]
+    if not diff:
+        return None
+    parts = [f"{key}: evaluated {show(used, key)}, trained {show(trained, key)}" for key in diff]
+    return f"notice: {spec} is evaluated away from its training env kwargs ({'; '.join(parts)})"
+
+
+_COLUMNS = [("success_rate", "success [95% CI]", "{:.0%}"),
+            ("tracking_rmse", "RMSE, full episode [m]", "{:.3g}"),
             ("final_error", "final error", "{:.3g}"),
             ("radius_error", "radius error [m]", "{:.3g}"),
             ("violations", "violations", "{:.1f}"),
+            ("cost", "cost", "{:.3g}"),
             ("peak_rotor_speed", "peak rotor [rad/s]", "{:.0f}"),
             ("effort_rms", "effort RMS [N m]", "{:.3g}")]
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
-    """Markdown table of the summary rows."""
+    """Markdown table of the summary rows: success with its Wilson 95% interval, medians over
+    episodes with their bootstrap 95% intervals."""
     cols = [c for c in _COLUMNS if any(c[0] in r for r in rows)]
-    head = ["policy", "mode", "return (mean +- std)"] + [c[1] for c in cols] + ["ended by"]
+    head = ["policy", "mode", "return (median)"] + [c[1] for c in cols] + ["ended by"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        cells = [r["policy"], r["action_mode"], f"{r['return_mean']:.1f} +- {r['return_std']:.1f}"]
+        cells = [r["policy"], r["action_mode"], f"{r['return_median']:.1f}"]
         for key, _, fmt in cols:
             v = r.get(key, math.nan)
-            cells.append("-" if v is None or (isinstance(v, float) and math.isnan(v))
-                         else fmt.format(v))
+            ci = r.get("success_ci" if key == "success_rate" else f"{key}_ci")
+            if v is None or (isinstance(v, float) and math.isnan(v)):
+                cells.append("-")
+            elif ci and all(math.isfinite(c) for c in ci):
+                cells.append(f"{fmt.format(v)} [{fmt.format(ci[0])}, {fmt.format(ci[1])}]")
+            else:
+                cells.append(fmt.format(v))
         limit = r["episodes"] - sum(r["terminations"].values())
         ends = ", ".join([f"{k} x{v}" for k, v in r["terminations"].items()]
                          + ([f"time limit x{limit}"] if limit else []))
@@ -206,9 +325,9 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
         raise ValueError("give at least one policy")
     for spec in policies:  # every name checked before any policy runs
         check_policy_spec(spec, env_id)
-    base = {**scenario_kwargs(env_id, scenario), **(env_kwargs or {})}
+    base = evaluation_kwargs(env_id, scenario, env_kwargs)
     seeds = list(range(seed, seed + episodes))
-    rows, all_records = [], {}
+    rows, all_records, used, notices = [], {}, {}, []
     for spec in policies:
         kwargs = dict(base)
         if spec in ANALYTIC_POLICIES:
@@ -219,6 +338,10 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
             for key in ("action_mode", "reference", "dt", "action_scale"):
                 if key in trained:
                     kwargs.setdefault(key, trained[key])
+            notice = kwargs_notice(spec, trained, kwargs)
+            if notice:
+                notices.append(notice)
+                print(notice, file=sys.stderr)
         env = gym.make(env_id, **kwargs)
         policy = load_policy(spec, env)
         t0 = time.time()
@@ -227,21 +350,55 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
         row["wall_time_s"] = round(time.time() - t0, 1)
         rows.append(row)
         all_records[spec] = recs
+        used[spec] = _jsonable(kwargs)
         env.close()
+    reference = next((p for p in policies if p in ANALYTIC_POLICIES), policies[0])
+    metric = PAIRED_METRIC[env_id]
+    pairing = {spec: paired(all_records[reference], all_records[spec], metric)
+               for spec in policies if spec != reference}
     table = format_table(rows)
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         figures = _figures(env_id, all_records, out, base)
-        header = (f"# nonholo compare: {env_id}, scenario {scenario}\n\n"
-                  f"Episodes: seeds {seeds[0]}-{seeds[-1]} ({episodes}); the same initial "
-                  f"states, references and plant for every policy.\n\n")
-        body = header + table + "\n\n" + "\n".join(f"![{f.stem}]({f.name})" for f in figures)
-        write_text(out / "report.md", body + "\n")
+        figures.append(_outcomes_figure(env_id, rows, all_records, out))
+        lines = [f"# nonholo compare: {env_id}, scenario {scenario}", "",
+                 f"Episodes: seeds {seeds[0]}-{seeds[-1]} ({episodes}); the same initial "
+                 f"states, references and plant for every policy. Success: rate with its "
+                 f"Wilson 95% interval; metrics: medians over episodes with bootstrap 95% "
+                 f"intervals; errors over the full episode (an episode that ends early counts "
+                 f"its remaining steps at the lost bound).", "",
+                 f"Env kwargs (every policy): `{json.dumps(_jsonable(base), sort_keys=True)}`"]
+        if env_id == "nonholo/DiskTrack-v0":
+            refs = sorted({str(k.get("reference", "circle")) for k in used.values()})
+            lines.append(f"Reference: {', '.join(refs)}")
+        lines += ["", *[f"- {spec}: `{json.dumps(k, sort_keys=True)}`" for spec, k in
+                        used.items()], "", *notices, "", table, ""]
+        if pairing:
+            lines += [f"Paired against `{reference}` (same episodes): median of the difference "
+                      f"in {metric} [95% CI], fraction of episodes lower, successes "
+                      f"(both / {reference} only / policy only / neither).", "",
+                      "| policy | median difference | lower in | successes |",
+                      "|---|---|---|---|"]
+            for spec, pr in pairing.items():
+                lines.append(f"| {spec} | {pr['median_difference']:.3g} [{pr['ci'][0]:.3g}, "
+                             f"{pr['ci'][1]:.3g}] | {pr['lower_fraction']:.0%} | {pr['both']} / "
+                             f"{pr['reference_only']} / {pr['other_only']} / {pr['neither']} |")
+            lines.append("")
+        lines += [f"![{f.stem}]({f.name})" for f in figures]
+        write_text(out / "report.md", "\n".join(lines) + "\n")
         write_json(out / "report.json",
-                   {"env_id": env_id, "scenario": scenario, "seeds": seeds, "rows": rows,
+                   {"env_id": env_id, "scenario": scenario, "seeds": seeds,
+                    "env_kwargs": _jsonable(base), "policy_env_kwargs": used,
+                    "notices": notices, "reference_policy": reference, "pairing": pairing,
+                    "rows": rows,
                     "episodes": {k: [_scalars(r) for r in v] for k, v in all_records.items()}})
     return rows, table
+
+
+def _jsonable(obj):
+    """Env kwargs as JSON data (parameter objects by their repr)."""
+    return json.loads(json.dumps(obj, default=repr))
 
 
 def _scalars(rec: EpisodeRecord) -> dict[str, Any]:
@@ -292,6 +449,43 @@ def _figures(env_id: str, records: dict[str, list[EpisodeRecord]], out: Path,
     axes[0].legend(fontsize=7)
     paths.append(_save(fig, out / "time_series.png"))
     return paths
+
+
+def _outcomes_figure(env_id: str, rows: list[dict[str, Any]],
+                     records: dict[str, list[EpisodeRecord]], out: Path) -> Path:
+    """Over all episodes: success rates with their Wilson intervals, and the distribution of
+    the paired metric per policy with the failed episodes in red."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metric = PAIRED_METRIC[env_id]
+    names = [r["policy"] for r in rows]
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 0.6 * len(names) + 2))
+    y = np.arange(len(names))
+    rate = np.array([r["success_rate"] for r in rows])
+    ci = np.array([r["success_ci"] for r in rows]).T
+    a0.barh(y, rate, color="tab:blue", alpha=0.6)
+    a0.errorbar(rate, y, xerr=np.clip([rate - ci[0], ci[1] - rate], 0.0, None), fmt="none",
+                color="k", capsize=3)
+    a0.set(yticks=y, yticklabels=names, xlim=(0, 1), xlabel="success rate (Wilson 95%)")
+    for j, name in enumerate(names):
+        vals = np.array([r.metrics.get(metric, math.nan) for r in records[name]])
+        ok = np.array([r.success for r in records[name]])
+        jitter = j + np.random.default_rng(j).uniform(-0.2, 0.2, len(vals))
+        a1.scatter(vals[ok], jitter[ok], s=12, color="tab:green", label="success" if j == 0
+                   else None)
+        a1.scatter(vals[~ok], jitter[~ok], s=16, color="tab:red", marker="x",
+                   label="failure" if j == 0 else None)
+        finite = vals[np.isfinite(vals)]
+        if finite.size:
+            a1.plot([np.median(finite)] * 2, [j - 0.3, j + 0.3], color="k")
+    a1.set(yticks=y, yticklabels=[], xlabel=f"{metric} (every episode; bar: median)")
+    if metric.endswith("rmse") or metric == "final_error":
+        a1.set_xscale("log")
+    a1.legend(fontsize=7)
+    return _save(fig, out / "outcomes.png")
 
 
 def _save(fig, path: Path) -> Path:

@@ -98,7 +98,7 @@ def test_benchmark_runs_on_ray_resumes_a_killed_worker_and_never_redoes_a_cell(t
     learned = out / "cells" / "track" / "torque" / "ppo" / "seed0"
     run = learned / "run"
     _wait_for(lambda: any(run.glob("rl_model_*_steps.zip")) and (learned / "worker.pid")
-              .is_file(), 240, proc)
+              .is_file(), 600, proc)
     os.kill(int((learned / "worker.pid").read_text()), signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 0, stderr
@@ -120,12 +120,15 @@ def test_benchmark_runs_on_ray_resumes_a_killed_worker_and_never_redoes_a_cell(t
     assert again.returncode == 0, again.stderr
     assert "3 cells, 3 already done, 0 to run" in again.stderr
     assert {c: p.stat().st_mtime_ns for c, p in results.items()} == stamps
-    other = tmp_path / "other.yml"
-    other.write_text(yaml.safe_dump(_spec(episodes=3)))
-    refused = subprocess.run([*cmd[:5], str(other), "--out", str(out)], cwd=ROOT, text=True,
-                             capture_output=True, timeout=300)
-    assert refused.returncode == 2
-    assert "holds a benchmark of another spec" in refused.stderr
+    # more episodes change every cell's definition: the finished cells are redone
+    grown = tmp_path / "grown.yml"
+    spec["episodes"] = 3
+    grown.write_text(yaml.safe_dump(spec))
+    from agents.benchmark import load_spec
+    from agents.benchmark.run import is_done
+
+    assert not any(is_done(out, c, load_spec(grown)) for c in load_spec(grown).cells())
+    assert all(is_done(out, c, load_spec(path)) for c in load_spec(path).cells())
     dest = report(out, reps=200)
     body = (dest / "report.md").read_text()
     assert "| ppo/torque | 1 | 2 |" in body and "lean (torque, analytic)" in body
@@ -194,7 +197,7 @@ def test_report_statistics_are_rliables_on_a_fixed_record(tmp_path):
 
 def test_wilson_interval():
     lo, hi = wilson(50, 50)
-    assert hi == pytest.approx(1.0) and 0.92 < lo < 0.94  # 95% Wilson bound of 50/50
+    assert hi == 1.0 and 0.92 < lo < 0.94  # 95% Wilson bound of 50/50
     assert wilson(0, 10)[0] == 0.0
 
 

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from agents._io import save_figure, write_json, write_text
+from agents.compare import wilson
 
 METRICS = ("Median", "IQM", "Mean", "Optimality Gap")
 #: bootstrap replications of every interval (rliable's default is 50,000; 2,000 keeps a
@@ -70,17 +71,6 @@ def _aggregate(x: np.ndarray) -> np.ndarray:
 
     return np.array([metrics.aggregate_median(x), metrics.aggregate_iqm(x),
                      metrics.aggregate_mean(x), metrics.aggregate_optimality_gap(x)])
-
-
-def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """Wilson score 95% interval of a success rate."""
-    if n == 0:
-        return math.nan, math.nan
-    p = successes / n
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return max(0.0, c - h), min(1.0, c + h)
 
 
 def score_matrices(rows: list[dict[str, Any]]) -> dict[str, Any]:

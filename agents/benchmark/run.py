@@ -2,16 +2,20 @@
 
 Layout of the output folder ``DIR``::
 
-    DIR/spec.json                     the spec the results belong to
+    DIR/spec.json                     the spec last run
     DIR/cells/TASK/MODE/POLICY[/seedS]/
+        definition.json               what the cell's result depends on
         run/                          the training run (learned cells; rl-zoo3's layout)
         episodes.jsonl                one line per evaluated episode
         result.json                   written last: the cell is done
 
-A cell with ``result.json`` is never recomputed, so running the same command again continues
-an interrupted benchmark.  A learned cell whose run folder holds a partial run resumes it from
-its newest model (checkpoints every ``checkpoint_freq`` steps, or the model ``nonholo train``
-saves on SIGTERM); Ray retries a cell whose worker process dies, and the retry resumes so.
+A cell whose ``result.json`` holds the cell's current definition (task, action mode,
+algorithm and budget, seed, evaluation) is never recomputed, so running the same command
+again continues an interrupted benchmark, and a spec that grows (another task, more seeds)
+only adds cells; a cell whose definition changed is redone.  A learned cell whose run folder
+holds a partial run of the same definition resumes it from its newest complete model
+(checkpoints every ``checkpoint_freq`` steps, or the model ``nonholo train`` saves on
+SIGTERM); Ray retries a cell whose worker process dies, and the retry resumes so.
 """
 
 from __future__ import annotations
@@ -38,18 +42,23 @@ def cell_dir(out: Path, cell: Cell) -> Path:
     return Path(out) / "cells" / cell.id
 
 
-def is_done(out: Path, cell: Cell) -> bool:
-    """Whether ``cell`` finished (its ``result.json`` exists)."""
-    return (cell_dir(out, cell) / "result.json").is_file()
+def is_done(out: Path, cell: Cell, spec: BenchmarkSpec) -> bool:
+    """Whether ``cell`` finished with its current definition (``result.json`` holds it)."""
+    path = cell_dir(out, cell) / "result.json"
+    if not path.is_file():
+        return False
+    return json.loads(path.read_text()).get("definition") == cell.definition(spec)
 
 
 def eval_env_kwargs(cell: Cell, evalset: EvalSet) -> dict[str, Any]:
-    """The env kwargs of ``cell``'s episodes on ``evalset``: the scenario's, then the task's,
-    then the set's, and the cell's action mode."""
-    from agents.compare import scenario_kwargs
+    """The env kwargs of ``cell``'s episodes on ``evalset``: compare's evaluation defaults
+    and the scenario's (:func:`agents.compare.evaluation_kwargs`), the task's, the set's, and
+    the cell's action mode."""
+    from agents.compare import evaluation_kwargs
 
-    return {**scenario_kwargs(cell.task.env, evalset.scenario), **cell.task.env_kwargs,
-            **evalset.env_kwargs, "action_mode": cell.action_mode}
+    return {**evaluation_kwargs(cell.task.env, evalset.scenario,
+                                {**cell.task.env_kwargs, **evalset.env_kwargs}),
+            "action_mode": cell.action_mode}
 
 
 class RandomPolicy:
@@ -136,15 +145,24 @@ def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]
     from agents.policies import load_policy
 
     here = cell_dir(Path(out), cell)
-    if (here / "result.json").is_file():
+    if is_done(Path(out), cell, spec):
         return json.loads((here / "result.json").read_text())
+    definition = cell.definition(spec)
+    stored = here / "definition.json"
+    if here.exists() and (not stored.is_file()
+                          or json.loads(stored.read_text()) != definition):
+        import shutil
+
+        shutil.rmtree(here)  # another definition's work (finished or partial): redo it all
     here.mkdir(parents=True, exist_ok=True)
+    write_json(stored, definition)
     write_text(here / "worker.pid", f"{os.getpid()}\n")
     numba.set_num_threads(max(1, min(spec.cpus_per_trial, numba.config.NUMBA_NUM_THREADS)))
     t0 = time.time()
     result: dict[str, Any] = {"cell": cell.id, "kind": cell.kind, "task": cell.task.name,
                               "env": cell.task.env, "action_mode": cell.action_mode,
-                              "policy": cell.policy, "train_seed": cell.seed}
+                              "policy": cell.policy, "train_seed": cell.seed,
+                              "definition": definition}
     if cell.kind == "learned":
         record = _train_cell(spec, cell, here / "run")
         result["train_wall_time_s"] = record.get("wall_time_s")
@@ -195,20 +213,16 @@ def run(spec_path: str | Path, out: str | Path, address: str | None = None,
 
     spec = load_spec(spec_path)
     out = Path(out)
-    stored = out / "spec.json"
-    if stored.is_file():
-        previous = json.loads(stored.read_text())
-        previous.pop("source", None)
-        current = json.loads(json.dumps(spec.to_dict()))
-        current.pop("source", None)
-        if previous != current:
-            raise ValueError(f"{out} holds a benchmark of another spec ({stored}); give a "
-                             f"new --out or the spec it was run with")
     out.mkdir(parents=True, exist_ok=True)
-    write_json(stored, spec.to_dict())
+    write_json(out / "spec.json", spec.to_dict())
     cells = spec.cells()
-    todo = [c for c in cells if not is_done(out, c)]
+    todo = [c for c in cells if not is_done(out, c, spec)]
     skipped = len(cells) - len(todo)
+    stale = [c.id for c in todo if (cell_dir(out, c) / "result.json").is_file()]
+    if stale:
+        print(f"benchmark: {len(stale)} finished cell(s) changed definition and are redone: "
+              f"{', '.join(stale[:5])}{' ...' if len(stale) > 5 else ''}", file=stream,
+              flush=True)
     print(f"benchmark: {len(cells)} cells, {skipped} already done, {len(todo)} to run "
           f"({out})", file=stream, flush=True)
     summary: dict[str, Any] = {"done": [], "failed": {}, "skipped": skipped}

@@ -36,6 +36,7 @@ random actions, the zero of the normalised return) is one per task and action mo
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -123,6 +124,15 @@ class Cell:
     policy: str  # an algorithm label, a controller name or "random"
     seed: int | None = None  # training seed (learned cells)
     algorithm: Algorithm | None = None
+
+    def definition(self, spec: BenchmarkSpec) -> dict[str, Any]:
+        """Everything the cell's result depends on (stored with it: a cell whose definition
+        changed is redone, one whose definition is the same never is)."""
+        return json.loads(json.dumps({
+            "kind": self.kind, "task": dataclasses.asdict(self.task),
+            "action_mode": self.action_mode, "policy": self.policy, "seed": self.seed,
+            "algorithm": dataclasses.asdict(self.algorithm) if self.algorithm else None,
+            "episodes": spec.episodes, "eval_seed": spec.eval_seed}, sort_keys=True))
 
     @property
     def id(self) -> str:

@@ -402,10 +402,10 @@ def fill_block(B, Y, ACT, P, PN, DIST, order, counts, lo, hi, dt):
 
 
 @njit(cache=True, parallel=True)
-def _step_lanes(plant, scalar_step, Y, ACT, DIST, plants, actuation, C, interval, active, out):
-    """Blocks of ``LANES`` envs in parallel (``C``: the constants of the block kernels;
-    ``scalar_step``: the plant's one-env control interval, for the lanes handed back);
-    returns how many envs went to the scalar kernel."""
+def _step_lanes(plant, Y, ACT, DIST, plants, mode, C, interval, active, out, handed):
+    """Blocks of ``LANES`` envs in parallel (``C``: the constants of the block kernels); the
+    envs a lane hands back are marked in ``handed`` (their outputs are left to the scalar
+    kernel)."""
     dt = interval.dt
     # the outputs bound by attribute before the prange loop (see _stepping.DiskScratch)
     state, status, torque, substeps = out.state, out.status, out.torque, out.substeps
@@ -416,25 +416,17 @@ def _step_lanes(plant, scalar_step, Y, ACT, DIST, plants, actuation, C, interval
         status[order[m]] = stepping.SUBSTEP_LIMIT
         substeps[order[m]] = counts[m]
     n_blocks = (m + LANES - 1) // LANES
-    handed = np.zeros(n_blocks, dtype=np.int64)
     for blk in prange(n_blocks):
         B = np.zeros(_ROWS * LANES)
         lo = blk * LANES
         hi = min(m, lo + LANES)
         n_max = fill_block(B, Y, ACT, plants.params, plants.nominal_params, DIST, order, counts,
                            lo, hi, dt)
-        _block(B, n_max, plant, actuation.mode, C)
+        _block(B, n_max, plant, mode, C)
         for ln in range(hi - lo):
             i = order[lo + ln]
-            if B[_BAD * LANES + ln] != 0.0:  # the scalar kernel (called, not inlined: rare)
-                handed[blk] += 1
-                y_new, s, last, n = scalar_step(Y[i], ACT[i], DIST[i],
-                                                stepping.plant_row(plants, i), actuation,
-                                                interval)
-                state[i] = y_new
-                status[i] = s
-                torque[i] = last
-                substeps[i] = n
+            if B[_BAD * LANES + ln] != 0.0:
+                handed[i] = True
             else:
                 for c in range(Y.shape[1]):
                     state[i, c] = B[(_Y + c) * LANES + ln]
@@ -442,31 +434,46 @@ def _step_lanes(plant, scalar_step, Y, ACT, DIST, plants, actuation, C, interval
                     torque[i, c] = B[(_TAU_LAST + c) * LANES + ln]
                 status[i] = stepping.OK
                 substeps[i] = counts[lo + ln]
-    return handed.sum()
+
+
+@njit(cache=True, inline="always")
+def _store(out, i, y_new, s, last, n):
+    state, status, torque, substeps = out.state, out.status, out.torque, out.substeps
+    state[i] = y_new
+    status[i] = s
+    torque[i] = last
+    substeps[i] = n
 
 
 @njit(cache=True)
 def disk_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out):
     """Drop-in for the disk's scalar batch kernel of :mod:`nonholo_envs.envs.vector` (same
     arguments and outputs) for exact plant and nominal models.  Returns how many envs were
-    handed to the scalar kernel."""
+    handed to the scalar kernel (rare: a singular layer, a solve off the fast path, a
+    non-finite state), which then decides them exactly as a single env does."""
     tm = actuation.tau_max
     om = actuation.omega_max
     C = np.array([tm[0], tm[1], tm[2], om[0], om[1], actuation.psi_min])
-    return _step_lanes(DISK, stepping.disk_env_step, Y, ACT, DIST, plants, actuation, C,
-                       interval, active, out)
+    handed = np.zeros(Y.shape[0], dtype=np.bool_)
+    _step_lanes(DISK, Y, ACT, DIST, plants, actuation.mode, C, interval, active, out, handed)
+    back = np.nonzero(handed)[0]
+    for i in back:
+        y_new, s, last, n = stepping.disk_env_step(Y[i], ACT[i], DIST[i],
+                                                   stepping.plant_row(plants, i), actuation,
+                                                   interval)
+        _store(out, i, y_new, s, last, n)
+    return back.shape[0]
 
 
 @njit(cache=True)
 def crane_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out):
     """Drop-in for the crane's scalar batch kernel (see :func:`disk_step_lanes`)."""
     C = np.array([actuation.u_max[0], actuation.u_max[1], actuation.beta[0], actuation.beta[1]])
-    return _step_lanes(CRANE, _crane_scalar_step, Y, ACT, DIST, plants, actuation, C, interval,
-                       active, out)
-
-
-@njit(cache=True)
-def _crane_scalar_step(y, act, dist, plants, actuation, interval):
-    """:func:`~nonholo_envs.envs._stepping.crane_env_step` with the disk's arguments (the
-    crane has no disturbance)."""
-    return stepping.crane_env_step(y, act, plants, actuation, interval)
+    handed = np.zeros(Y.shape[0], dtype=np.bool_)
+    _step_lanes(CRANE, Y, ACT, DIST, plants, actuation.mode, C, interval, active, out, handed)
+    back = np.nonzero(handed)[0]
+    for i in back:
+        y_new, s, last, n = stepping.crane_env_step(Y[i], ACT[i], stepping.plant_row(plants, i),
+                                                    actuation, interval)
+        _store(out, i, y_new, s, last, n)
+    return back.shape[0]
