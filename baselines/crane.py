@@ -212,12 +212,13 @@ def rollout(c, z0, t_f, n_nodes, steps_per_interval, consts, zoh_dt, keep):
     z[:8] = z0
     out = np.empty((n_steps + 1 if keep else 1, 10))
     out[0] = z
-    k, acc, zt = np.empty(10), np.empty(10), np.empty(10)
+    k1, k2, k3, k4, zt = (np.empty(10), np.empty(10), np.empty(10), np.empty(10),
+                          np.empty(10))
     held = np.empty(2)  # the command at the step's start
     for i in range(n_steps):
         t = i * h
         rk4_substeps(_planner_stage, t, z, 1, h, (c, n_nodes, delta_t, zoh_dt, t, consts), held,
-                     k, acc, zt, False)
+                     k1, k2, k3, k4, zt, False)
         if b1 <= 0.0:  # record the command in force as v
             z[6] = held[0]
             z[7] = held[1]

@@ -155,14 +155,16 @@ def _simulate(y0, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, t_end, dt_out, h_max
                np.empty(3), np.empty((4, 2)))
     tau = np.empty(3)
     ws = (loop_ws, tau, np.empty(3))
-    k, acc, yt = np.empty(15), np.empty(15), np.empty(15)
+    k1, k2, k3, k4, yt = (np.empty(15), np.empty(15), np.empty(15), np.empty(15),
+                          np.empty(15))
     args = (pp, mp, pn, mn, a_c, gains, rk, R, w, cf)
     y = y0.copy()
     t = 0.0
     for i in range(n_out):
         n = substep_count(dt_out, disk_omega_max(y), h_max, angle_step)
         hs = dt_out / n
-        status = rk4_substeps(_closed_loop_stage, t, y, n, hs, args, ws, k, acc, yt, False)
+        status = rk4_substeps(_closed_loop_stage, t, y, n, hs, args, ws, k1, k2, k3, k4, yt,
+                              False)
         for j in range(3):  # the torque at the sample time
             torques[i, j] = ws[2][j]
         if status != OK:
@@ -170,7 +172,7 @@ def _simulate(y0, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, t_end, dt_out, h_max
         for _ in range(n):
             t += hs
         out[i + 1] = y
-    ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k, tau, loop_ws)
+    ok = _closed_loop_rhs(t, y, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, k1, tau, loop_ws)
     for j in range(3):
         torques[n_out, j] = tau[j]
     return out, torques, ok

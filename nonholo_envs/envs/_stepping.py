@@ -107,8 +107,10 @@ class DiskScratch(NamedTuple):
     """
 
     layer: tuple  # the workspace of :func:`disk_env_rhs`
-    k: np.ndarray  # RK4 stage derivative (13)
-    acc: np.ndarray  # RK4 running weighted sum (13)
+    k1: np.ndarray  # RK4 stage derivatives (13 each)
+    k2: np.ndarray
+    k3: np.ndarray
+    k4: np.ndarray
     yt: np.ndarray  # RK4 stage state (13)
     tau: np.ndarray  # actuator torque at the stage (3)
     tau_last: np.ndarray  # torque at the start of the last substep (3): info["torque"]
@@ -120,8 +122,10 @@ class CraneScratch(NamedTuple):
 
     layer: tuple  # nominal reduced-model workspace of the layer (6.20)
     plant: tuple  # the plant's accelerations and reduced-model workspace
-    k: np.ndarray  # (8), as in DiskScratch
-    acc: np.ndarray
+    k1: np.ndarray  # (8 each), as in DiskScratch
+    k2: np.ndarray
+    k3: np.ndarray
+    k4: np.ndarray
     yt: np.ndarray
     u: np.ndarray  # wheel torques at the stage (2)
     v: np.ndarray  # the command v at the stage (2)
@@ -205,18 +209,21 @@ def disk_env_rhs(y, act, dist, plants, actuation, dy, tau, ws):
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def disk_env_workspace():
     """Scratch arrays for :func:`disk_env_rhs`."""
     return (np.empty((5, 5)), np.empty(5), np.empty((3, 3)), np.empty(3), np.empty(5),
             np.empty(3))
 
 
-@njit(cache=True)
+# inline="always": arrays allocated in the function that uses them let LLVM keep a control
+# interval's stage arithmetic in registers; allocated behind a call, the crane's interval ran
+# 15-25% slower (measured in one process, interleaved)
+@njit(cache=True, inline="always")
 def disk_step_scratch():
     """:class:`DiskScratch` for :func:`disk_env_step_into`."""
     return DiskScratch(disk_env_workspace(), np.empty(13), np.empty(13), np.empty(13),
-                       np.empty(3), np.empty(3), np.empty(13))
+                       np.empty(13), np.empty(13), np.empty(3), np.empty(3), np.empty(13))
 
 
 @njit(cache=True)
@@ -250,8 +257,8 @@ def disk_env_step_into(y0, act, dist, plants, actuation, interval, scratch):
     for i in range(3):
         tau_last[i] = 0.0
     return rk4_substeps(_disk_env_stage, 0.0, y, n, dt / n, (act, dist, plants, actuation),
-                        (scratch.layer, scratch.tau, tau_last), scratch.k, scratch.acc,
-                        scratch.yt, True), n
+                        (scratch.layer, scratch.tau, tau_last), scratch.k1, scratch.k2,
+                        scratch.k3, scratch.k4, scratch.yt, True), n
 
 
 @njit(cache=True, inline="always")
@@ -312,18 +319,18 @@ def crane_env_rhs(y, act, plants, actuation, dy, u, v, ws_nom, ws_plant):
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def crane_env_workspace():
     """Scratch arrays for :func:`crane_env_rhs`: (nominal layer, plant)."""
     return kernels.crane_reduced_workspace(), (np.empty(3), kernels.crane_reduced_workspace())
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # allocated where it is used: see disk_step_scratch
 def crane_step_scratch():
     """:class:`CraneScratch` for :func:`crane_env_step_into`."""
     ws_nom, ws_plant = crane_env_workspace()
-    return CraneScratch(ws_nom, ws_plant, np.empty(8), np.empty(8), np.empty(8), np.empty(2),
-                        np.empty(2), np.empty(2), np.empty(8))
+    return CraneScratch(ws_nom, ws_plant, np.empty(8), np.empty(8), np.empty(8), np.empty(8),
+                        np.empty(8), np.empty(2), np.empty(2), np.empty(2), np.empty(8))
 
 
 @njit(cache=True)
@@ -352,7 +359,7 @@ def crane_env_step_into(y0, act, plants, actuation, interval, scratch):
     u_last[1] = 0.0
     return rk4_substeps(_crane_env_stage, 0.0, y, n, dt / n, (act, plants, actuation),
                         (scratch.layer, scratch.plant, scratch.u, scratch.v, u_last),
-                        scratch.k, scratch.acc, scratch.yt, True), n
+                        scratch.k1, scratch.k2, scratch.k3, scratch.k4, scratch.yt, True), n
 
 
 @njit(cache=True, inline="always")

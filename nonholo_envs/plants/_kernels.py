@@ -357,7 +357,7 @@ def crane_reduced(model, q, qd, p, N, f, E, H, work):
         crane_thesis_reduced(q, qd, p, N, f, E, H)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def crane_reduced_workspace():
     """Scratch arrays (N, f, E, H, (M, h, B)) for :func:`crane_accelerations`."""
     return np.empty((2, 2)), np.empty(2), np.empty((2, 2)), np.empty(3), crane_workspace()
