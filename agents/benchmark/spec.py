@@ -63,6 +63,19 @@ def _check_keys(where: str, entry: dict, allowed: set[str], required: set[str]) 
         _fail(where, f"missing key(s) {', '.join(sorted(missing))}")
 
 
+def _is_int(value: Any) -> bool:
+    """An integer, and not a bool (YAML's ``true`` is an int to Python)."""
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _entries(data: dict, key: str) -> list:
+    """The non-empty list ``data[key]``."""
+    value = data[key]
+    if not isinstance(value, list) or not value:
+        _fail(key, "expected a non-empty list")
+    return value
+
+
 def _name(where: str, value: Any) -> str:
     if not isinstance(value, str) or not _NAME.match(value):
         _fail(where, f"name {value!r} must be letters, digits, '_', '.', '-'")
@@ -190,7 +203,7 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                                     "cpus_per_trial"}, {"tasks", "algorithms", "seeds"})
     seeds = data["seeds"]
     if (not isinstance(seeds, list) or not seeds
-            or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)):
+            or not all(_is_int(s) for s in seeds)):
         _fail("seeds", f"expected a non-empty list of integers, got {seeds!r}")
     if len(set(seeds)) != len(seeds):
         _fail("seeds", f"repeated seeds in {seeds}")
@@ -198,17 +211,14 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
     for key, default, minimum in (("episodes", 50, 1), ("eval_seed", 7000, 0),
                                   ("cpus_per_trial", 1, 1)):
         value = data.get(key, default)
-        if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+        if not _is_int(value) or value < minimum:
             _fail(key, f"expected an integer >= {minimum}, got {value!r}")
         numbers[key] = value
     if numbers["eval_seed"] < 1000 + 100 and numbers["eval_seed"] + numbers["episodes"] > 1000:
         _fail("eval_seed", "episode seeds 1000-1099 are the shipped cards' (tuned on): pick "
                            "held-out seeds, e.g. eval_seed: 7000")
-    tasks_data = data["tasks"]
-    if not isinstance(tasks_data, list) or not tasks_data:
-        _fail("tasks", "expected a non-empty list")
     tasks = []
-    for i, t in enumerate(tasks_data):
+    for i, t in enumerate(_entries(data, "tasks")):
         where = f"tasks[{i}]"
         _check_keys(where, t, {"name", "env", "env_kwargs", "action_modes", "controllers",
                                "evaluate"}, {"name", "env", "action_modes"})
@@ -244,11 +254,8 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                           tuple(controllers), tuple(evals)))
     if len({t.name for t in tasks}) != len(tasks):
         _fail("tasks", "task names repeat")
-    algos_data = data["algorithms"]
-    if not isinstance(algos_data, list) or not algos_data:
-        _fail("algorithms", "expected a non-empty list")
     algos = []
-    for i, a in enumerate(algos_data):
+    for i, a in enumerate(_entries(data, "algorithms")):
         where = f"algorithms[{i}]"
         _check_keys(where, a, {"name", "timesteps", "hyperparams", "residual", *_SCHEDULE},
                     {"name", "timesteps"})
@@ -257,7 +264,7 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
         steps = a["timesteps"]
         if isinstance(steps, float) and steps.is_integer():
             steps = int(steps)
-        if not isinstance(steps, int) or isinstance(steps, bool) or steps <= 0:
+        if not _is_int(steps) or steps <= 0:
             _fail(where, f"timesteps must be a positive integer, got {steps!r}")
         hp = a.get("hyperparams") or {}
         if not isinstance(hp, dict):
@@ -272,7 +279,7 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
         for key in _SCHEDULE:
             if key in a:
                 v = a[key]
-                if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
+                if not _is_int(v) or v <= 0:
                     _fail(where, f"{key} must be a positive integer, got {v!r}")
                 schedule[key] = v
         algos.append(Algorithm(a["name"], steps, dict(hp), residual, schedule))
