@@ -19,29 +19,31 @@ from typing import Any
 
 import numpy as np
 
+import nonholo_envs
 from agents._io import save_figure, write_json, write_text
 from nonholo_envs.envs.references import Circle
 
 #: Table 5.1 cases 1-6 (the plant's values; every policy keeps its nominal DiskParams())
 SCENARIOS = ("nominal", *(f"table5.1-case{k}" for k in range(1, 7)), "rotor-limits",
              "disturbed")
-DISK_IDS = ("nonholo/DiskTrack-v0", "nonholo/DiskPointToPoint-v0")
+#: the disk tasks (:func:`nonholo_envs.task_name`: every version of their ids)
+DISK_TASKS = ("DiskTrack", "DiskPointToPoint")
 
 
 #: what every policy's evaluation env gets unless the caller sets it: a DiskTrack episode whose
 #: contact point strays more than 5 m from the reference ends as ``lost_reference`` (a runaway
 #: reported as such, not as a "time limit" episode hundreds of metres away)
-EVAL_DEFAULTS: dict[str, dict[str, Any]] = {"nonholo/DiskTrack-v0": {"max_tracking_error": 5.0}}
+EVAL_DEFAULTS: dict[str, dict[str, Any]] = {"DiskTrack": {"max_tracking_error": 5.0}}
 #: bootstrap replications of the medians' confidence intervals
 REPS = 2000
 
 
 def evaluation_kwargs(env_id: str, scenario: str = "nominal",
                       env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The env kwargs of an evaluation: :data:`EVAL_DEFAULTS`, the scenario's, then the
-    caller's (which win)."""
-    return {**EVAL_DEFAULTS.get(env_id, {}), **scenario_kwargs(env_id, scenario),
-            **(env_kwargs or {})}
+    """The env kwargs of an evaluation: :data:`EVAL_DEFAULTS` of its task, the scenario's,
+    then the caller's (which win)."""
+    return {**EVAL_DEFAULTS.get(nonholo_envs.task_name(env_id), {}),
+            **scenario_kwargs(env_id, scenario), **(env_kwargs or {})}
 
 
 def scenario_kwargs(env_id: str, scenario: str) -> dict[str, Any]:
@@ -56,9 +58,9 @@ def scenario_kwargs(env_id: str, scenario: str) -> dict[str, Any]:
         raise ValueError(f"unknown scenario {scenario!r}; allowed: {', '.join(SCENARIOS)}")
     if scenario == "nominal":
         return {}
-    if env_id not in DISK_IDS:
+    if nonholo_envs.task_name(env_id) not in DISK_TASKS:
         raise ValueError(f"scenario {scenario!r} is defined for the disk tasks "
-                         f"({', '.join(DISK_IDS)}); {env_id} has 'nominal' only")
+                         f"({', '.join(DISK_TASKS)}); {env_id} has 'nominal' only")
     from nonholo_envs.envs import DiskLimits
     from nonholo_envs.plants import DiskParams, table_5_1
 
@@ -94,11 +96,11 @@ def _metrics(env, infos: list[dict], rotor: list[float], ended: bool,
     DiskPointToPoint's ``final_error`` of an ended episode is at least the start's distance
     from the target (no progress credited).  ``cost``: the sum of ``info["cost"]``."""
     base = env.unwrapped
-    env_id = base.spec.id
+    task = nonholo_envs.task_name(base.spec.id)
     torque = np.array([i["torque"] for i in infos])
     out = {"effort_rms": float(np.sqrt(np.mean(np.sum(torque**2, axis=1))))}
     last = infos[-1]
-    if env_id == "nonholo/DiskTrack-v0":
+    if task == "DiskTrack":
         err = np.array([i["tracking_error"] for i in infos])
         horizon = max(len(err), int(round(base.episode_seconds / base.dt)))
         bound = base.max_tracking_error or float(np.max(err))
@@ -106,7 +108,7 @@ def _metrics(env, infos: list[dict], rotor: list[float], ended: bool,
         out["tracking_rmse"] = float(np.sqrt((np.sum(err**2) + lost * bound**2) / horizon))
         out["tracking_rmse_run"] = float(np.sqrt(np.mean(err**2)))
         out["final_error"] = bound if ended else float(err[-1])
-    elif env_id == "nonholo/DiskPointToPoint-v0":
+    elif task == "DiskPointToPoint":
         dist = float(last.get("final_position_error", last["distance"]))
         out["final_error"] = max(dist, start_distance) if ended else dist
         out["final_velocity_error"] = float(last.get("final_velocity_error", math.nan))
@@ -125,14 +127,14 @@ def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeReco
     On a circle reference the metrics include ``radius_error``: |mean distance of the contact
     point from the centre over the second half of the episode - R|, chapter 5's measure.
     """
-    env_id = env.unwrapped.spec.id
-    disk = env_id in DISK_IDS
+    task = nonholo_envs.task_name(env.unwrapped.spec.id)
+    disk = task in DISK_TASKS
     records = []
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
         base = env.unwrapped
         start_distance = (float(np.hypot(*(base.target - base.start)))
-                          if env_id == "nonholo/DiskPointToPoint-v0" else math.nan)
+                          if task == "DiskPointToPoint" else math.nan)
         state, start = None, np.array([True])
         infos, rotor, ret = [], [], 0.0
         traces: dict[str, list] = {"t": [], "contact": [], "lean": [], "torque": [],
@@ -161,7 +163,7 @@ def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeReco
                 break
         metrics = _metrics(env, infos, rotor, terminated, start_distance)
         if not disk:  # the crane: distance from x_f at the end
-            metrics["final_error"] = abs(float(phys["q"][0]) - env.unwrapped.task.x_f)
+            metrics["final_error"] = abs(float(phys["q"][0]) - env.unwrapped.x_f)
         ref = getattr(env.unwrapped, "reference", None)
         if isinstance(ref, Circle) and record_traces:  # chapter 5's measure: the circle radius
             c = np.array(traces["contact"])[len(traces["contact"]) // 2:]
@@ -220,9 +222,8 @@ def _summary(name: str, mode: str, recs: list[EpisodeRecord]) -> dict[str, Any]:
 
 
 #: the metric each task's pairing compares (lower is better)
-PAIRED_METRIC = {"nonholo/DiskTrack-v0": "tracking_rmse",
-                 "nonholo/DiskPointToPoint-v0": "final_error",
-                 "nonholo/CraneTransport-v0": "final_error"}
+PAIRED_METRIC = {"DiskTrack": "tracking_rmse", "DiskPointToPoint": "final_error",
+                 "CraneTransport": "final_error"}
 
 
 def paired(reference: list[EpisodeRecord], other: list[EpisodeRecord],
@@ -306,13 +307,12 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
     """
     import gymnasium as gym
 
-    import nonholo_envs  # noqa: F401
     from agents.policies import (
         ANALYTIC_POLICIES,
-        NATURAL_MODE,
         LearnedPolicy,
         check_policy_spec,
         load_policy,
+        natural_modes,
         zoo_path,
     )
 
@@ -331,7 +331,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
     for spec in policies:
         kwargs = dict(base)
         if spec in ANALYTIC_POLICIES:
-            kwargs.setdefault("action_mode", NATURAL_MODE[env_id][spec])
+            kwargs.setdefault("action_mode", natural_modes(env_id)[spec])
         else:
             path = zoo_path(spec[4:]) if spec.startswith("zoo:") else Path(spec)
             trained = LearnedPolicy(path).env_kwargs
@@ -353,7 +353,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
         used[spec] = _jsonable(kwargs)
         env.close()
     reference = next((p for p in policies if p in ANALYTIC_POLICIES), policies[0])
-    metric = PAIRED_METRIC[env_id]
+    metric = PAIRED_METRIC[nonholo_envs.task_name(env_id)]
     pairing = {spec: paired(all_records[reference], all_records[spec], metric)
                for spec in policies if spec != reference}
     table = format_table(rows)
@@ -369,7 +369,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
                  f"intervals; errors over the full episode (an episode that ends early counts "
                  f"its remaining steps at the lost bound).", "",
                  f"Env kwargs (every policy): `{json.dumps(_jsonable(base), sort_keys=True)}`"]
-        if env_id == "nonholo/DiskTrack-v0":
+        if nonholo_envs.task_name(env_id) == "DiskTrack":
             refs = sorted({str(k.get("reference", "circle")) for k in used.values()})
             lines.append(f"Reference: {', '.join(refs)}")
         lines += ["", *[f"- {spec}: `{json.dumps(k, sort_keys=True)}`" for spec, k in
@@ -417,11 +417,11 @@ def _figures(env_id: str, records: dict[str, list[EpisodeRecord]], out: Path,
     import matplotlib.pyplot as plt
 
     paths = []
-    disk = env_id in DISK_IDS
+    disk = nonholo_envs.task_name(env_id) in DISK_TASKS
     firsts = {k: v[0] for k, v in records.items()}
     if disk:
         fig, ax = plt.subplots(figsize=(6, 6))
-        if env_id == "nonholo/DiskTrack-v0":
+        if nonholo_envs.task_name(env_id) == "DiskTrack":
             env = gym.make(env_id, **{k: v for k, v in env_kwargs.items()
                                       if k not in ("action_mode",)})
             env.reset(seed=next(iter(firsts.values())).seed)
@@ -460,7 +460,7 @@ def _outcomes_figure(env_id: str, rows: list[dict[str, Any]],
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    metric = PAIRED_METRIC[env_id]
+    metric = PAIRED_METRIC[nonholo_envs.task_name(env_id)]
     names = [r["policy"] for r in rows]
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 0.6 * len(names) + 2))
     y = np.arange(len(names))

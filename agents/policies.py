@@ -27,15 +27,25 @@ from typing import Any
 
 import numpy as np
 
+import nonholo_envs
 from agents import layout
 from agents.layout import read_run, stats_path
 
 ZOO_DIR = Path(__file__).resolve().parent / "zoo"
-#: the analytic policies of each task and the action mode each runs in by default
-NATURAL_MODE = {"nonholo/DiskTrack-v0": {"thesis": "nu", "lean": "torque"},
-                "nonholo/DiskPointToPoint-v0": {"thesis": "nu", "lean": "torque"},
-                "nonholo/CraneTransport-v0": {"thesis": "delta", "plan-lqr": "delta"}}
+#: the analytic policies of each task (:func:`nonholo_envs.task_name`, every version) and
+#: the action mode each runs in by default
+NATURAL_MODE = {"DiskTrack": {"thesis": "nu", "lean": "torque"},
+                "DiskPointToPoint": {"thesis": "nu", "lean": "torque"},
+                "CraneTransport": {"thesis": "delta", "plan-lqr": "delta"}}
 ANALYTIC_POLICIES = ("thesis", "lean", "plan-lqr")
+
+
+def natural_modes(env_id: str) -> dict[str, str]:
+    """The analytic policies of ``env_id``'s task with their default action modes
+    (:data:`NATURAL_MODE`; empty for an id that is not registered here)."""
+    if env_id not in nonholo_envs.ENV_IDS:
+        return {}
+    return NATURAL_MODE.get(nonholo_envs.task_name(env_id), {})
 
 
 def env_id_of(env) -> str:
@@ -46,22 +56,14 @@ def env_id_of(env) -> str:
     return spec.id
 
 
-def _default_action_scale(n_actions: int, action_mode: str) -> np.ndarray:
-    """The physical value of action +1 per component in ``action_mode`` when ``action_scale``
-    is not given (``DEFAULT_ACTION_SCALE`` of the disk envs, 3 actions, or the crane's, 2)."""
-    from nonholo_envs.envs import crane, disk
-
-    table = disk.DEFAULT_ACTION_SCALE if n_actions == 3 else crane.DEFAULT_ACTION_SCALE
-    return np.asarray(table[action_mode], dtype=np.float64)
-
-
 def analytic_policy(name: str, env):
     """The analytic controller ``name`` (one of :data:`ANALYTIC_POLICIES`) for ``env``'s
     task."""
     env_id = env_id_of(env)
+    task = nonholo_envs.task_name(env_id)
     if name == "plan-lqr":
-        if env_id != "nonholo/CraneTransport-v0":
-            raise ValueError(f"'plan-lqr' is for nonholo/CraneTransport-v0, not {env_id}")
+        if task != "CraneTransport":
+            raise ValueError(f"'plan-lqr' is for the CraneTransport task, not {env_id}")
         from baselines.crane import FeasibleCranePolicy, PlanTrackingWeights
 
         return FeasibleCranePolicy.for_env(env, feedback=PlanTrackingWeights(),
@@ -69,23 +71,23 @@ def analytic_policy(name: str, env):
     if name == "lean":
         from baselines import lean_tracking
 
-        if env_id == "nonholo/DiskTrack-v0":
+        if task == "DiskTrack":
             return lean_tracking.LeanAwareTrackingController.for_env(env)
-        if env_id == "nonholo/DiskPointToPoint-v0":
+        if task == "DiskPointToPoint":
             return lean_tracking.LeanAwarePointToPointController.for_env(env)
         raise ValueError(f"'lean' is for the disk tasks, not {env_id}")
     if name != "thesis":
         raise ValueError(f"unknown analytic policy {name!r}; allowed: "
                          f"{', '.join(map(repr, ANALYTIC_POLICIES))}")
-    if env_id == "nonholo/DiskTrack-v0":
+    if task == "DiskTrack":
         from baselines.tracking import TrackingController
 
         return TrackingController.for_env(env)
-    if env_id == "nonholo/DiskPointToPoint-v0":
+    if task == "DiskPointToPoint":
         from baselines.point_to_point import PointToPointController
 
         return PointToPointController.for_env(env)
-    if env_id == "nonholo/CraneTransport-v0":
+    if task == "CraneTransport":
         from baselines.crane import FeasibleCranePolicy
 
         return FeasibleCranePolicy.for_env(env)
@@ -159,8 +161,11 @@ class LearnedPolicy:
                              f"uses {env_mode!r}")
         env_scale = np.asarray(get("action_scale")[0] if get else env.unwrapped.action_scale)
         trained = self.env_kwargs.get("action_scale")
-        trained = (_default_action_scale(act_space.shape[0], env_mode) if trained is None
-                   else np.asarray(trained, dtype=np.float64))
+        if trained is None:
+            table = (get("DEFAULT_ACTION_SCALE")[0] if get
+                     else env.unwrapped.DEFAULT_ACTION_SCALE)
+            trained = table[env_mode]
+        trained = np.asarray(trained, dtype=np.float64)
         if trained.shape != env_scale.shape or not np.allclose(trained, env_scale,
                                                                rtol=1e-12, atol=0.0):
             raise ValueError(f"{self.path} was trained with action_scale "
@@ -307,9 +312,9 @@ def check_policy_spec(spec: str, env_id: str) -> None:
     """ValueError unless ``spec`` names a policy for ``env_id`` (see the module doc), so that
     a list of policies is checked before any of them runs."""
     if spec in ANALYTIC_POLICIES:
-        if spec not in NATURAL_MODE.get(env_id, {}):
+        if spec not in natural_modes(env_id):
             raise ValueError(f"policy {spec!r} has no controller for {env_id}; its analytic "
-                             f"policies: {', '.join(NATURAL_MODE.get(env_id, {})) or 'none'}")
+                             f"policies: {', '.join(natural_modes(env_id)) or 'none'}")
     elif spec.startswith("zoo:"):
         zoo_path(spec[4:])
     elif spec.endswith(".zip"):

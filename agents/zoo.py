@@ -22,10 +22,10 @@ from agents import layout
 from agents._io import write_bytes, write_json, write_text
 from agents.compare import compare
 from agents.policies import (
-    NATURAL_MODE,
     ZOO_DIR,
     agent_dir,
     check_agent_name,
+    natural_modes,
     shipped_agents,
     write_manifest,
     zoo_path,
@@ -39,7 +39,7 @@ def evaluate_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
     """Evaluate the shipped agent ``name`` beside the analytic controllers of its task."""
     run = json.loads((agent_dir(name) / layout.RUN_RECORD).read_text())
     env_id = run["env_id"]
-    policies = [f"zoo:{name}", *NATURAL_MODE[env_id]]
+    policies = [f"zoo:{name}", *natural_modes(env_id)]
     rows, table = compare(env_id, policies, episodes=episodes, seed=seed, scenario=scenario)
     return {"env_id": env_id, "rows": rows, "table": table, "episodes": episodes, "seed": seed,
             "scenario": scenario}

@@ -218,7 +218,7 @@ def rollout(c, z0, t_f, n_nodes, steps_per_interval, consts, zoh_dt, keep):
     for i in range(n_steps):
         t = i * h
         rk4_substeps(_planner_stage, t, z, 1, h, (c, n_nodes, delta_t, zoh_dt, t, consts), held,
-                     k1, k2, k3, k4, zt, False)
+                     k1, k2, k3, k4, zt, False, 10)
         if b1 <= 0.0:  # record the command in force as v
             z[6] = held[0]
             z[7] = held[1]
@@ -502,7 +502,7 @@ class FeasibleCranePolicy:
             spec = None
         if not isinstance(spec, TaskSpec) or not isinstance(spec.parameters.get("task"),
                                                              CraneTask):
-            raise ValueError("FeasibleCranePolicy needs nonholo/CraneTransport-v0")
+            raise ValueError("FeasibleCranePolicy needs a nonholo/CraneTransport environment")
         mode, task, t_f, beta = spec.action_mode, spec["task"], spec["t_f"], spec["beta"]
         nominal, dt, scale = spec["nominal_params"], spec.dt, spec.action_scale
         if mode == "torque":  # held torques follow the plan less closely: keep off the bounds
@@ -517,7 +517,10 @@ class FeasibleCranePolicy:
         """(x, theta, alpha, rates, v) from an observation (v of (6.23) in delta mode; 0
         otherwise, where the plan starts from rest)."""
         lay = self.layout
-        x = o * lay.scales  # the physical values; x - x_f is observed over x_f
+        # the physical values; x - x_f is observed over the task's x_f, so the first entry
+        # is the crane shifted to where the task's x_f is the episode's goal (the plant and
+        # the plan are the same under a shift in x: one plan serves every x_f_range goal)
+        x = o * lay.scales
         i = lay.index
         v = x[lay.span("v1", "v2")] if self.action_mode == "delta" else np.zeros(2)
         return np.array([(o[i("x - x_f")] + 1.0) * lay.scales[i("x - x_f")], x[i("x_dot")],

@@ -26,7 +26,12 @@ import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
 from baselines._env_access import predict_batch
-from baselines.point_to_point import gramian_plan, point_to_point_batch, point_to_point_settings
+from baselines.point_to_point import (
+    Horizon,
+    gramian_plan,
+    point_to_point_batch,
+    point_to_point_settings,
+)
 from baselines.tracking import (
     disk_task_spec,
     observed_disk_state,
@@ -239,7 +244,7 @@ class LeanAwareTrackingController:
     def for_env(cls, env, **kwargs) -> LeanAwareTrackingController:
         """Build it for ``gym.make("nonholo/DiskTrack-v0")`` (through any wrappers) or an SB3 /
         Gymnasium vector env of them."""
-        spec = disk_task_spec(env, "nonholo/DiskTrack-v0", "LeanAwareTrackingController")
+        spec = disk_task_spec(env, "DiskTrack", "LeanAwareTrackingController")
         return cls(spec.dt, spec.action_scale, spec.action_mode, rotor_rate_scale(spec),
                    torque_limits=None if spec.limits is None else spec.limits.torque, **kwargs)
 
@@ -293,8 +298,9 @@ class LeanAwarePointToPointController:
     (:func:`baselines.point_to_point.gramian_plan`, as :class:`PointToPointController` does), and
     then tracks the planned path with :class:`LeanAwareTrackingController` - the closed-loop
     variant of section 4.6 with the lean scheduled from the path's curvature and speed, so it
-    works within the default actuator limits.  Time is read from the observation's last entry;
-    the recurrent state holds the plan (12 coefficients per env).
+    works within the default actuator limits.  Time is read from the observation's last entry
+    (:class:`~baselines.point_to_point.Horizon`); the recurrent state holds the plan (12
+    coefficients per env) and the episode's t_f.
 
     Parameters
     ----------
@@ -307,29 +313,32 @@ class LeanAwarePointToPointController:
 
     def __init__(self, dt: float, action_scale, target, final_velocity, final_acceleration,
                  t_f: float, action_mode: str = "torque", omega_scale: float = 400.0,
-                 torque_limits=(20.0, 5.0, 5.0), **kwargs) -> None:
+                 torque_limits=(20.0, 5.0, 5.0),
+                 t_f_range: tuple[float, float] | None = None, **kwargs) -> None:
         self.tracker = LeanAwareTrackingController(dt, action_scale, action_mode, omega_scale,
                                                    torque_limits, **kwargs)
         self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
         self.t_f = float(t_f)
+        self.horizon = Horizon(t_f, t_f_range)
         self.action_scale = self.tracker.action_scale
-        self.layout = point_to_point_observation(self.tracker.omega_scale, self.t_f)
+        self.layout = point_to_point_observation(self.tracker.omega_scale, self.horizon.scale)
 
     @classmethod
     def for_env(cls, env, **kwargs) -> LeanAwarePointToPointController:
-        """Build it for ``gym.make("nonholo/DiskPointToPoint-v0")`` (through any wrappers) or
-        an SB3 / Gymnasium vector env of them (one fixed target: ``target_range=None``)."""
+        """Build it for ``gym.make("nonholo/DiskPointToPoint-v0")`` (or v1; through any
+        wrappers) or an SB3 / Gymnasium vector env of them."""
         spec = point_to_point_settings(env, "LeanAwarePointToPointController")
         limits = spec["limits"]
         return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
                    spec["final_acceleration"], spec["t_f"], spec["action_mode"],
-                   spec["omega_scale"], None if limits is None else limits.torque, **kwargs)
+                   spec["omega_scale"], None if limits is None else limits.torque,
+                   t_f_range=spec["t_f_range"], **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
         obs, single, starts = point_to_point_batch(observation, state, episode_start)
         n = obs.shape[0]
-        plans = np.zeros((n, 12)) if state is None else np.array(state, dtype=np.float64)
+        plans = np.zeros((n, 13)) if state is None else np.array(state, dtype=np.float64)
         a = self.tracker.nominal.params.a
         ref = np.empty((4, 2))
         actions = np.empty((n, 3))
@@ -348,9 +357,11 @@ class LeanAwarePointToPointController:
             vel = self.q2[1] - x[to_velocity]
             if starts[i]:
                 acc0 = a * x[i_psid] * x[i_phd] * np.array([x[i_cp], x[i_sp]])  # u3 = 0
-                plans[i] = gramian_plan(np.array([pos, vel, acc0]), self.q2, self.t_f).ravel()
-            t = min(self.t_f * (1.0 - o[i_left]), self.t_f)  # the entry is (t_f - t) / t_f
-            polynomial_reference(t, plans[i].reshape(6, 2), ref)
+                plans[i, 12] = t_f = self.horizon.at_start(o[i_left])
+                plans[i, :12] = gramian_plan(np.array([pos, vel, acc0]), self.q2, t_f).ravel()
+            t_f = plans[i, 12]
+            t = min(self.horizon.elapsed(o[i_left], t_f), t_f)
+            polynomial_reference(t, plans[i, :12].reshape(6, 2), ref)
             acc = self.q2[2] - x[to_acceleration]
             # the DiskTrack observation of tracking the plan, in its own scales
             task = np.concatenate([pos - ref[0], vel - ref[1], acc - ref[2], ref[1], ref[2],

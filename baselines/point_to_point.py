@@ -132,17 +132,39 @@ def simulate_point_to_point(
 
 
 def point_to_point_settings(env, who: str) -> dict:
-    """The settings a point-to-point policy reads once from a ``nonholo/DiskPointToPoint-v0``
+    """The settings a point-to-point policy reads once from a ``nonholo/DiskPointToPoint``
     env's :class:`~nonholo_envs.tasks.TaskSpec` (through wrappers, or the first env of a
-    vector env); ValueError naming ``who``."""
-    spec = disk_task_spec(env, "nonholo/DiskPointToPoint-v0", who)
-    if spec["target_range"] is not None:
-        raise ValueError(f"{who} reads the target from the env at construction; use "
-                         "target_range=None")
+    vector env); ValueError naming ``who``.
+
+    A drawn target (``target_range``) needs nothing more: the policies plan in the frame of
+    the spec's target, from the contact point observed relative to the episode's (the plant
+    and the plan are the same under a shift); a drawn horizon (``t_f_range``) is read from the
+    observation at each episode start (:class:`Horizon`)."""
+    spec = disk_task_spec(env, "DiskPointToPoint", who)
     return {"dt": spec.dt, "action_scale": spec.action_scale, "action_mode": spec.action_mode,
             "omega_scale": rotor_rate_scale(spec), "limits": spec.limits,
             **{name: spec[name] for name in ("target", "final_velocity", "final_acceleration",
-                                             "t_f")}}
+                                             "t_f", "t_f_range")}}
+
+
+class Horizon:
+    """The time of a DiskPointToPoint episode from its observation's last entry,
+    ``(t_f - t) / scale``: ``scale`` is ``t_f`` or, with ``t_f_range``, its top, and the
+    episode's t_f is the entry at the start times the scale."""
+
+    def __init__(self, t_f: float, t_f_range: tuple[float, float] | None = None) -> None:
+        self.t_f, self.t_f_range = float(t_f), t_f_range
+        self.scale = self.t_f if t_f_range is None else float(t_f_range[1])
+
+    def at_start(self, entry: float) -> float:
+        """The episode's t_f from the entry of its first observation (t = 0)."""
+        return self.t_f if self.t_f_range is None else float(entry) * self.scale
+
+    def elapsed(self, entry: float, t_f: float) -> float:
+        """t from the entry, in an episode of horizon ``t_f``."""
+        if self.t_f_range is None:
+            return self.t_f * (1.0 - entry)
+        return t_f - float(entry) * self.scale
 
 
 def point_to_point_batch(observation, state, episode_start):
@@ -159,22 +181,24 @@ class PointToPointController:
     the observed offset; velocity from (2.73), acceleration with u3 = 0) to the env's target,
     final velocity and acceleration in t_f, then applies nu^c(t) (open loop) or, with
     ``closed_loop=True``, the chapter 3 feedback around the plan.  Time is read from the
-    observation's last entry, (t_f - t) / t_f.  Recurrent state per env: the controller's own
-    contact-point estimate (2), its last velocity (2), the plan coefficients (12) and, in the
-    ``u`` and ``torque`` modes, its own u3 of (3.8).
+    observation's last entry (:class:`Horizon`).  Recurrent state per env: the controller's
+    own contact-point estimate (2), its last velocity (2), the plan coefficients (12), in the
+    ``u`` and ``torque`` modes its own u3 of (3.8), and the episode's t_f.
     """
 
     def __init__(self, dt: float, action_scale, target, final_velocity, final_acceleration,
                  t_f: float, closed_loop: bool = False,
                  nominal_params: DiskParams | None = None,
                  gains: TrackingGains | None = None, action_mode: str = "nu",
-                 omega_scale: float = 400.0) -> None:
+                 omega_scale: float = 400.0,
+                 t_f_range: tuple[float, float] | None = None) -> None:
         if action_mode not in ("nu", "u", "torque"):
             raise ValueError(f"PointToPointController supports 'nu', 'u', 'torque'; got "
                              f"{action_mode!r}")
         self.action_mode, self.omega_scale = action_mode, float(omega_scale)
         self.dt, self.t_f = float(dt), float(t_f)
-        self.layout = point_to_point_observation(self.omega_scale, self.t_f)
+        self.horizon = Horizon(t_f, t_f_range)
+        self.layout = point_to_point_observation(self.omega_scale, self.horizon.scale)
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
         self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
         self.closed_loop = closed_loop
@@ -190,13 +214,13 @@ class PointToPointController:
         spec = point_to_point_settings(env, "PointToPointController")
         return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
                    spec["final_acceleration"], spec["t_f"], action_mode=spec["action_mode"],
-                   omega_scale=spec["omega_scale"], **kwargs)
+                   omega_scale=spec["omega_scale"], t_f_range=spec["t_f_range"], **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
         obs, single, starts = point_to_point_batch(observation, state, episode_start)
         n = obs.shape[0]
-        st = np.zeros((n, 17)) if state is None else np.array(state, dtype=np.float64)
+        st = np.zeros((n, 18)) if state is None else np.array(state, dtype=np.float64)
         a_c = self.nominal.params.a
         actions = np.empty((n, 3))
         ref = np.empty((4, 2))
@@ -211,17 +235,19 @@ class PointToPointController:
             sp, cp, ph_d, psi_d = x[i_sp], x[i_cp], x[i_phd], x[i_psid]
             u3 = x[i_u3] if self.action_mode == "nu" else st[i, 16]
             v_hat = np.array(layers.contact_velocity_terms(a_c, sp, cp, psi_d))  # (2.73)
-            t = self.t_f * (1.0 - o[i_left])  # the entry is (t_f - t) / t_f
             if starts[i]:
+                st[i, 17] = self.horizon.at_start(o[i_left])
                 pos = self.q2[0] - x[to_target]
                 acc = a_c * psi_d * ph_d * np.array([cp, sp])  # u3 = 0 at reset
-                plan = gramian_plan(np.array([pos, v_hat, acc]), self.q2, self.t_f)
+                plan = gramian_plan(np.array([pos, v_hat, acc]), self.q2, st[i, 17])
                 st[i, 0:2], st[i, 2:4], st[i, 4:16], st[i, 16] = pos, v_hat, plan.ravel(), 0.0
                 u3 = 0.0
             else:
                 st[i, 0:2] += 0.5 * self.dt * (st[i, 2:4] + v_hat)
                 st[i, 2:4] = v_hat
-            polynomial_reference(min(t, self.t_f), st[i, 4:16].reshape(6, 2), ref)
+            t_f = st[i, 17]
+            t = self.horizon.elapsed(o[i_left], t_f)
+            polynomial_reference(min(t, t_f), st[i, 4:16].reshape(6, 2), ref)
             u1, nu1, nu2 = tracking_law(x[i_lean] + 0.5 * math.pi, x[i_thd],
                                         math.atan2(sp, cp), ph_d, psi_d, u3, st[i, 0],
                                         st[i, 1], ref, a_c, self._g)

@@ -164,7 +164,7 @@ def _simulate(y0, pp, mp, pn, mn, a_c, gains, rk, R, w, cf, t_end, dt_out, h_max
         n = substep_count(dt_out, disk_omega_max(y), h_max, angle_step)
         hs = dt_out / n
         status = rk4_substeps(_closed_loop_stage, t, y, n, hs, args, ws, k1, k2, k3, k4, yt,
-                              False)
+                              False, 15)
         for j in range(3):  # the torque at the sample time
             torques[i, j] = ws[2][j]
         if status != OK:
@@ -301,21 +301,21 @@ def set_disk_policy_settings(policy, dt: float, action_scale, action_mode: str,
     policy.layout = track_observation(policy.omega_scale)
 
 
-def disk_task_spec(env, env_id: str, controller: str) -> TaskSpec:
+def disk_task_spec(env, task: str, controller: str) -> TaskSpec:
     """The :class:`~nonholo_envs.tasks.TaskSpec` of a disk env (``gym.make`` through any
-    wrappers, or a vector env of them); ValueError unless it is ``env_id``'s task."""
+    wrappers, or a vector env of them); ValueError unless it is the task ``task``
+    (``"DiskTrack"`` or ``"DiskPointToPoint"``, any version), told by its observation."""
     from nonholo_envs.tasks import spec as task_spec
 
-    layouts = {"nonholo/DiskTrack-v0": task_spec.track_observation,
-               "nonholo/DiskPointToPoint-v0": lambda w: task_spec.point_to_point_observation(
-                   w, 1.0)}
+    layouts = {"DiskTrack": task_spec.track_observation,
+               "DiskPointToPoint": lambda w: task_spec.point_to_point_observation(w, 1.0)}
     try:
         spec = env_attribute_getter(env)("task_spec")
     except AttributeError:
         spec = None
-    names = layouts[env_id](1.0).names
+    names = layouts[task](1.0).names
     if not isinstance(spec, TaskSpec) or spec.observation.names != names:
-        raise ValueError(f"{controller} needs a {env_id} environment (its observation: "
+        raise ValueError(f"{controller} needs a nonholo/{task} environment (its observation: "
                          f"{len(names)} entries)")
     return spec
 
@@ -362,7 +362,7 @@ class TrackingController:
     def for_env(cls, env, **kwargs) -> TrackingController:
         """Build the controller for an env made with ``gym.make("nonholo/DiskTrack-v0")``
         (through any wrappers) or an SB3 / Gymnasium vector env of them."""
-        spec = disk_task_spec(env, "nonholo/DiskTrack-v0", "TrackingController")
+        spec = disk_task_spec(env, "DiskTrack", "TrackingController")
         return cls(spec.dt, spec.action_scale, spec.action_mode, rotor_rate_scale(spec),
                    **kwargs)
 

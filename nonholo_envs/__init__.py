@@ -45,16 +45,46 @@ def numba_cache_dir(package_dir: Path | None = None) -> str | None:
 
 numba_cache_dir()
 
-#: Registered ids with their entry points, batched vector entry points and default episode
-#: lengths (steps).
+#: Registered ids with their entry points, batched vector entry points, default episode
+#: lengths (steps) and default kwargs (a version's changed defaults; the class docstrings'
+#: version histories say why).
+_DISK_TRACK = ("nonholo_envs.envs.disk:DiskTrackEnv",
+               "nonholo_envs.envs.vector:DiskTrackVectorEnv")
+_DISK_P2P = ("nonholo_envs.envs.disk:DiskPointToPointEnv",
+             "nonholo_envs.envs.vector:DiskPointToPointVectorEnv")
+_CRANE = ("nonholo_envs.envs.crane:CraneTransportEnv",
+          "nonholo_envs.envs.vector:CraneTransportVectorEnv")
 ENV_IDS = {
-    "nonholo/DiskTrack-v0": ("nonholo_envs.envs.disk:DiskTrackEnv",
-                             "nonholo_envs.envs.vector:DiskTrackVectorEnv", 1000),
-    "nonholo/DiskPointToPoint-v0": ("nonholo_envs.envs.disk:DiskPointToPointEnv",
-                                    "nonholo_envs.envs.vector:DiskPointToPointVectorEnv", 500),
-    "nonholo/CraneTransport-v0": ("nonholo_envs.envs.crane:CraneTransportEnv",
-                                  "nonholo_envs.envs.vector:CraneTransportVectorEnv", 200),
+    "nonholo/DiskTrack-v0": (*_DISK_TRACK, 1000, {}),
+    "nonholo/DiskTrack-v1": (*_DISK_TRACK, 1000, {"reference": "random_turns",
+                                                  "max_tracking_error": 5.0}),
+    "nonholo/DiskPointToPoint-v0": (*_DISK_P2P, 500, {}),
+    "nonholo/DiskPointToPoint-v1": (*_DISK_P2P, 600, {"target_range": 4.0,
+                                                      "t_f_range": (8.0, 12.0)}),
+    "nonholo/CraneTransport-v0": (*_CRANE, 200, {}),
+    "nonholo/CraneTransport-v1": (*_CRANE, 200, {"x_f_range": (10.0, 20.0),
+                                                 "start_std": (0.03, 0.015),
+                                                 "randomize": {"M": 0.2}}),
 }
+
+
+def task_name(env_id: str) -> str:
+    """The task of a registered id, its name without namespace and version
+    (``"nonholo/DiskTrack-v1"`` -> ``"DiskTrack"``): what controllers and tools key on."""
+    if env_id not in ENV_IDS:
+        raise ValueError(f"unknown env {env_id!r}; registered: {', '.join(ENV_IDS)}")
+    return env_id.split("/", 1)[1].rsplit("-v", 1)[0]
+
+
+def env_class(env_id: str) -> type:
+    """The environment class registered as ``env_id`` (one of :data:`ENV_IDS`); its class
+    attributes ``ACTION_MODES`` and ``DEFAULT_ACTION_SCALE`` describe its actions."""
+    if env_id not in ENV_IDS:
+        raise ValueError(f"unknown env {env_id!r}; registered: {', '.join(ENV_IDS)}")
+    from importlib import import_module
+
+    module, name = ENV_IDS[env_id][0].split(":")
+    return getattr(import_module(module), name)
 
 
 def _register() -> None:
@@ -62,10 +92,10 @@ def _register() -> None:
         from gymnasium.envs.registration import register, registry
     except ImportError:  # pragma: no cover - the plant layer works without Gymnasium
         return
-    for env_id, (entry_point, vector_entry_point, steps) in ENV_IDS.items():
+    for env_id, (entry_point, vector_entry_point, steps, kwargs) in ENV_IDS.items():
         if env_id not in registry:
             register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point,
-                     max_episode_steps=steps)
+                     max_episode_steps=steps, kwargs=dict(kwargs))
 
 
 _register()

@@ -369,8 +369,13 @@ def main(argv: list[str] | None = None) -> int:
     A user error (a bad argument, value or file) prints one line, ``nonholo COMMAND: error:
     ...``, and returns 2; ``NONHOLO_DEBUG=1`` shows the traceback instead.  Ctrl-C returns
     130 with nothing lost (``train`` saves its run first)."""
+    import warnings
+
     import gymnasium as gym
 
+    # Gymnasium calls an id with a newer version "out of date"; here every version is a task
+    # of its own (v0 the dissertation's setting, v1 its distribution), named on purpose
+    warnings.filterwarnings("ignore", message=".*is out of date", category=DeprecationWarning)
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

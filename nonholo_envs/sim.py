@@ -136,41 +136,39 @@ def rk4_update(y, acc, k4, h):
 
 
 @njit(cache=True, inline="always")
-def rk4_substeps(rhs, t, y, n, h, args, ws, k1, k2, k3, k4, yt, check_finite):
-    """``n`` classical RK4 steps of size ``h`` of dy/dt = f(t, y), in place on ``y``.
+def rk4_substeps(rhs, t, y, n, h, args, ws, k1, k2, k3, k4, yt, check_finite, m):
+    """``n`` classical RK4 steps of size ``h`` of dy/dt = f(t, y), in place on ``y`` (of
+    length ``m``).
 
     ``rhs(t, y, args, dy, ws, substep, stage)`` writes f into ``dy`` and returns a status
     (``OK`` = 0; ``substep`` and ``stage``, 0-3, let it record what it computed at a given
     stage); ``k1``-``k4`` (the stage derivatives) and ``yt`` (the stage state) are scratch
-    arrays of ``y``'s length.  The tableau is that of :func:`rk4_stage_time`,
+    arrays of length ``m``.  The tableau is that of :func:`rk4_stage_time`,
     :func:`rk4_stage_state`, :func:`rk4_weight_sum` and :func:`rk4_update`, which the SIMD
-    lane kernels apply too.  Returns the first status that is not ``OK`` (``y`` is then left
-    mid-step) or, with ``check_finite``, ``FAILED`` after a substep that made the state
-    non-finite; else ``OK``.
+    lane kernels apply too.  Returns the first status that is not ``OK`` among a substep's
+    four stages (``y`` is then left at that substep's start) or, with ``check_finite``,
+    ``FAILED`` after a substep that made the state non-finite; else ``OK``.
 
-    The stages are written out: a loop over them (stage index at run time, a running
-    weighted sum in memory) made the crane's control interval 20% slower, measured.
+    Written for speed, measured in one process against the loop it replaced (the disk's
+    plant RK4, 12-16% apart): the stages are written out (a loop over them cost the crane's
+    control interval 20%); the four stages run before their statuses are checked (a
+    failing stage's successors compute on whatever it wrote, and are discarded); and the
+    caller passes ``m`` as a literal (the state's length), which inlining makes the loops'
+    constant bound.
     """
-    m = y.shape[0]
     for sub in range(n):
-        s = rhs(t, y, args, k1, ws, sub, 0)
-        if s != OK:
-            return s
+        s1 = rhs(t, y, args, k1, ws, sub, 0)
         for i in range(m):
             yt[i] = rk4_stage_state(y[i], k1[i], h, 0)
-        s = rhs(rk4_stage_time(t, h, 1), yt, args, k2, ws, sub, 1)
-        if s != OK:
-            return s
+        s2 = rhs(rk4_stage_time(t, h, 1), yt, args, k2, ws, sub, 1)
         for i in range(m):
             yt[i] = rk4_stage_state(y[i], k2[i], h, 1)
-        s = rhs(rk4_stage_time(t, h, 2), yt, args, k3, ws, sub, 2)
-        if s != OK:
-            return s
+        s3 = rhs(rk4_stage_time(t, h, 2), yt, args, k3, ws, sub, 2)
         for i in range(m):
             yt[i] = rk4_stage_state(y[i], k3[i], h, 2)
-        s = rhs(rk4_stage_time(t, h, 3), yt, args, k4, ws, sub, 3)
-        if s != OK:
-            return s
+        s4 = rhs(rk4_stage_time(t, h, 3), yt, args, k4, ws, sub, 3)
+        if s1 != OK or s2 != OK or s3 != OK or s4 != OK:
+            return s1 if s1 != OK else (s2 if s2 != OK else (s3 if s3 != OK else s4))
         for i in range(m):
             acc = rk4_weight_sum(rk4_weight_sum(k1[i], k2[i], 1), k3[i], 2)
             y[i] = rk4_update(y[i], acc, k4[i], h)
@@ -203,7 +201,7 @@ def disk_rk4(y, tau, p, model, h, n):
     y = y.copy()
     ws = (np.empty((5, 5)), np.empty(5), np.empty(5))
     status = rk4_substeps(_disk_plant_rhs, 0.0, y, n, h, (tau, p, model), ws, np.empty(12),
-                          np.empty(12), np.empty(12), np.empty(12), np.empty(12), True)
+                          np.empty(12), np.empty(12), np.empty(12), np.empty(12), True, 12)
     return y, status == OK
 
 
@@ -213,7 +211,7 @@ def crane_rk4(y, u, p, model, h, n):
     y = y.copy()
     ws = (np.empty(3), kernels.crane_reduced_workspace())
     status = rk4_substeps(_crane_plant_rhs, 0.0, y, n, h, (u, p, model), ws, np.empty(6),
-                          np.empty(6), np.empty(6), np.empty(6), np.empty(6), True)
+                          np.empty(6), np.empty(6), np.empty(6), np.empty(6), True, 6)
     return y, status == OK
 
 

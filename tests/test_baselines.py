@@ -58,7 +58,7 @@ def test_tracking_controller_on_a_vector_env():
 
 
 def test_tracking_controller_rejects_other_envs():
-    with pytest.raises(ValueError, match="DiskTrack-v0"):
+    with pytest.raises(ValueError, match="needs a nonholo/DiskTrack environment"):
         TrackingController.for_env(gym.make("nonholo/CraneTransport-v0"))
     with pytest.raises(ValueError, match="supports action modes"):
         TrackingController(0.02, (1, 1, 1), action_mode="delta")
@@ -81,7 +81,7 @@ def test_point_to_point_controller_reaches_p2(mode, closed_loop, tol):
     for seed in (0, 1):
         info = _episode(env, ctrl, seed)
         assert info["is_success"] and info["final_position_error"] < tol
-    with pytest.raises(ValueError, match="DiskPointToPoint-v0"):
+    with pytest.raises(ValueError, match="needs a nonholo/DiskPointToPoint environment"):
         PointToPointController.for_env(gym.make("nonholo/DiskTrack-v0"))
 
 
@@ -187,7 +187,7 @@ def test_feasible_crane_controller_validation():
         FeasibleCraneController(path_margin=1.5)
     from baselines.crane import FeasibleCranePolicy, PlanTrackingWeights
 
-    with pytest.raises(ValueError, match="needs nonholo/CraneTransport-v0"):
+    with pytest.raises(ValueError, match="needs a nonholo/CraneTransport environment"):
         FeasibleCranePolicy.for_env(gym.make("nonholo/DiskTrack-v0"))
     with pytest.raises(ValueError, match="PlanTrackingWeights.alpha must be > 0"):
         PlanTrackingWeights(alpha=0.0)

@@ -101,7 +101,7 @@ def test_a_model_evaluated_away_from_its_training_kwargs_is_named():
 
 
 def test_evaluations_bound_runaways_unless_the_caller_says_otherwise():
-    assert EVAL_DEFAULTS["nonholo/DiskTrack-v0"]["max_tracking_error"] == 5.0
+    assert EVAL_DEFAULTS["DiskTrack"]["max_tracking_error"] == 5.0
     assert evaluation_kwargs("nonholo/DiskTrack-v0")["max_tracking_error"] == 5.0
     assert evaluation_kwargs("nonholo/DiskTrack-v0", "nominal",
                              {"max_tracking_error": 1.0})["max_tracking_error"] == 1.0

@@ -26,6 +26,7 @@ ENV_MODES = [
     ("nonholo/DiskPointToPoint-v0", "nu"),
     ("nonholo/CraneTransport-v0", "torque"), ("nonholo/CraneTransport-v0", "v"),
     ("nonholo/CraneTransport-v0", "delta"),
+    ("nonholo/DiskTrack-v1", "torque"), ("nonholo/DiskTrack-v1", "nu"),
 ]
 TERMINATIONS = {"fallen", "singular_lean", "singular_rolling", "integration_failure",
                 "out_of_range", "singular", "lost_reference", "substep_limit"}
@@ -40,6 +41,75 @@ def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id, mode):
         sb3_check_env(env.unwrapped, warn=True)
     assert [str(w.message) for w in caught] == []
     env.close()
+
+
+def test_versions_keep_their_defaults_and_name_their_task():
+    """A version's changed defaults live in its registration; v0 stays as it was."""
+    from nonholo_envs.envs.references import Circle, RandomTurns
+
+    v0, v1 = gym.make("nonholo/DiskTrack-v0"), gym.make("nonholo/DiskTrack-v1")
+    assert gym.spec("nonholo/DiskTrack-v0").kwargs == {}
+    assert v0.unwrapped.max_tracking_error is None and v1.unwrapped.max_tracking_error == 5.0
+    v0.reset(seed=3)
+    assert isinstance(v0.unwrapped.reference, Circle)
+    refs = []
+    for seed in (3, 4, 3):
+        v1.reset(seed=seed)
+        ref = v1.unwrapped.reference
+        assert isinstance(ref, RandomTurns) and 2.0 <= ref.speed <= 5.0
+        refs.append(ref(1.0))
+    assert not np.allclose(refs[0], refs[1]) and np.array_equal(refs[0], refs[2])
+    envs = gym.make_vec("nonholo/DiskTrack-v1", num_envs=2,
+                        vectorization_mode="vector_entry_point")
+    assert envs.envs[0].max_tracking_error == 5.0 and envs.envs[0].reference_spec == \
+        "random_turns"
+    crane = gym.make("nonholo/CraneTransport-v1")
+    goals, loads = set(), set()
+    for seed in range(5):
+        obs, info = crane.reset(seed=seed)
+        goal = crane.unwrapped.x_f
+        assert 10.0 <= goal <= 20.0 and obs[0] == pytest.approx(-goal / 20.0, rel=1e-6)
+        goals.add(goal)
+        loads.add(info["params"].M)
+        assert 800.0 <= info["params"].M <= 1200.0
+    assert len(goals) == 5 and len(loads) == 5
+    v0 = gym.make("nonholo/CraneTransport-v0")
+    v0.reset(seed=0)
+    assert v0.unwrapped.x_f == 20.0
+    with pytest.raises(ValueError, match="x_f_range must be"):
+        gym.make("nonholo/CraneTransport-v1", x_f_range=(20.0, 10.0))
+    assert nonholo_envs.task_name("nonholo/DiskTrack-v1") == "DiskTrack"
+    assert nonholo_envs.task_name("nonholo/CraneTransport-v0") == "CraneTransport"
+    assert nonholo_envs.env_class("nonholo/DiskTrack-v1") is type(v1.unwrapped)
+    assert nonholo_envs.env_class("nonholo/CraneTransport-v0").ACTION_MODES == (
+        "torque", "v", "delta")
+    for bad in (nonholo_envs.task_name, nonholo_envs.env_class):
+        with pytest.raises(ValueError, match="unknown env 'nonholo/Disk-v9'; registered: "):
+            bad("nonholo/Disk-v9")
+
+
+def test_random_references_stay_in_their_documented_ranges():
+    """The speed and curvature ranges :class:`RandomSmooth` documents, on fresh seeds."""
+    from nonholo_envs.envs.references import make_reference, reference_batch
+
+    ts = np.linspace(0.0, 20.0, 1001)
+    # random_turns: the bounds its docstring derives (speed 0.75-1.25 of U(2, 5) m/s,
+    # acceleration < 2.2 + 0.12 * 5 m/s^2) and the measured peak curvature with a margin
+    for name, speed, curvature, lateral in (("random", (1.5, 4.8), 0.12, None),
+                                            ("random_turns", (1.5, 6.25), 1.0, 2.8)):
+        peaks = []
+        for seed in range(10_000, 10_200):
+            ref = make_reference(name, np.random.default_rng(seed))
+            r = reference_batch([ref] * 1001)[0](ts)
+            v, a = r[:, 1], r[:, 2]
+            sp = np.hypot(v[:, 0], v[:, 1])
+            cross = np.abs(v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0])
+            assert speed[0] <= sp.min() and sp.max() <= speed[1], (name, seed)
+            peaks.append(((cross / sp**3).max(), (cross / sp).max()))
+        peaks = np.array(peaks)
+        assert peaks[:, 0].max() <= curvature, name
+        if lateral is not None:
+            assert peaks[:, 1].max() <= lateral, name
 
 
 def test_module_prefixed_id_and_spec():
@@ -331,7 +401,7 @@ def test_bad_actions_and_options():
         gym.make("nonholo/CraneTransport-v0", action_mode="u")
 
 
-@pytest.mark.parametrize("name", ["circle", "line", "figure8", "random"])
+@pytest.mark.parametrize("name", ["circle", "line", "figure8", "random", "random_turns"])
 def test_references_are_consistent_derivatives(name):
     """Each reference's rows are the time derivatives of the previous row."""
     from nonholo_envs.envs.references import make_reference

@@ -135,7 +135,7 @@ def test_lean_aware_with_its_own_parameters_and_a_vector_env():
 
 
 def test_lean_aware_errors():
-    with pytest.raises(ValueError, match="DiskTrack-v0"):
+    with pytest.raises(ValueError, match="needs a nonholo/DiskTrack environment"):
         LeanAwareTrackingController.for_env(gym.make("nonholo/DiskPointToPoint-v0"))
     with pytest.raises(ValueError, match="supports action modes"):
         LeanAwareTrackingController(0.02, (1, 1, 1), action_mode="v")
@@ -173,14 +173,33 @@ def test_lean_aware_point_to_point_within_default_limits(mode):
         assert info["termination"] == "fallen" and peak >= 400.0
 
 
+def test_point_to_point_controllers_read_a_drawn_target_and_horizon():
+    """DiskPointToPoint-v1 draws P2 and t_f per episode: the controllers plan for the
+    episode's horizon (read from the first observation) towards its target (in the frame of
+    the spec's target), and lean reaches it."""
+    from baselines.lean_tracking import LeanAwarePointToPointController
+    from baselines.point_to_point import PointToPointController
+
+    env = gym.make("nonholo/DiskPointToPoint-v1")
+    for cls in (LeanAwarePointToPointController, PointToPointController):
+        ctrl = cls.for_env(env)
+        for seed in (3, 4):
+            obs, _ = env.reset(seed=seed)
+            _, state = ctrl.predict(obs, None, np.array([True]))
+            assert state[0, -1] == pytest.approx(env.unwrapped.horizon, rel=1e-6)
+    lean = LeanAwarePointToPointController.for_env(env)
+    info, _ = _episode(env, lean, 11)
+    base = env.unwrapped
+    assert info["is_success"] and base.horizon != base.t_f
+    assert not np.allclose(base.target, base.target0)
+    assert base._t == pytest.approx(base.horizon, abs=base.dt)
+
+
 def test_lean_aware_point_to_point_errors():
     from baselines.lean_tracking import LeanAwarePointToPointController
 
-    with pytest.raises(ValueError, match="DiskPointToPoint-v0"):
+    with pytest.raises(ValueError, match="needs a nonholo/DiskPointToPoint environment"):
         LeanAwarePointToPointController.for_env(gym.make("nonholo/CraneTransport-v0"))
-    with pytest.raises(ValueError, match="target_range=None"):
-        LeanAwarePointToPointController.for_env(
-            gym.make("nonholo/DiskPointToPoint-v0", target_range=2.0))
     ctrl = LeanAwarePointToPointController.for_env(gym.make("nonholo/DiskPointToPoint-v0"))
     with pytest.raises(ValueError, match="20 entries"):
         ctrl.predict(np.zeros(25))

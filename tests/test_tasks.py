@@ -120,7 +120,7 @@ def test_controllers_read_the_spec_not_private_attributes():
         assert 'get("_' not in source and "_omega_scale" not in source, module.__name__
     env = gym.make("nonholo/DiskTrack-v0", limits=None)  # rotor rates over 1000 rad/s
     assert tracking.TrackingController.for_env(env).omega_scale == 1000.0
-    with pytest.raises(ValueError, match="TrackingController needs a nonholo/DiskTrack-v0"):
+    with pytest.raises(ValueError, match="TrackingController needs a nonholo/DiskTrack env"):
         tracking.TrackingController.for_env(gym.make("nonholo/DiskPointToPoint-v0"))
-    with pytest.raises(ValueError, match="needs nonholo/CraneTransport-v0"):
+    with pytest.raises(ValueError, match="needs a nonholo/CraneTransport environment"):
         crane.FeasibleCranePolicy.for_env(gym.make("nonholo/DiskTrack-v0"))

@@ -170,7 +170,7 @@ class BenchmarkSpec:
 
     def cells(self) -> list[Cell]:
         """Every cell, learned ones first (they take longest), in a stable order."""
-        from agents.policies import NATURAL_MODE
+        from agents.policies import natural_modes
 
         learned, reference = [], []
         for task in self.tasks:
@@ -180,7 +180,7 @@ class BenchmarkSpec:
                         learned.append(Cell("learned", task, mode, algo.label, seed, algo))
                 reference.append(Cell("random", task, mode, "random"))
             for ctrl in task.controllers:
-                reference.append(Cell("analytic", task, NATURAL_MODE[task.env][ctrl], ctrl))
+                reference.append(Cell("analytic", task, natural_modes(task.env)[ctrl], ctrl))
         return learned + reference
 
     def episode_seeds(self) -> list[int]:
@@ -196,7 +196,7 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
     """A :class:`BenchmarkSpec` from parsed YAML; ValueError naming the first problem."""
     import nonholo_envs
     from agents.compare import SCENARIOS, scenario_kwargs
-    from agents.policies import NATURAL_MODE
+    from agents.policies import natural_modes
     from agents.train import ALGOS
 
     _check_keys("top level", data, {"tasks", "algorithms", "seeds", "episodes", "eval_seed",
@@ -228,12 +228,12 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
             _fail(where, f"unknown env {t['env']!r}; registered: "
                          f"{', '.join(nonholo_envs.ENV_IDS)}")
         modes = t["action_modes"]
-        allowed_modes = _action_modes(t["env"])
+        allowed_modes = nonholo_envs.env_class(t["env"]).ACTION_MODES
         if not isinstance(modes, list) or not modes or any(m not in allowed_modes for m in modes):
             _fail(where, f"action_modes {modes!r}: expected a non-empty list of "
                          f"{', '.join(allowed_modes)}")
         controllers = t.get("controllers") or []
-        natural = NATURAL_MODE[t["env"]]
+        natural = natural_modes(t["env"])
         for c in controllers:
             if c not in natural:
                 _fail(where, f"controller {c!r} has no {t['env']} version; allowed: "
@@ -272,7 +272,7 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
         residual = a.get("residual")
         if residual is not None:
             for t in tasks:
-                if residual not in NATURAL_MODE[t.env]:
+                if residual not in natural_modes(t.env):
                     _fail(where, f"residual {residual!r} has no controller for task {t.name} "
                                  f"({t.env})")
         schedule = {}
@@ -301,10 +301,3 @@ def load_spec(path: str | Path) -> BenchmarkSpec:
     except yaml.YAMLError as err:
         raise ValueError(f"{path} is not valid YAML: {' '.join(str(err).split())}") from None
     return parse_spec(data, str(path))
-
-
-def _action_modes(env_id: str) -> tuple[str, ...]:
-    from nonholo_envs.envs import crane, disk
-
-    table = crane.DEFAULT_ACTION_SCALE if "Crane" in env_id else disk.DEFAULT_ACTION_SCALE
-    return tuple(table)

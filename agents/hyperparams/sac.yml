@@ -1,5 +1,5 @@
 # SAC hyperparameters in rl-zoo3's format, keyed by env id (see ppo.yml).
-nonholo/DiskTrack-v0:
+nonholo/DiskTrack-v0: &disk_track
   env_kwargs:
     action_mode: nu
     max_tracking_error: 5.0
@@ -18,7 +18,12 @@ nonholo/DiskTrack-v0:
   use_sde: true
   policy_kwargs: "dict(log_std_init=-3, net_arch=[256, 256])"
 
-nonholo/DiskPointToPoint-v0:
+# v1: the same recipe on random references (v1 defaults to reference "random_turns" and
+# max_tracking_error 5.0)
+nonholo/DiskTrack-v1:
+  <<: *disk_track
+
+nonholo/DiskPointToPoint-v0: &disk_p2p
   env_kwargs:
     action_mode: nu
   n_envs: 1
@@ -36,7 +41,11 @@ nonholo/DiskPointToPoint-v0:
   use_sde: true
   policy_kwargs: "dict(log_std_init=-3, net_arch=[256, 256])"
 
-nonholo/CraneTransport-v0:
+# v1: random targets and horizons (target_range 4.0, t_f_range (8, 12))
+nonholo/DiskPointToPoint-v1:
+  <<: *disk_p2p
+
+nonholo/CraneTransport-v0: &crane
   env_kwargs:
     action_mode: delta
   n_envs: 1
@@ -53,3 +62,8 @@ nonholo/CraneTransport-v0:
   learning_starts: 5000
   use_sde: true
   policy_kwargs: "dict(log_std_init=-3, net_arch=[256, 256])"
+
+# v1: random goals, starting swings and loads (x_f_range (10, 20), start_std
+# (0.03, 0.015), randomize {M: 0.2})
+nonholo/CraneTransport-v1:
+  <<: *crane

@@ -233,9 +233,15 @@ def disk_env_step(y, act, dist, plants, actuation, interval):
     :class:`DiskActuation`, :class:`Interval`).
 
     Returns (y_new, status, torque applied at the start of the last substep, n_substeps).
+
+    The bundles may be plain tuples of their fields in order (what the single env passes:
+    numba's dispatcher types a plain tuple in C, a NamedTuple in Python, 1.1 against 3.6 us a
+    call measured here).
     """
+    plants, actuation = PlantPair(*plants), DiskActuation(*actuation)
     scratch = disk_step_scratch()
-    status, n = disk_env_step_into(y, act, dist, plants, actuation, interval, scratch)
+    status, n = disk_env_step_into(y, act, dist, plants, actuation, Interval(*interval),
+                                   scratch)
     return scratch.y.copy(), status, scratch.tau_last.copy(), n
 
 
@@ -258,7 +264,7 @@ def disk_env_step_into(y0, act, dist, plants, actuation, interval, scratch):
         tau_last[i] = 0.0
     return rk4_substeps(_disk_env_stage, 0.0, y, n, dt / n, (act, dist, plants, actuation),
                         (scratch.layer, scratch.tau, tau_last), scratch.k1, scratch.k2,
-                        scratch.k3, scratch.k4, scratch.yt, True), n
+                        scratch.k3, scratch.k4, scratch.yt, True, 13), n
 
 
 @njit(cache=True, inline="always")
@@ -336,9 +342,10 @@ def crane_step_scratch():
 @njit(cache=True)
 def crane_env_step(y, act, plants, actuation, interval):
     """One control interval of the crane (see :func:`disk_env_step`); returns (y_new, status,
-    last torques, n_substeps)."""
+    last torques, n_substeps); the bundles may be plain tuples, as there."""
+    plants, actuation = PlantPair(*plants), CraneActuation(*actuation)
     scratch = crane_step_scratch()
-    status, n = crane_env_step_into(y, act, plants, actuation, interval, scratch)
+    status, n = crane_env_step_into(y, act, plants, actuation, Interval(*interval), scratch)
     return scratch.y.copy(), status, scratch.u_last.copy(), n
 
 
@@ -359,7 +366,7 @@ def crane_env_step_into(y0, act, plants, actuation, interval, scratch):
     u_last[1] = 0.0
     return rk4_substeps(_crane_env_stage, 0.0, y, n, dt / n, (act, plants, actuation),
                         (scratch.layer, scratch.plant, scratch.u, scratch.v, u_last),
-                        scratch.k1, scratch.k2, scratch.k3, scratch.k4, scratch.yt, True), n
+                        scratch.k1, scratch.k2, scratch.k3, scratch.k4, scratch.yt, True, 13), n
 
 
 @njit(cache=True, inline="always")

@@ -46,10 +46,11 @@ THESIS_THETA = SECTION_6_7_THETA
 NEAR_THESIS_STD = (0.01, 0.002)
 
 
-def near_thesis_start(z: np.ndarray) -> tuple[Any, Any]:
+def near_thesis_start(z: np.ndarray, std=NEAR_THESIS_STD) -> tuple[Any, Any]:
     """(theta, alpha) of the "near_thesis" start from standard normals ``z`` (..., 2)
-    (``np_random.standard_normal(2)`` per reset; the batched env gathers them)."""
-    return THESIS_THETA + NEAR_THESIS_STD[0] * z[..., 0], NEAR_THESIS_STD[1] * z[..., 1]
+    (``np_random.standard_normal(2)`` per reset; the batched env gathers them) and the
+    standard deviations ``std`` of theta and alpha (rad; ``start_std``)."""
+    return THESIS_THETA + std[0] * z[..., 0], std[1] * z[..., 1]
 
 
 @dataclass(frozen=True)
@@ -122,7 +123,7 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
 
     | idx | observation                                                          | unit   |
     |-----|----------------------------------------------------------------------|--------|
-    | 0   | (x - x_f) / x_f                                                       |        |
+    | 0   | (x - x_f) / x_f of the CraneTask (the episode's x_f may be drawn)      |        |
     | 1   | x' / 2                                                                | 2 m/s  |
     | 2   | theta                                                                 | rad    |
     | 3   | theta'                                                                | rad/s  |
@@ -141,7 +142,11 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
 
     ## Starting state
     Section 6.7: x = 0, theta = 1.45 rad, at rest, v = 0, with seeded noise N(0, 0.01) on theta
-    and N(0, 0.002) on alpha; ``options={"initial_state": "thesis"}`` gives it exactly.
+    and N(0, 0.002) on alpha (``start_std``, rad); ``options={"initial_state": "thesis"}``
+    gives it exactly.  The goal is the CraneTask's ``x_f`` (20 m) or, with
+    ``x_f_range=(low, high)``, drawn from U(low, high) at each reset (``env.unwrapped.x_f``;
+    the reward and terminal set use the episode's goal, the observation keeps the task's
+    scale).
 
     ## Episode end
     Terminated when theta leaves the physical range [theta_s, theta_o] of (6.19)
@@ -155,13 +160,28 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
     ## Arguments
     ``gym.make("nonholo/CraneTransport-v0", action_mode="v", params=None, nominal_params=None,
     model="exact", nominal_model=None, limits=CraneLimits(), task=CraneTask(), t_f=10.0,
-    dt=0.05, beta=(0.1, 0.1), randomize=None, action_scale=None, render_mode=None)``.
+    dt=0.05, beta=(0.1, 0.1), randomize=None, action_scale=None, x_f_range=None,
+    start_std=(0.01, 0.002), render_mode=None)``.
+
+    ``nonholo/CraneTransport-v1`` defaults to ``x_f_range=(10, 20)``,
+    ``start_std=(0.03, 0.015)`` and ``randomize={"M": 0.2}`` (the load 800-1,200 kg; the
+    controllers keep the nominal 1,000 kg).
 
     ## Version History
+    * v1: a task distribution (v0 barely varies: an open-loop plan memorised passes):
+      the goal ``x_f`` from U(10, 20) m, the start's swing ``start_std=(0.03, 0.015)`` rad
+      and the load ``M`` within +-20% (``randomize={"M": 0.2}``), each episode.  The
+      feasible planner of section 6.6 solves every goal and start of these ranges (20 of 20
+      episodes, seeds 7000-7019; goals beyond 21 m or swings of (0.05, 0.035) rad it did not
+      solve within 10 s); with the load spread its plan tracked by ``plan-lqr`` (nominal
+      load) ends in A_f in 9 of 20 - room for a controller that adapts.  Same plant,
+      actions, observation (x - x_f still over the CraneTask's 20 m) and reward.
     * v0: initial release.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    ACTION_MODES = ACTION_MODES
+    DEFAULT_ACTION_SCALE = DEFAULT_ACTION_SCALE
     notice_label = "crane environment"
 
     def __init__(
@@ -178,6 +198,8 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         beta: tuple[float, float] = (0.1, 0.1),
         randomize: dict[str, float] | None = None,
         action_scale: tuple[float, float] | None = None,
+        x_f_range: tuple[float, float] | None = None,
+        start_std: tuple[float, float] = NEAR_THESIS_STD,
         render_mode: str | None = None,
         **unknown,
     ) -> None:
@@ -199,6 +221,15 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         if not isinstance(task, CraneTask):
             raise ValueError("task must be a CraneTask")
         self.task = task
+        self.x_f_range = None if x_f_range is None else tuple(check_vector(
+            "x_f_range (None or the (low, high) m of the goal x_f drawn per episode)",
+            x_f_range, 2).tolist())
+        if self.x_f_range is not None and self.x_f_range[0] > self.x_f_range[1]:
+            raise ValueError(f"x_f_range must be (low, high) with low <= high, got {x_f_range!r}")
+        self.start_std = tuple(check_vector(
+            "start_std (the standard deviations of theta and alpha at a near_thesis start, rad)",
+            start_std, 2, strict=False).tolist())
+        self.x_f = task.x_f  # the episode's goal (drawn at each reset with x_f_range)
         self.t_f = check_positive("t_f", t_f)
         self.dt = check_positive("dt", dt)
         self.beta = check_vector("beta (the filter time constants of (6.23), s)", beta, 2)
@@ -236,7 +267,8 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         y[1] = THESIS_THETA
         if isinstance(spec, str):
             if spec == "near_thesis":
-                y[1], y[2] = near_thesis_start(self.np_random.standard_normal(2))
+                y[1], y[2] = near_thesis_start(self.np_random.standard_normal(2),
+                                               self.start_std)
             elif spec != "thesis":
                 raise ValueError(f"unknown initial_state {spec!r}; allowed: 'near_thesis', "
                                  "'thesis' or an array of 6 or 8 physical states")
@@ -246,6 +278,8 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
                 raise ValueError("initial_state array must be finite with shape (6,) or (8,)")
             y[: arr.shape[0]] = arr
         self._y = check_substeps(y, self.dt, CRANE_SUBSTEP, crane_omega_max)
+        self.x_f = (self.task.x_f if self.x_f_range is None
+                    else float(self.np_random.uniform(*self.x_f_range)))
         self._needs_reset = None
         self._t = 0.0
         self._torque = np.zeros(2)
@@ -253,9 +287,13 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         self._violations = 0
         self._trace = [(0.0, y[0], y[2])]
         self._args = self.task_args()
+        # plain tuples: numba types them faster than NamedTuples (see disk_env_step)
+        self._stepping = tuple(tuple(bundle) for bundle in (
+            stepping.plant_pair(self.plant, self.nominal), self.actuation,
+            stepping.control_interval(self.dt, CRANE_SUBSTEP)))
         self._theta_range = np.array([params.theta_s, params.theta_o])
         obs = np.empty(9, dtype=np.float32)
-        crane_task.observe(self._y, self._v_held, self._t, self._args, obs)
+        crane_task.observe(self._y, self._v_held, self._t, self.x_f, self._args, obs)
         if self.render_mode == "human":
             self.render()
         return obs, {"time": 0.0, "torque": self._torque.copy(),
@@ -266,9 +304,7 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
             raise_reset_needed(self._needs_reset)
         a = check_action(action, 2)
         phys = a * self.action_scale
-        y, status, torque, n_sub = stepping.crane_env_step(
-            self._y, phys, stepping.plant_pair(self.plant, self.nominal), self.actuation,
-            stepping.control_interval(self.dt, CRANE_SUBSTEP))
+        y, status, torque, n_sub = stepping.crane_env_step(self._y, phys, *self._stepping)
         if status == stepping.OK:
             self._y, self._torque = y, torque
             self._t += self.dt
@@ -277,7 +313,8 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         self._trace.append((self._t, self._y[0], self._y[2]))
         obs = np.empty(9, dtype=np.float32)
         reward, code, truncated, in_af, success, self._violations = crane_task.outcome(
-            self._y, status, self._t, self._v_held, self._theta_range, self._violations,
+            self._y, status, self._t, self._v_held, self.x_f, self._theta_range,
+            self._violations,
             self._args, obs, self._terms)
         terminated = code != crane_task.NONE
         self._needs_reset = EPISODE_ENDED if terminated or truncated else None
@@ -300,10 +337,10 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
     def episode_state(self) -> dict[str, Any]:
         """What an episode carries from step to step: the augmented state ``y`` (8), the time
         ``t``, the last wheel ``torque``, the held ``v`` (v mode) and the count of
-        ``violations`` of (6.24) (what the batched env copies from this env after its
-        reset)."""
+        ``violations`` of (6.24) and the episode's goal ``x_f`` (what the batched env copies
+        from this env after its reset)."""
         return {"y": self._y, "t": self._t, "torque": self._torque, "v_held": self._v_held,
-                "violations": self._violations}
+                "violations": self._violations, "x_f": self.x_f}
 
     def task_args(self) -> crane_task.CraneArgs:
         """The task's parameters as :func:`nonholo_envs.tasks.crane.outcome` takes them (read
@@ -326,7 +363,9 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
                                                self.t_f),
                         names[self.action_mode], self.action_mode, self.action_scale.copy(),
                         self.dt, self.limits, {"task": c, "t_f": self.t_f, "beta": self.beta,
-                                               "nominal_params": self.nominal.params})
+                                               "nominal_params": self.nominal.params,
+                                               "x_f_range": self.x_f_range,
+                                               "start_std": self.start_std})
 
     def _draw(self, side, trace) -> None:
         """Side view of the crane and the x, alpha traces."""
@@ -342,7 +381,7 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         side.plot([top[0], load[0]], [top[1], load[1]], "g-")
         side.plot(*load, "rs", ms=10)
         side.axhline(-p.a, color="gray")
-        side.axvline(self.task.x_f, color="r", ls="--")
+        side.axvline(self.x_f, color="r", ls="--")
         side.set(xlim=(x - 6, x + 6), ylim=(-1, 5), aspect="equal",
                  title=f"crane, t = {self._t:.2f} s")
         tr = np.array(self._trace)

@@ -73,6 +73,8 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
     """Shared machinery of the disk tasks (see the concrete classes for the documentation)."""
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+    ACTION_MODES = ACTION_MODES
+    DEFAULT_ACTION_SCALE = DEFAULT_ACTION_SCALE
     n_task_obs = 0
     notice_label = "disk environment"
 
@@ -197,6 +199,10 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         self._torque = np.zeros(3)
         self._trace = [self._y[10:12].copy()]
         self._args = self.task_args()
+        # plain tuples: numba types them faster than NamedTuples (see disk_env_step)
+        self._stepping = tuple(tuple(bundle) for bundle in (
+            stepping.plant_pair(self.plant, self.nominal), self.actuation,
+            stepping.control_interval(self.dt, DISK_SUBSTEP)))
         obs = np.empty(self.observation_space.shape, dtype=np.float32)
         self._observe(obs)
         info = {"time": 0.0, "torque": self._torque.copy(), "params": params}
@@ -212,8 +218,7 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         if self._disturbed:
             self._dist = self.np_random.normal(0.0, 1.0, 3) * self.torque_disturbance
         y, status, torque, n_sub = stepping.disk_env_step(
-            self._y, phys, self._dist, stepping.plant_pair(self.plant, self.nominal),
-            self.actuation, stepping.control_interval(self.dt, DISK_SUBSTEP))
+            self._y, phys, self._dist, *self._stepping)
         if status == stepping.OK:
             self._y = y
             self._t += self.dt
@@ -402,8 +407,12 @@ class DiskTrackEnv(_DiskEnv):
     torque_disturbance=None, lean_target="steady_turn", max_tracking_error=None,
     rotor_penalty=None, render_mode=None)``.
 
-    ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``, ``"random"`` (seeded per
-    reset) or a callable ``t -> array (4, 2)`` (position, velocity, acceleration, jerk).
+    ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``, ``"random"`` or
+    ``"random_turns"`` (random smooth curves, a new one per reset from ``np_random``; see
+    :class:`~nonholo_envs.envs.references.RandomSmooth` for their speed and curvature
+    ranges) or a callable ``t -> array (4, 2)`` (position, velocity, acceleration, jerk).
+    ``nonholo/DiskTrack-v1`` defaults to ``reference="random_turns"`` and
+    ``max_tracking_error=5.0``.
     ``randomize``: ``{field: r}`` scales DiskParams fields by U(1 - r, 1 + r) at each reset
     (Table 5.1 uses +-20%).  ``torque_disturbance``: standard deviations (N m) of a random
     torque on (psi1, alpha1, alpha2), drawn from ``np_random`` each step and held over it,
@@ -411,7 +420,13 @@ class DiskTrackEnv(_DiskEnv):
     stays the actuator's.
 
     ## Version History
-    * v0: initial release.
+    * v1: a task distribution to learn and evaluate on: ``reference="random_turns"`` (a new
+      random smooth reference each episode, speeds and turns spanning the default circle's;
+      evaluate on held-out seeds and on the named references), and
+      ``max_tracking_error=5.0`` (a runaway ends as ``"lost_reference"`` instead of running
+      on hundreds of metres away to the time limit).  Same plant, actions, observation and
+      reward.
+    * v0: initial release (the circle (3.12), no tracking bound).
     """
 
     n_task_obs = 12
@@ -494,8 +509,11 @@ class DiskPointToPointEnv(_DiskEnv):
     ``reference``, ``lean_target``, ``max_tracking_error``: the lean term asks for upright), plus
     ``target=(10, 10)`` (P2, m), ``final_velocity=(0, 1.6)`` (m/s; non-zero by default because
     rest-to-rest is singular: psi1_dot -> 0 makes Lambda of (3.7) singular),
-    ``final_acceleration=(0, 0)``, ``t_f=10.0`` (s) and ``target_range=None`` (if a number r, P2 is
-    drawn uniformly in the square of half-side r around ``target`` at each reset).
+    ``final_acceleration=(0, 0)``, ``t_f=10.0`` (s), ``target_range=None`` (if a number r, P2 is
+    drawn uniformly in the square of half-side r around ``target`` at each reset) and
+    ``t_f_range=None`` (if (low, high), the episode's horizon is drawn from U(low, high) s at
+    each reset: ``env.unwrapped.horizon``).  ``nonholo/DiskPointToPoint-v1`` defaults to
+    ``target_range=4.0`` and ``t_f_range=(8, 12)`` (600 steps at most).
 
     ## Observation space
     ``Box(-100, 100, (20,), float32)`` (entries clipped to [-100, 100]; NaN -> 0).
@@ -508,7 +526,7 @@ class DiskPointToPointEnv(_DiskEnv):
     | 13,14 | P2 - r_c                                                     | m      |
     | 15,16 | final velocity - contact velocity                             | m/s    |
     | 17,18 | final acceleration - contact acceleration (last torque)       | m/s^2  |
-    | 19    | (t_f - t) / t_f                                              |        |
+    | 19    | (t_f - t) / t_f (over the top of ``t_f_range`` if drawn)      |        |
 
     ## Rewards
     Per step ``0.5 dt/t_f [exp(-|P2 - r_c| / |P2 - P1|) + exp(-((theta - pi/2)/0.2)^2)]
@@ -522,10 +540,16 @@ class DiskPointToPointEnv(_DiskEnv):
     section 4.5 speed), heading noise 0.05 rad, near upright; ``"thesis"``: section 4.5.
 
     ## Episode end
-    Terminations as in :class:`DiskTrackEnv`; truncated at t = t_f (500 steps).
+    Terminations as in :class:`DiskTrackEnv`; truncated at t = t_f (500 steps; the episode's
+    horizon with ``t_f_range``).
     ``info["is_success"]`` at t_f: final position error < 0.2 m and velocity error < 0.3 m/s.
 
     ## Version History
+    * v1: a task distribution: P2 drawn in the square of half-side 4 m around (10, 10)
+      (``target_range=4.0``, 8.5-19.8 m from P1) and the horizon t_f from U(8, 12) s
+      (``t_f_range``) at each reset.  The analytic controllers read both from the
+      observation; ``lean`` reaches P2 in 20 of 20 episodes (seeds 7000-7019).  Same plant,
+      actions, reward and observation layout (the time left now over 12 s).
     * v0: initial release.
     """
 
@@ -533,7 +557,7 @@ class DiskPointToPointEnv(_DiskEnv):
 
     def __init__(self, target=(10.0, 10.0), final_velocity=(0.0, 1.6),
                  final_acceleration=(0.0, 0.0), t_f: float = 10.0, target_range=None,
-                 **kwargs) -> None:
+                 t_f_range: tuple[float, float] | None = None, **kwargs) -> None:
         kwargs.setdefault("episode_seconds", t_f)
         super().__init__(**kwargs)
         self.t_f = check_positive("t_f", t_f)
@@ -551,6 +575,13 @@ class DiskPointToPointEnv(_DiskEnv):
         if target_range is not None:
             check_positive("target_range", target_range)
         self.target_range = target_range
+        self.t_f_range = None if t_f_range is None else tuple(check_vector(
+            "t_f_range (None or the (low, high) s of the horizon drawn per episode)",
+            t_f_range, 2).tolist())
+        if self.t_f_range is not None and self.t_f_range[0] > self.t_f_range[1]:
+            raise ValueError(f"t_f_range must be (low, high) with low <= high, got "
+                             f"{t_f_range!r}")
+        self.horizon = self.t_f  # the episode's t_f (drawn at each reset with t_f_range)
         self.target = self.target0.copy()
         self.start = np.zeros(2)
 
@@ -558,6 +589,9 @@ class DiskPointToPointEnv(_DiskEnv):
         self.target = self.target0.copy()
         if self.target_range is not None:
             self.target = self.target + self.np_random.uniform(-1, 1, 2) * self.target_range
+        self.horizon = (self.t_f if self.t_f_range is None
+                        else float(self.np_random.uniform(*self.t_f_range)))
+        self.episode_seconds = self.horizon
 
     def _near_start(self):
         y = self._start_moving(np.zeros(2), np.array([1.6, 0.0]), np.zeros(2), np.zeros(13))
@@ -570,27 +604,28 @@ class DiskPointToPointEnv(_DiskEnv):
         return disk_task.PointToPointArgs(
             self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
             *map(float, self.final_velocity), *map(float, self.final_acceleration),
-            self.t_f, self.dt)
+            self.t_f if self.t_f_range is None else self.t_f_range[1], self.dt)
 
     @property
     def task_spec(self) -> TaskSpec:
         """The public description of the task (observation entries, action, limits, dt)."""
-        return self._spec(spec.point_to_point_observation(self._omega_scale, self.t_f),
+        t_scale = self.t_f if self.t_f_range is None else self.t_f_range[1]
+        return self._spec(spec.point_to_point_observation(self._omega_scale, t_scale),
                           {"t_f": self.t_f, "target": self.target.copy(),
-                           "target_range": self.target_range,
+                           "target_range": self.target_range, "t_f_range": self.t_f_range,
                            "final_velocity": self.final_velocity.copy(),
                            "final_acceleration": self.final_acceleration.copy()})
 
     def _observe(self, obs):
         disk_task.p2p_observe(self.plant.kernel_model, self._y, self._torque,
-                              self.plant.kernel_params, self._t, self.target, self._args,
-                              self._work, self._kin, obs)
+                              self.plant.kernel_params, self._t, self.horizon, self.target,
+                              self._args, self._work, self._kin, obs)
 
     def _outcome(self, status, a, obs):
         reward, code, success, final = disk_task.p2p_outcome(
             self.plant.kernel_model, self._y, self._torque, self.plant.kernel_params, status,
-            self._t, a, self.target, self.start, self._args, self._work, self._kin, obs,
-            self._terms)
+            self._t, self.horizon, a, self.target, self.start, self._args, self._work,
+            self._kin, obs, self._terms)
         n = len(disk_task.P2P_TERMS) if final else 4
         terms = dict(zip(disk_task.P2P_TERMS[:n], self._terms[:n].tolist()))
         return reward, code, success, terms
@@ -600,5 +635,5 @@ class DiskPointToPointEnv(_DiskEnv):
         ax.plot(tr[:, 0], tr[:, 1], "b-", label="contact point")
         ax.plot(*self.start, "ko", label="P1")
         ax.plot(*self.target, "r*", ms=12, label="P2")
-        ax.set(aspect="equal", title=f"top view, t = {self._t:.2f} / {self.t_f:.1f} s")
+        ax.set(aspect="equal", title=f"top view, t = {self._t:.2f} / {self.horizon:.1f} s")
         ax.legend(loc="upper left", fontsize=7)

@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-REFERENCE_NAMES = ("circle", "line", "figure8", "random")
+REFERENCE_NAMES = ("circle", "line", "figure8", "random", "random_turns")
 
 
 class Circle:
@@ -149,6 +149,57 @@ def random_smooth_batch(refs: list[RandomSmooth], ts: np.ndarray) -> np.ndarray:
     return out
 
 
+class RandomTurns:
+    """A seeded turning curve: a sum of circular motions (epicycles) and a drift,
+    ``r(t) = sum_k R_k exp(i (w_k t + phi_k)) + v_0 t`` (in the complex plane), shifted to
+    start at the origin; the circle (3.12) is the case of one term.
+
+    The main term turns at ``speed`` (U(``speed_range``)) with lateral acceleration
+    U(0.3, 1) ``main_lateral`` (radius speed^2 / that, either sense); a second term of speed
+    U(0, 0.15) ``speed`` at U(0.2, 0.8) rad/s (either sense) varies the curvature; a drift of
+    U(0, 0.1) ``speed`` in a random direction keeps the loops from closing.  So the speed
+    stays within 0.75-1.25 ``speed`` and the acceleration below ``main_lateral`` + 0.12
+    ``speed_range[1]`` (2.8 m/s^2 by default; the default circle's is 3.16).  This is
+    ``reference="random_turns"``, DiskTrack-v1's default; measured over 20 s on 2,000
+    seeds: speeds 1.6-6.0 m/s, peak curvature 0.14 1/m (median) to 0.81 1/m (radius 1.2
+    m), peak acceleration up to 2.55 m/s^2.  The ranges are where the lean-scheduled
+    controller ``lean`` tracks (39 of 40 episodes, seeds 7000-7039); with twice the second
+    term and three times the drift (speed varying +-55%) it kept 20 of 30.
+    """
+
+    def __init__(self, rng: np.random.Generator, speed_range: tuple[float, float] = (2.0, 5.0),
+                 main_lateral: float = 2.2) -> None:
+        speed = rng.uniform(*speed_range)
+        sense = rng.choice((-1.0, 1.0), size=2)
+        lateral = rng.uniform(0.3, 1.0) * main_lateral
+        w2 = sense[1] * rng.uniform(0.2, 0.8)
+        speed2 = rng.uniform(0.0, 0.15) * speed
+        self.speed = float(speed)
+        self.radius = np.array([speed**2 / lateral, speed2 / abs(w2)])
+        self.omega = np.array([sense[0] * lateral / speed, w2])
+        self.phase = rng.uniform(-math.pi, math.pi, size=2)
+        self.drift = rng.uniform(0.0, 0.1) * speed * np.exp(1j * rng.uniform(-math.pi, math.pi))
+        self._offset = -np.sum(self.radius * np.exp(1j * self.phase))
+
+    def __call__(self, t: float) -> np.ndarray:
+        return random_turns_batch([self], np.array([t], dtype=np.float64))[0]
+
+
+def random_turns_batch(refs: list[RandomTurns], ts: np.ndarray) -> np.ndarray:
+    """Each RandomTurns ``refs[i]`` at its time ``ts[i]``: shape (N, 4, 2)."""
+    R = np.stack([r.radius for r in refs])
+    w = np.stack([r.omega for r in refs])
+    z = R * np.exp(1j * (w * ts[:, None] + np.stack([r.phase for r in refs])))
+    drift = np.array([r.drift for r in refs])
+    rows = (np.sum(z, axis=1) + drift * ts + np.array([r._offset for r in refs]),
+            np.sum(1j * w * z, axis=1) + drift, np.sum(-(w**2) * z, axis=1),
+            np.sum(-1j * w**3 * z, axis=1))
+    out = np.empty((ts.shape[0], 4, 2))
+    for k, row in enumerate(rows):
+        out[:, k, 0], out[:, k, 1] = row.real, row.imag
+    return out
+
+
 def reference_batch(refs: list) -> tuple[Callable[[np.ndarray], np.ndarray], object | None]:
     """(``ts -> array (N, 4, 2)`` of ``refs[i](ts[i])`` for every i, vectorised where the kinds
     allow; the reference all of ``refs`` are the same as, or None), with the choice of path
@@ -159,6 +210,8 @@ def reference_batch(refs: list) -> tuple[Callable[[np.ndarray], np.ndarray], obj
         return first.batch, first
     if all(type(r) is RandomSmooth for r in refs):
         return (lambda ts: random_smooth_batch(refs, ts)), None
+    if all(type(r) is RandomTurns for r in refs):
+        return (lambda ts: random_turns_batch(refs, ts)), None
     return (lambda ts: np.stack([r(float(t)) for r, t in zip(refs, ts)])), None
 
 
@@ -190,6 +243,8 @@ def make_reference(spec, rng: np.random.Generator):
         return Figure8()
     if spec == "random":
         return RandomSmooth(rng)
+    if spec == "random_turns":
+        return RandomTurns(rng)
     raise ValueError(
         f"unknown reference {spec!r}; allowed: {', '.join(map(repr, REFERENCE_NAMES))} "
         "or a callable t -> array (4, 2)"

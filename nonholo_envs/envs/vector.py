@@ -459,11 +459,13 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
         super().__init__(num_envs, **kwargs)
         self._target = np.zeros((self.num_envs, 2))
         self._start = np.zeros((self.num_envs, 2))
+        self._horizon = np.zeros(self.num_envs)  # each env's t_f this episode
 
     def _load(self, i: int) -> None:
         super()._load(i)
         self._target[i] = self.envs[i].target
         self._start[i] = self.envs[i].start
+        self._horizon[i] = self.envs[i].horizon
 
     def settable_attrs(self) -> tuple[str, ...]:
         return (*super().settable_attrs(), "target0", "target_range")
@@ -481,9 +483,10 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
         terms, reward, codes, success = self._outputs(len(disk_task.P2P_TERMS))
         final = np.zeros(self.num_envs, dtype=np.bool_)
         disk_task.p2p_outcome_batch(self._model, self._Y, self._torque, self._P, status,
-                                    self._t, a, self._target, self._start, e0.task_args(),
-                                    active, self._obs, terms, reward, codes, success, final)
-        truncated = (codes == 0) & (self._t >= e0.episode_seconds - 1e-9)
+                                    self._t, self._horizon, a, self._target, self._start,
+                                    e0.task_args(), active, self._obs, terms, reward, codes,
+                                    success, final)
+        truncated = (codes == 0) & (self._t >= self._horizon - 1e-9)
         out = self._result(active, nsub, reward, codes, truncated, terms,
                            disk_task.P2P_TERMS[:4], success)
         if np.any(final):
@@ -502,6 +505,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
         super().__init__(num_envs, **kwargs)
         self._v_held = np.zeros((self.num_envs, 2))
+        self._x_f = np.zeros(self.num_envs)  # each env's goal this episode
         self._violations = np.zeros(self.num_envs, dtype=np.int64)
         self._theta_range = np.zeros((self.num_envs, 2))
 
@@ -511,6 +515,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         state = env.episode_state()
         self._v_held[i] = state["v_held"]
         self._violations[i] = state["violations"]
+        self._x_f[i] = state["x_f"]
 
     def _new_plant(self, i: int) -> None:
         params = self.envs[i].plant.params
@@ -530,14 +535,14 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         rows = np.array(fast)
         z = np.array([self.envs[i].np_random.standard_normal(2) for i in fast])
         self._Y[rows] = 0.0
-        self._Y[rows, 1], self._Y[rows, 2] = near_thesis_start(z)
+        self._Y[rows, 1], self._Y[rows, 2] = near_thesis_start(z, self.envs[0].start_std)
         self._t[rows] = 0.0
         self._elapsed[rows] = 0
         self._torque[rows] = 0.0
         self._v_held[rows] = 0.0
         self._violations[rows] = 0
-        crane_task.observe_batch(self._Y, self._v_held, self._t, self.envs[0].task_args(),
-                                 rows, self._obs)
+        crane_task.observe_batch(self._Y, self._v_held, self._t, self._x_f,
+                                 self.envs[0].task_args(), rows, self._obs)
         self._add_info_column(infos, "time", rows, np.zeros(len(fast)))
         self._add_info_column(infos, "torque", rows, np.zeros((len(fast), 2)))
         self._add_info_column(infos, "params", rows, [self.envs[i].plant.params for i in fast])
@@ -546,6 +551,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
     def _resets_near_thesis(self, i: int) -> bool:
         env = self.envs[i]
         return (type(env) is CraneTransportEnv and not env.randomize
+                and env.x_f_range is None and env.start_std == self.envs[0].start_std
                 and env.plant is self._plants[i] and env.plant.params is env.base_params)
 
     def _advance(self, active, a):
@@ -562,9 +568,9 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         reward = np.zeros(n)
         codes = np.zeros(n, dtype=np.int64)
         truncated, in_af, success = (np.zeros(n, dtype=np.bool_) for _ in range(3))
-        crane_task.outcome_batch(self._Y, status, self._t, self._v_held, self._theta_range,
-                                 self._violations, e0.task_args(), active, self._obs, terms,
-                                 reward, codes, truncated, in_af, success)
+        crane_task.outcome_batch(self._Y, status, self._t, self._v_held, self._x_f,
+                                 self._theta_range, self._violations, e0.task_args(), active,
+                                 self._obs, terms, reward, codes, truncated, in_af, success)
         info = self._step_info(active, nsub, codes, crane_task.TERMINATIONS)
         info["cost"] = (terms[:, 0].copy(), active.copy())
         info["violations"] = (self._violations.copy(), active.copy())

@@ -29,9 +29,10 @@ TERMS = ("cost", "reward_closeness", "reward_terminal")
 
 class CraneArgs(NamedTuple):
     """CraneTransport's parameters, as the compiled task functions take them (the
-    :class:`~nonholo_envs.envs.CraneTask` fields, the horizon and the action mode)."""
+    :class:`~nonholo_envs.envs.CraneTask` fields, the horizon and the action mode; the
+    episode's goal x_f is an argument of its own, drawn per episode with ``x_f_range``)."""
 
-    x_f: float  # m
+    x_scale: float  # m: the observation's scale of x - x_f (the CraneTask's x_f)
     theta_min: float  # rad
     theta_max: float
     gamma1: float
@@ -60,10 +61,11 @@ def in_terminal_set(dx, xd, thd, eps1, eps2, eps4):
 
 
 @njit(cache=True)
-def observe(y, v_held, t, task, obs):
-    """The observation (the table of :class:`~nonholo_envs.envs.CraneTransportEnv`)."""
+def observe(y, v_held, t, x_f, task, obs):
+    """The observation (the table of :class:`~nonholo_envs.envs.CraneTransportEnv`) with the
+    episode's goal ``x_f``."""
     v1, v2 = (y[6], y[7]) if task.delta_mode else (v_held[0], v_held[1])
-    obs[0] = bounded((y[0] - task.x_f) / task.x_f)
+    obs[0] = bounded((y[0] - x_f) / task.x_scale)
     obs[1] = bounded(y[3] / 2.0)
     obs[2] = bounded(y[1])
     obs[3] = bounded(y[4])
@@ -75,10 +77,10 @@ def observe(y, v_held, t, task, obs):
 
 
 @njit(cache=True)
-def outcome(y, status, t, v_held, theta_range, violations, task, obs, terms):
-    """The task after a control interval: writes the observation and the reward terms
-    (:data:`TERMS`); returns (reward, termination code, truncated, in A_f, success,
-    violations so far).
+def outcome(y, status, t, v_held, x_f, theta_range, violations, task, obs, terms):
+    """The task after a control interval towards the episode's goal ``x_f``: writes the
+    observation and the reward terms (:data:`TERMS`); returns (reward, termination code,
+    truncated, in A_f, success, violations so far).
 
     Reward ``dt/t_f max(0, 1 - |x - x_f| / x_f)`` (x 0.1 while (6.24) is violated), at t_f
     plus ``10 [in A_f] + 5 exp(-(|x - x_f| / 0.5)^2)``; terminated out of the plant's theta
@@ -96,35 +98,35 @@ def outcome(y, status, t, v_held, theta_range, violations, task, obs, terms):
                           task.gamma2)
     violations += cost > 0
     truncated = code == NONE and t >= task.t_f - 1e-9
-    closeness = max(0.0, 1.0 - abs(y[0] - task.x_f) / task.x_f)
+    closeness = max(0.0, 1.0 - abs(y[0] - x_f) / x_f)
     reward = task.dt / task.t_f * closeness * (0.1 if cost > 0 else 1.0)
-    in_af = in_terminal_set(y[0] - task.x_f, y[3], y[4], task.eps1, task.eps2, task.eps4)
+    in_af = in_terminal_set(y[0] - x_f, y[3], y[4], task.eps1, task.eps2, task.eps4)
     bonus = 0.0
     if truncated:
-        bonus = 10.0 * in_af + 5.0 * math.exp(-((abs(y[0] - task.x_f) / 0.5) ** 2))
+        bonus = 10.0 * in_af + 5.0 * math.exp(-((abs(y[0] - x_f) / 0.5) ** 2))
         reward += bonus
     terms[0] = cost
     terms[1] = closeness
     terms[2] = bonus
-    observe(y, v_held, t, task, obs)
+    observe(y, v_held, t, x_f, task, obs)
     return reward, code, truncated, in_af, truncated and in_af and violations == 0, violations
 
 
 @njit(cache=True, parallel=True)
-def outcome_batch(Y, STATUS, T, V_HELD, THETA_RANGE, VIOLATIONS, task, active, OBS, TERMS,
-                  REWARD, CODE, TRUNCATED, IN_AF, SUCCESS):
+def outcome_batch(Y, STATUS, T, V_HELD, X_F, THETA_RANGE, VIOLATIONS, task, active, OBS,
+                  TERMS, REWARD, CODE, TRUNCATED, IN_AF, SUCCESS):
     """:func:`outcome` of every active env of a batch (rows of the arrays; ``VIOLATIONS`` is
     updated)."""
     for i in prange(Y.shape[0]):
         if active[i]:
             (REWARD[i], CODE[i], TRUNCATED[i], IN_AF[i], SUCCESS[i],
-             VIOLATIONS[i]) = outcome(Y[i], STATUS[i], T[i], V_HELD[i], THETA_RANGE[i],
-                                      VIOLATIONS[i], task, OBS[i], TERMS[i])
+             VIOLATIONS[i]) = outcome(Y[i], STATUS[i], T[i], V_HELD[i], X_F[i],
+                                      THETA_RANGE[i], VIOLATIONS[i], task, OBS[i], TERMS[i])
 
 
 @njit(cache=True, parallel=True)
-def observe_batch(Y, V_HELD, T, task, rows, OBS):
+def observe_batch(Y, V_HELD, T, X_F, task, rows, OBS):
     """:func:`observe` of the batch rows ``rows``."""
     for j in prange(rows.shape[0]):
         i = rows[j]
-        observe(Y[i], V_HELD[i], T[i], task, OBS[i])
+        observe(Y[i], V_HELD[i], T[i], X_F[i], task, OBS[i])

@@ -73,7 +73,7 @@ class PointToPointArgs(NamedTuple):
     final_vy: float
     final_ax: float  # m/s^2
     final_ay: float
-    t_f: float  # s
+    t_scale: float  # s: the observation's scale of t_f - t (t_f, or the top of t_f_range)
     dt: float  # s
 
 
@@ -237,9 +237,9 @@ def track_outcome_batch(model, Y, TORQUE, P, STATUS, A, REF, task, LEAN_CACHE, a
 
 # -- DiskPointToPoint-v0 ---------------------------------------------------------------------
 @njit(cache=True)
-def p2p_observe(model, y, torque, p, t, target, task, work, kin, obs):
-    """DiskPointToPoint's observation of state ``y`` at time ``t`` with target P2
-    ``target``."""
+def p2p_observe(model, y, torque, p, t, t_f, target, task, work, kin, obs):
+    """DiskPointToPoint's observation of state ``y`` at time ``t`` with the episode's horizon
+    ``t_f`` and target P2 ``target``."""
     contact_kinematics(model, y, torque, p, work, kin)
     physical_observation(y, task.omega_scale, obs)
     obs[13] = bounded(target[0] - kin[0, 0])
@@ -248,31 +248,31 @@ def p2p_observe(model, y, torque, p, t, target, task, work, kin, obs):
     obs[16] = bounded(task.final_vy - kin[1, 1])
     obs[17] = bounded(task.final_ax - kin[2, 0])
     obs[18] = bounded(task.final_ay - kin[2, 1])
-    obs[19] = bounded((task.t_f - t) / task.t_f)
+    obs[19] = bounded((t_f - t) / task.t_scale)
 
 
 @njit(cache=True)
-def p2p_outcome(model, y, torque, p, status, t, action, target, start, task, work, kin, obs,
-                terms):
+def p2p_outcome(model, y, torque, p, status, t, t_f, action, target, start, task, work, kin,
+                obs, terms):
     """DiskPointToPoint after a control interval: writes the observation and the reward terms
     (:data:`P2P_TERMS`); returns (reward, termination code, success, at t_f).
 
     Per step ``0.5 dt/t_f [exp(-|P2 - r_c| / |P2 - P1|) + exp(-((theta - pi/2)/0.2)^2)]
     (1 - 0.1 mean(a^2))``, at t_f plus ``10 exp(-(|e_p|/0.5)^2) + 5 exp(-(|e_v|/0.5)^2)``;
     success at t_f: final position error < 0.2 m and velocity error < 0.3 m/s."""
-    p2p_observe(model, y, torque, p, t, target, task, work, kin, obs)
+    p2p_observe(model, y, torque, p, t, t_f, target, task, work, kin, obs)
     code = termination(status, y, task.nu_mode, task.psi_min, task.lean_limit)
     dist = math.hypot(target[0] - kin[0, 0], target[1] - kin[0, 1])
     span = max(math.hypot(target[0] - start[0], target[1] - start[1]), 1.0)
     progress = math.exp(-dist / span)
     lean = math.exp(-(((y[0] - math.pi / 2) / 0.2) ** 2))
     eff = effort_factor(action)
-    reward = 0.5 * task.dt / task.t_f * (progress + lean) * eff
+    reward = 0.5 * task.dt / t_f * (progress + lean) * eff
     terms[0] = progress
     terms[1] = lean
     terms[2] = eff
     terms[3] = dist
-    final = code == NONE and t >= task.t_f - 1e-9
+    final = code == NONE and t >= t_f - 1e-9
     ev = math.hypot(task.final_vx - kin[1, 0], task.final_vy - kin[1, 1])
     terms[4] = dist if final else math.nan
     terms[5] = ev if final else math.nan
@@ -282,8 +282,8 @@ def p2p_outcome(model, y, torque, p, status, t, action, target, start, task, wor
 
 
 @njit(cache=True, parallel=True)
-def p2p_outcome_batch(model, Y, TORQUE, P, STATUS, T, A, TARGET, START, task, active, OBS,
-                      TERMS, REWARD, CODE, SUCCESS, FINAL):
+def p2p_outcome_batch(model, Y, TORQUE, P, STATUS, T, T_F, A, TARGET, START, task, active,
+                      OBS, TERMS, REWARD, CODE, SUCCESS, FINAL):
     """:func:`p2p_outcome` of every active env of a batch (rows of the arrays)."""
     for c in prange(CHUNKS):
         work, kin = new_scratch()
@@ -291,5 +291,5 @@ def p2p_outcome_batch(model, Y, TORQUE, P, STATUS, T, A, TARGET, START, task, ac
         for i in range(lo, hi):
             if active[i]:
                 REWARD[i], CODE[i], SUCCESS[i], FINAL[i] = p2p_outcome(
-                    model, Y[i], TORQUE[i], P[i], STATUS[i], T[i], A[i], TARGET[i], START[i],
-                    task, work, kin, OBS[i], TERMS[i])
+                    model, Y[i], TORQUE[i], P[i], STATUS[i], T[i], T_F[i], A[i], TARGET[i],
+                    START[i], task, work, kin, OBS[i], TERMS[i])
