@@ -52,6 +52,9 @@ def _spec(**over) -> dict:
      "defined for the disk tasks"),
     ({"algorithms": [{"name": "dqn", "timesteps": 10}]}, "unknown algorithm 'dqn'"),
     ({"algorithms": [{"name": "ppo", "timesteps": -1}]}, "timesteps must be a positive"),
+    ({"algorithms": [{"name": "ppo", "timesteps": {"crane": 10}}]},
+     "timesteps per task must name each task once: track; got crane"),
+    ({"algorithms": [{"name": "ppo", "timesteps": {"track": 0}}]}, "timesteps must be a positive"),
 ])
 def test_a_bad_spec_is_refused_naming_what_is_wrong(change, message):
     with pytest.raises(ValueError) as err:
@@ -68,6 +71,25 @@ def test_cells_of_a_spec():
     assert ids == [f"track/torque/{a}/seed{s}" for a in ("ppo", "ppo+lean") for s in (0, 1, 2)
                    ] + ["track/torque/random", "track/torque/lean"]
     assert spec.episode_seeds() == [7000, 7001]
+
+
+def test_a_budget_per_task_is_each_cells_and_only_its_definition():
+    crane = {"name": "crane", "env": "nonholo/CraneTransport-v1", "action_modes": ["delta"]}
+    tasks = [_spec()["tasks"][0], crane]
+
+    def cells(budget):
+        spec = parse_spec(_spec(tasks=tasks, algorithms=[{"name": "ppo", "timesteps": budget}]))
+        return spec, {c.id: c for c in spec.cells() if c.kind == "learned"}
+
+    spec, by_id = cells({"track": 300, "crane": 200})
+    assert spec.algorithms[0].budget("track") == 300 and spec.algorithms[0].budget("crane") == 200
+    track, crane_cell = by_id["track/torque/ppo/seed0"], by_id["crane/delta/ppo/seed0"]
+    assert track.definition(spec)["algorithm"]["timesteps"] == 300
+    spec2, by_id2 = cells({"track": 300, "crane": 999})  # another task's budget changed
+    assert by_id2["track/torque/ppo/seed0"].definition(spec2) == track.definition(spec)
+    assert by_id2["crane/delta/ppo/seed0"].definition(spec2) != crane_cell.definition(spec)
+    spec3, by_id3 = cells(300)  # one budget for all: the same definition as 300 per task
+    assert by_id3["track/torque/ppo/seed0"].definition(spec3) == track.definition(spec)
 
 
 def _wait_for(predicate, timeout: float, proc: subprocess.Popen) -> None:
@@ -242,10 +264,13 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
     spec = load_spec(ROOT / "agents" / "benchmark" / "default.yml")
     assert len(spec.seeds) >= 5
     assert min(spec.episode_seeds()) >= 7000  # not the cards' 1000-1099 nor training's
-    assert {t.env for t in spec.tasks} == {"nonholo/DiskTrack-v0",
-                                           "nonholo/DiskPointToPoint-v0",
-                                           "nonholo/CraneTransport-v0"}
+    assert {t.env for t in spec.tasks} == {"nonholo/DiskTrack-v1",
+                                           "nonholo/DiskPointToPoint-v1",
+                                           "nonholo/CraneTransport-v1"}
     assert {a.name for a in spec.algorithms} == {"ppo", "sac"}
-    track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v0")
-    trained_on = track.env_kwargs.get("reference")
+    track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v1")
+    import gymnasium as gym
+
+    trained_on = track.env_kwargs.get("reference", gym.spec(track.env).kwargs["reference"])
+    assert trained_on == "random_turns"
     assert any(e.env_kwargs.get("reference", trained_on) != trained_on for e in track.evaluate)

@@ -1,5 +1,6 @@
 # The default benchmark: learned (PPO, SAC; 5 training seeds) against the analytic
-# controllers, on held-out episodes (seeds 7000-7049) and, for tracking, held-out references.
+# controllers on the v1 task distributions, evaluated on held-out episodes (seeds 7000-7049)
+# and, for tracking, on references of other families than the one trained on.
 #   nonholo benchmark run agents/benchmark/default.yml --out benchmarks/results/default
 #   nonholo benchmark report benchmarks/results/default
 # A rerun of the first command continues an interrupted benchmark.
@@ -9,34 +10,36 @@ eval_seed: 7000
 cpus_per_trial: 1
 tasks:
   - name: track
-    env: nonholo/DiskTrack-v0
-    env_kwargs: {reference: random}
+    env: nonholo/DiskTrack-v1       # a new "random_turns" reference each episode
     action_modes: [torque, nu]
     controllers: [lean, thesis]
     evaluate:
-      - name: random          # random smooth references of the held-out episode seeds
-      - name: circle
+      - name: random_turns          # the training family, on the held-out episode seeds
+      - name: circle                # other references, never trained on
         env_kwargs: {reference: circle}
       - name: line
         env_kwargs: {reference: line}
       - name: figure8
         env_kwargs: {reference: figure8}
-      - name: case5           # Table 5.1 case 5 plant, nominal policies
+      - name: random
+        env_kwargs: {reference: random}
+      - name: case5                 # Table 5.1 case 5 plant, nominal policies
         scenario: table5.1-case5
       - name: case6
         scenario: table5.1-case6
       - name: disturbed
         scenario: disturbed
   - name: p2p
-    env: nonholo/DiskPointToPoint-v0
+    env: nonholo/DiskPointToPoint-v1   # target and horizon drawn per episode
     action_modes: [torque, nu]
     controllers: [lean, thesis]
   - name: crane
-    env: nonholo/CraneTransport-v0
+    env: nonholo/CraneTransport-v1     # goal, start swing and load drawn per episode
     action_modes: [torque, delta]
     controllers: [thesis, plan-lqr]
 algorithms:
-  - name: ppo
-    timesteps: 12000000       # ~15 minutes of PPO on 2 cores (agents/hyperparams/ppo.yml)
-  - name: sac
-    timesteps: 500000         # ~15 minutes of SAC (about 600 env steps/s)
+  - name: ppo                       # agents/hyperparams/ppo.yml
+    timesteps: {track: 12000000, p2p: 2000000, crane: 1000000}
+    checkpoint_freq: 500000         # resumable; fewer files than the default 50k
+  - name: sac                       # agents/hyperparams/sac.yml
+    timesteps: {track: 500000, p2p: 300000, crane: 200000}

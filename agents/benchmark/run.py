@@ -122,7 +122,7 @@ def _train_cell(spec: BenchmarkSpec, cell: Cell, run: Path) -> dict[str, Any]:
     hp = dict(algo.hyperparams)
     n_envs = hp.pop("n_envs", None)
     train(cell.task.env, algo.name, out=run,
-          action_mode=cell.action_mode, timesteps=algo.timesteps, seed=cell.seed,
+          action_mode=cell.action_mode, timesteps=algo.budget(cell.task.name), seed=cell.seed,
           n_envs=n_envs, env_kwargs=cell.task.env_kwargs, hyperparams=hp,
           residual=algo.residual, resume=resume, overwrite=resume is None and run.exists(),
           progress_bar=False, command=f"nonholo benchmark run {spec.source} (cell {cell.id})",

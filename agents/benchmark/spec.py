@@ -21,7 +21,7 @@ controllers and the evaluation::
             scenario: table5.1-case5
     algorithms:
       - name: ppo                   # agents/hyperparams/ppo.yml, the env's entry
-        timesteps: 2000000          # the same budget for every cell of the algorithm
+        timesteps: 2000000          # every task's budget, or per task: {track-random: 2e6}
         hyperparams: {n_envs: 64}   # overrides of the YAML entry (optional)
         residual: null              # or an analytic controller to learn a residual on
         eval_freq: 20000            # nonholo train's schedule (optional; its defaults)
@@ -113,13 +113,18 @@ class Task:
 
 @dataclass(frozen=True)
 class Algorithm:
-    """An SB3 algorithm with its budget (env steps) and overrides."""
+    """An SB3 algorithm with its budget (env steps: one for every task, or one per task name)
+    and overrides."""
 
     name: str
-    timesteps: int
+    timesteps: int | dict[str, int]
     hyperparams: dict[str, Any] = field(default_factory=dict)
     residual: str | None = None
     schedule: dict[str, int] = field(default_factory=dict)  # eval_freq, eval_episodes, ...
+
+    def budget(self, task: str) -> int:
+        """The env steps of a run on the task named ``task``."""
+        return self.timesteps if isinstance(self.timesteps, int) else self.timesteps[task]
 
     @property
     def label(self) -> str:
@@ -141,10 +146,14 @@ class Cell:
     def definition(self, spec: BenchmarkSpec) -> dict[str, Any]:
         """Everything the cell's result depends on (stored with it: a cell whose definition
         changed is redone, one whose definition is the same never is)."""
+        algorithm = None
+        if self.algorithm:  # with this cell's budget only: another task's does not redo it
+            algorithm = {**dataclasses.asdict(self.algorithm),
+                         "timesteps": self.algorithm.budget(self.task.name)}
         return json.loads(json.dumps({
             "kind": self.kind, "task": dataclasses.asdict(self.task),
             "action_mode": self.action_mode, "policy": self.policy, "seed": self.seed,
-            "algorithm": dataclasses.asdict(self.algorithm) if self.algorithm else None,
+            "algorithm": algorithm,
             "episodes": spec.episodes, "eval_seed": spec.eval_seed}, sort_keys=True))
 
     @property
@@ -262,10 +271,14 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
         if a["name"] not in ALGOS:
             _fail(where, f"unknown algorithm {a['name']!r}; allowed: {', '.join(ALGOS)}")
         steps = a["timesteps"]
-        if isinstance(steps, float) and steps.is_integer():
-            steps = int(steps)
-        if not _is_int(steps) or steps <= 0:
-            _fail(where, f"timesteps must be a positive integer, got {steps!r}")
+        names = [t.name for t in tasks]
+        if isinstance(steps, dict):
+            if set(steps) != set(names):
+                _fail(where, f"timesteps per task must name each task once: "
+                             f"{', '.join(names)}; got {', '.join(map(str, steps))}")
+            steps = {name: _budget(where, steps[name]) for name in names}
+        else:
+            steps = _budget(where, steps)
         hp = a.get("hyperparams") or {}
         if not isinstance(hp, dict):
             _fail(where, "hyperparams must be a mapping")
@@ -287,6 +300,14 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
         _fail("algorithms", "two algorithms with the same name and residual")
     return BenchmarkSpec(tuple(tasks), tuple(algos), tuple(seeds), numbers["episodes"],
                          numbers["eval_seed"], numbers["cpus_per_trial"], source)
+
+
+def _budget(where: str, steps: Any) -> int:
+    if isinstance(steps, float) and steps.is_integer():
+        steps = int(steps)
+    if not _is_int(steps) or steps <= 0:
+        _fail(where, f"timesteps must be a positive integer (or one per task), got {steps!r}")
+    return int(steps)
 
 
 def load_spec(path: str | Path) -> BenchmarkSpec:
