@@ -38,3 +38,22 @@ def test_demo_rejects_bad_arguments():
         main(["demo", "--seconds", "-1"])
     with pytest.raises(SystemExit):
         main(["frobnicate"])
+
+
+def test_license_citation_and_typing_markers_ship():
+    """The LICENSE the metadata names, a valid CITATION.cff, and py.typed in each package
+    (listed as package data, so a wheel carries them)."""
+    import yaml
+
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+    root = Path(__file__).resolve().parents[1]
+    meta = tomllib.loads((root / "pyproject.toml").read_text())
+    assert meta["project"]["license"] == {"text": "MIT"}
+    assert (root / "LICENSE").read_text().startswith("MIT License")
+    assert "License :: OSI Approved :: MIT License" in meta["project"]["classifiers"]
+    cff = yaml.safe_load((root / "CITATION.cff").read_text())
+    assert cff["cff-version"] == "1.2.0" and cff["version"] == meta["project"]["version"]
+    assert cff["references"][0]["title"] == "Control of the motion of nonholonomic systems"
+    data = meta["tool"]["setuptools"]["package-data"]
+    for package in ("nonholo_envs", "baselines", "agents"):
+        assert (root / package / "py.typed").is_file() and "py.typed" in data[package]
