@@ -3,6 +3,8 @@ compiled functions) and described by a public TaskSpec that the controllers read
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -124,3 +126,34 @@ def test_controllers_read_the_spec_not_private_attributes():
         tracking.TrackingController.for_env(gym.make("nonholo/DiskPointToPoint-v0"))
     with pytest.raises(ValueError, match="needs a nonholo/CraneTransport environment"):
         crane.FeasibleCranePolicy.for_env(gym.make("nonholo/DiskTrack-v0"))
+
+
+def test_disk_safety_cost_counts_each_event():
+    """info["cost"] of the disk tasks: one per torque at its bound, rotor at 95% of its speed
+    bound, and the lean beyond 2/3 of lean_limit; 0 when safe."""
+    from collections import namedtuple
+
+    bounds_of = namedtuple("Bounds", disk_task.SAFETY_FIELDS)
+    bounds = bounds_of(20.0, 5.0, 5.0, 400.0, 400.0, math.radians(30.0))
+    assert disk_task.TrackArgs._fields[-6:] == disk_task.SAFETY_FIELDS
+    assert disk_task.PointToPointArgs._fields[-6:] == disk_task.SAFETY_FIELDS
+    y = np.zeros(13)
+    y[0] = math.pi / 2
+    assert disk_task.safety_cost(y, np.array([19.9, -4.9, 0.0]), bounds) == 0.0
+    assert disk_task.safety_cost(y, np.array([20.0, -5.0, 0.0]), bounds) == 2.0
+    y[8], y[9] = 380.0, -379.0  # 95% of 400 is 380
+    assert disk_task.safety_cost(y, np.zeros(3), bounds) == 1.0
+    y[0] = math.pi / 2 - math.radians(31.0)
+    assert disk_task.safety_cost(y, np.array([20.0, 5.0, -5.0]), bounds) == 5.0
+    free = bounds_of(*(math.inf,) * 5, 1.0)  # limits=None: only the lean counts
+    assert disk_task.safety_cost(y, np.array([1e6, 1e6, 1e6]), free) == 0.0
+
+
+def test_disk_envs_report_cost_each_step():
+    for env_id in ("nonholo/DiskTrack-v0", "nonholo/DiskPointToPoint-v1"):
+        env = gym.make(env_id, action_mode="torque")
+        env.reset(seed=0)
+        _, _, _, _, info = env.step(np.array([1.0, 1.0, -1.0], dtype=np.float32))
+        assert info["cost"] == 3.0  # full-scale torques sit on the default bounds
+        _, _, _, _, info = env.step(np.zeros(3, dtype=np.float32))
+        assert info["cost"] == 0.0

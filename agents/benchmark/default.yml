@@ -40,6 +40,7 @@ tasks:
 algorithms:
   - name: ppo                       # agents/hyperparams/ppo.yml
     timesteps: {track: 12000000, p2p: 2000000, crane: 1000000}
+    eval_freq: 500000               # learning curves; the default 20k costs a third of a run
     checkpoint_freq: 500000         # resumable; fewer files than the default 50k
   - name: sac                       # agents/hyperparams/sac.yml
     timesteps: {track: 500000, p2p: 300000, crane: 200000}

@@ -243,6 +243,13 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         """The action mode and actuator limits as the compiled control interval takes them."""
         return stepping.DiskActuation(self._mode, self._tau_max, self._omega_max, self.psi_min)
 
+    def safety_bounds(self) -> tuple[float, ...]:
+        """What ``info["cost"]`` counts against (the task args' ``SAFETY_FIELDS``): the
+        actuator torque and rotor-speed limits (inf without limits) and
+        :data:`~nonholo_envs.tasks.disk.LEAN_COST_FRACTION` of ``lean_limit``."""
+        return (*map(float, self._tau_max), *map(float, self._omega_max),
+                disk_task.LEAN_COST_FRACTION * self.lean_limit)
+
     def episode_state(self) -> dict[str, Any]:
         """What an episode carries from step to step: the augmented state ``y`` (13), the
         time ``t`` and the last actuator ``torque`` (what the batched env copies from this
@@ -375,6 +382,12 @@ class DiskTrackEnv(_DiskEnv):
     a constant rate to its speed bound, and the disk falls seconds later.  ``is_success`` does
     not depend on it; with it the reward can be negative.
 
+    ## Cost
+    ``info["cost"]`` (both disk tasks; the safe-RL convention, 0 when safe, not part of the
+    reward) counts this step's safety events: each actuator torque at its bound, each rotor
+    at 95% of its speed bound or more, and the lean beyond 2/3 of ``lean_limit`` (30 deg)
+    (:func:`~nonholo_envs.tasks.disk.safety_cost`; 0-6 per step).
+
     ## Starting state
     ``"near_reference"`` (default): contact point within N(0, 0.1 m) of the reference at t = 0,
     heading and rolling speed matched to the reference velocity (noise 0.05 rad, 2%), turn rate
@@ -421,8 +434,10 @@ class DiskTrackEnv(_DiskEnv):
 
     ## Version History
     * v1: a task distribution to learn and evaluate on: ``reference="random_turns"`` (a new
-      random smooth reference each episode, speeds and turns spanning the default circle's;
-      evaluate on held-out seeds and on the named references), and
+      turning reference each episode: speeds 1.6-6 m/s, curvature up to 0.8 1/m,
+      acceleration below 2.8 m/s^2, against the default circle's 5 m/s, 0.125 1/m and 3.2
+      m/s^2; ``lean`` tracks 39 of 40 episodes; evaluate on held-out seeds and on the named
+      references), and
       ``max_tracking_error=5.0`` (a runaway ends as ``"lost_reference"`` instead of running
       on hundreds of metres away to the time limit).  Same plant, actions, observation and
       reward.
@@ -455,7 +470,7 @@ class DiskTrackEnv(_DiskEnv):
             self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
             math.inf if self.max_tracking_error is None else self.max_tracking_error,
             self.lean_target == "upright", self.rotor_penalty is not None, w[0], w[1],
-            float(rotor_torque[0]), float(rotor_torque[1]))
+            float(rotor_torque[0]), float(rotor_torque[1]), *self.safety_bounds())
 
     @property
     def task_spec(self) -> TaskSpec:
@@ -533,7 +548,8 @@ class DiskPointToPointEnv(_DiskEnv):
     (1 - 0.1 mean(a^2))``, and at t = t_f a bonus
     ``10 exp(-(|e_p|/0.5)^2) + 5 exp(-(|e_v|/0.5)^2)``; all terms >= 0.
     ``info``: ``reward_progress``, ``reward_lean``, ``effort_factor``,
-    ``distance`` and at t_f ``final_position_error``, ``final_velocity_error``.
+    ``distance``, ``cost`` (as in :class:`DiskTrackEnv`) and at t_f ``final_position_error``,
+    ``final_velocity_error``.
 
     ## Starting state
     ``"near_reference"``: at P1 = (0, 0) (noise 0.05 m) rolling towards +x at 1.6 m/s (the
@@ -604,7 +620,8 @@ class DiskPointToPointEnv(_DiskEnv):
         return disk_task.PointToPointArgs(
             self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
             *map(float, self.final_velocity), *map(float, self.final_acceleration),
-            self.t_f if self.t_f_range is None else self.t_f_range[1], self.dt)
+            self.t_f if self.t_f_range is None else self.t_f_range[1], self.dt,
+            *self.safety_bounds())
 
     @property
     def task_spec(self) -> TaskSpec:
@@ -626,7 +643,7 @@ class DiskPointToPointEnv(_DiskEnv):
             self.plant.kernel_model, self._y, self._torque, self.plant.kernel_params, status,
             self._t, self.horizon, a, self.target, self.start, self._args, self._work,
             self._kin, obs, self._terms)
-        n = len(disk_task.P2P_TERMS) if final else 4
+        n = len(disk_task.P2P_TERMS) if final else 5
         terms = dict(zip(disk_task.P2P_TERMS[:n], self._terms[:n].tolist()))
         return reward, code, success, terms
 

@@ -488,9 +488,9 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
                                     success, final)
         truncated = (codes == 0) & (self._t >= self._horizon - 1e-9)
         out = self._result(active, nsub, reward, codes, truncated, terms,
-                           disk_task.P2P_TERMS[:4], success)
+                           disk_task.P2P_TERMS[:5], success)
         if np.any(final):
-            for j, key in enumerate(disk_task.P2P_TERMS[4:], start=4):
+            for j, key in enumerate(disk_task.P2P_TERMS[5:], start=5):
                 out["info"][key] = (terms[:, j].copy(), final)
         return out
 

@@ -37,13 +37,47 @@ TERMINATIONS = (None, "fallen", "singular_lean", "singular_rolling", "integratio
 N_PHYSICAL = 13
 #: ``info`` reward terms of DiskTrack, in the order of the terms array
 TRACK_TERMS = ("reward_track", "reward_lean", "effort_factor", "tracking_error",
-               "lean_target", "penalty_rotor")
+               "lean_target", "cost", "penalty_rotor")
 #: ``info`` reward terms of DiskPointToPoint (the last two at t_f only)
-P2P_TERMS = ("reward_progress", "reward_lean", "effort_factor", "distance",
+P2P_TERMS = ("reward_progress", "reward_lean", "effort_factor", "distance", "cost",
              "final_position_error", "final_velocity_error")
+#: a rotor's step costs (:func:`safety_cost`) from this fraction of its speed bound
+ROTOR_COST_FRACTION = 0.95
+#: the lean's step costs beyond this fraction of ``lean_limit`` (30 deg of the default 45)
+LEAN_COST_FRACTION = 2.0 / 3.0
 #: The steady-turn lean is reused while the reference's turn rate and speed agree with the
 #: ones it was solved for to this relative tolerance (a circle: equal up to rounding).
 LEAN_CACHE_RTOL = 1e-14
+
+
+#: the task-args fields :func:`safety_cost` reads, the last of :class:`TrackArgs` and
+#: :class:`PointToPointArgs` (flat: a NamedTuple nested in the args of a ``prange`` kernel is
+#: refused by numba's parallel wrapper)
+SAFETY_FIELDS = ("cost_torque0", "cost_torque1", "cost_torque2", "cost_rotor1", "cost_rotor2",
+                 "cost_lean")
+
+
+@njit(cache=True)
+def safety_cost(y, torque, task):
+    """The safe-RL cost of a step (Safety-Gymnasium's convention: 0 when safe): the number of
+    events at the step's end among an actuator torque at its bound (3; ``torque`` is the
+    torque of the last substep; ``task.cost_torque0-2``, N m, inf if unbounded), a rotor at
+    :data:`ROTOR_COST_FRACTION` of its speed bound or more (2; ``task.cost_rotor1-2``,
+    rad/s), and the lean beyond ``task.cost_lean`` (1, rad)."""
+    cost = 0.0
+    if abs(torque[0]) >= task.cost_torque0 * (1.0 - 1e-12):
+        cost += 1.0
+    if abs(torque[1]) >= task.cost_torque1 * (1.0 - 1e-12):
+        cost += 1.0
+    if abs(torque[2]) >= task.cost_torque2 * (1.0 - 1e-12):
+        cost += 1.0
+    if abs(y[8]) >= ROTOR_COST_FRACTION * task.cost_rotor1:
+        cost += 1.0
+    if abs(y[9]) >= ROTOR_COST_FRACTION * task.cost_rotor2:
+        cost += 1.0
+    if abs(y[0] - math.pi / 2) > task.cost_lean:
+        cost += 1.0
+    return cost
 
 
 class TrackArgs(NamedTuple):
@@ -60,6 +94,12 @@ class TrackArgs(NamedTuple):
     w_speed: float
     rotor_torque1: float  # the rotor torque bounds the penalty divides by, N m
     rotor_torque2: float
+    cost_torque0: float  # SAFETY_FIELDS: the actuator and rotor-speed bounds, the cost's lean
+    cost_torque1: float
+    cost_torque2: float
+    cost_rotor1: float
+    cost_rotor2: float
+    cost_lean: float
 
 
 class PointToPointArgs(NamedTuple):
@@ -75,6 +115,12 @@ class PointToPointArgs(NamedTuple):
     final_ay: float
     t_scale: float  # s: the observation's scale of t_f - t (t_f, or the top of t_f_range)
     dt: float  # s
+    cost_torque0: float  # SAFETY_FIELDS, as in TrackArgs
+    cost_torque1: float
+    cost_torque2: float
+    cost_rotor1: float
+    cost_rotor2: float
+    cost_lean: float
 
 
 @njit(cache=True)
@@ -211,13 +257,14 @@ def track_outcome(model, y, torque, p, status, action, ref, task, lean_cache, wo
     terms[2] = eff
     terms[3] = err
     terms[4] = target - math.pi / 2
-    terms[5] = 0.0
+    terms[5] = safety_cost(y, torque, task)
+    terms[6] = 0.0
     if task.rotor_penalty:
         t1, t2 = torque[1] / task.rotor_torque1, torque[2] / task.rotor_torque2
         r1, r2 = y[8] / task.omega_scale, y[9] / task.omega_scale
-        terms[5] = (task.w_torque * ((t1 * t1 + t2 * t2) / 2.0)
+        terms[6] = (task.w_torque * ((t1 * t1 + t2 * t2) / 2.0)
                     + task.w_speed * ((r1 * r1 + r2 * r2) / 2.0))
-        reward -= terms[5]
+        reward -= terms[6]
     return reward, code, code == NONE and err < 0.25
 
 
@@ -272,10 +319,11 @@ def p2p_outcome(model, y, torque, p, status, t, t_f, action, target, start, task
     terms[1] = lean
     terms[2] = eff
     terms[3] = dist
+    terms[4] = safety_cost(y, torque, task)
     final = code == NONE and t >= t_f - 1e-9
     ev = math.hypot(task.final_vx - kin[1, 0], task.final_vy - kin[1, 1])
-    terms[4] = dist if final else math.nan
-    terms[5] = ev if final else math.nan
+    terms[5] = dist if final else math.nan
+    terms[6] = ev if final else math.nan
     if final:
         reward += 10 * math.exp(-((dist / 0.5) ** 2)) + 5 * math.exp(-((ev / 0.5) ** 2))
     return reward, code, final and dist < 0.2 and ev < 0.3, final
