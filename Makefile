@@ -32,9 +32,11 @@ lint: setup
 	$(BIN)/ruff check .
 
 test: lint
+	$(BIN)/python -W ignore -m nonholo_envs._compile
 	$(BIN)/python -m pytest -n 2
 
 test-fast: setup
+	$(BIN)/python -W ignore -m nonholo_envs._compile
 	$(BIN)/python -m pytest -n 2 -m "not slow"
 
 bench: setup
