@@ -41,9 +41,7 @@ test-fast: setup
 
 bench: setup
 	$(BIN)/pip install -e ".[bench]"
-	$(BIN)/python benchmarks/bench_plants.py
-	$(BIN)/python benchmarks/bench_crane_solve.py
-	$(BIN)/python benchmarks/bench_vector.py
+	$(BIN)/nonholo bench all
 
 # regenerate nonholo_envs/plants/_*_generated.py from the sympy derivations
 derive: setup

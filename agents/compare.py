@@ -299,9 +299,12 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
             scenario: str = "nominal", out: str | Path | None = None,
-            env_kwargs: dict[str, Any] | None = None) -> tuple[list[dict], str]:
+            env_kwargs: dict[str, Any] | None = None,
+            zoo_dir: str | Path | None = None) -> tuple[list[dict], str]:
     """Run every policy on episodes ``seed .. seed + episodes - 1`` of ``env_id`` under
     ``scenario``; write ``out/report.md``, ``out/report.json`` and figures if ``out``.
+    ``zoo:NAME`` policies are looked up in ``zoo_dir`` (default the user's zoo), then in the
+    package's (:func:`agents.policies.zoo_dirs`).
 
     Returns the summary rows and the markdown table.
     """
@@ -324,7 +327,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
     if not policies:
         raise ValueError("give at least one policy")
     for spec in policies:  # every name checked before any policy runs
-        check_policy_spec(spec, env_id)
+        check_policy_spec(spec, env_id, zoo_dir)
     base = evaluation_kwargs(env_id, scenario, env_kwargs)
     seeds = list(range(seed, seed + episodes))
     rows, all_records, used, notices = [], {}, {}, []
@@ -333,7 +336,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
         if spec in ANALYTIC_POLICIES:
             kwargs.setdefault("action_mode", natural_modes(env_id)[spec])
         else:
-            path = zoo_path(spec[4:]) if spec.startswith("zoo:") else Path(spec)
+            path = zoo_path(spec[4:], zoo_dir) if spec.startswith("zoo:") else Path(spec)
             trained = LearnedPolicy(path).env_kwargs
             for key in ("action_mode", "reference", "dt", "action_scale"):
                 if key in trained:
@@ -343,7 +346,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
                 notices.append(notice)
                 print(notice, file=sys.stderr)
         env = gym.make(env_id, **kwargs)
-        policy = load_policy(spec, env)
+        policy = load_policy(spec, env, zoo_dir)
         t0 = time.time()
         recs = evaluate(policy, env, seeds)
         row = _summary(spec, env.unwrapped.action_mode, recs)

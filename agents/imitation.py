@@ -29,6 +29,7 @@ import numpy as np
 
 from agents import layout
 from agents.layout import stats_path
+from nonholo_envs._extras import require
 
 
 def collect(env, teacher, episodes: int, seed: int, noise: float, rng: np.random.Generator,
@@ -71,6 +72,8 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     (annealed to 1e-5 over each fit).  A directory that already holds a run is refused as
     ``out`` unless ``overwrite``."""
     import gymnasium as gym
+
+    require("train", "behaviour cloning")
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import pickle
 import re
 import warnings
@@ -30,8 +31,12 @@ import numpy as np
 import nonholo_envs
 from agents import layout
 from agents.layout import read_run, stats_path
+from nonholo_envs._extras import require
 
+#: the agents shipped with the package (read-only once installed)
 ZOO_DIR = Path(__file__).resolve().parent / "zoo"
+#: the environment variable naming the user's zoo (default :func:`user_zoo_dir`)
+ZOO_ENV = "NONHOLO_ZOO_DIR"
 #: the analytic policies of each task (:func:`nonholo_envs.task_name`, every version) and
 #: the action mode each runs in by default
 NATURAL_MODE = {"DiskTrack": {"thesis": "nu", "lean": "torque"},
@@ -106,6 +111,7 @@ class LearnedPolicy:
     """
 
     def __init__(self, path: str | Path) -> None:
+        require("train", f"the learned policy {path}")
         from stable_baselines3 import PPO, SAC
 
         self.path = Path(path)
@@ -224,32 +230,54 @@ def check_agent_name(name: str) -> str:
     return name
 
 
-def shipped_agents() -> dict[str, Path]:
-    """The shipped agents: name -> folder (``agents/zoo/ALGO/ENV_NAME_ID``, rl-zoo3's layout,
-    the name in its ``run.json``)."""
-    found = {}
-    for record in sorted(ZOO_DIR.glob("*/*/run.json")):
-        name = json.loads(record.read_text()).get("agent")
-        if name:
-            found[name] = record.parent
+def user_zoo_dir() -> Path:
+    """The user's zoo, where ``nonholo ship`` writes by default: ``$NONHOLO_ZOO_DIR``, else
+    ``zoo`` in the user's data directory (``~/.local/share/nonholo-envs/zoo`` on Linux)."""
+    if os.environ.get(ZOO_ENV):
+        return Path(os.environ[ZOO_ENV]).expanduser()
+    try:
+        from platformdirs import user_data_path
+    except ImportError:  # the core install: the XDG default
+        base = Path(os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share")
+        return base / "nonholo-envs" / "zoo"
+    return user_data_path("nonholo-envs") / "zoo"
+
+
+def zoo_dirs(zoo_dir: str | Path | None = None) -> list[Path]:
+    """The zoos searched for ``zoo:NAME``, in order: ``zoo_dir`` (default
+    :func:`user_zoo_dir`), then the package's :data:`ZOO_DIR`."""
+    first = Path(zoo_dir) if zoo_dir is not None else user_zoo_dir()
+    return [first] + ([ZOO_DIR] if first.resolve() != ZOO_DIR.resolve() else [])
+
+
+def shipped_agents(zoo_dir: str | Path | None = None) -> dict[str, Path]:
+    """The shipped agents: name -> folder (``ZOO/ALGO/ENV_NAME_ID``, rl-zoo3's layout, the
+    name in its ``run.json``), over :func:`zoo_dirs` (a name in the first zoo hides the same
+    name further on; ``nonholo ship`` never makes such a pair)."""
+    found: dict[str, Path] = {}
+    for zoo in reversed(zoo_dirs(zoo_dir)):
+        for record in sorted(zoo.glob("*/*/run.json")):
+            name = json.loads(record.read_text()).get("agent")
+            if name:
+                found[name] = record.parent
     return found
 
 
-def agent_dir(name: str) -> Path:
-    """The folder of the shipped agent ``name``; ValueError naming the shipped agents if
-    there is none."""
+def agent_dir(name: str, zoo_dir: str | Path | None = None) -> Path:
+    """The folder of the shipped agent ``name`` (:func:`shipped_agents`); ValueError naming
+    the shipped agents if there is none."""
     check_agent_name(name)
-    have = shipped_agents()
+    have = shipped_agents(zoo_dir)
     if name not in have:
         raise ValueError(f"no shipped agent {name!r}; shipped: {', '.join(have) or 'none'}")
     return have[name]
 
 
-def zoo_path(name: str) -> Path:
-    """The model of the shipped agent ``name`` (``ENV_NAME.zip`` of its folder), its files
-    verified against the agent's checksum manifest; ValueError naming the shipped agents if
-    absent."""
-    where = agent_dir(name)
+def zoo_path(name: str, zoo_dir: str | Path | None = None) -> Path:
+    """The model of the shipped agent ``name`` (``ENV_NAME.zip`` of its folder, searched in
+    :func:`zoo_dirs`), its files verified against the agent's checksum manifest; ValueError
+    naming the shipped agents if absent."""
+    where = agent_dir(name, zoo_dir)
     verify_manifest(where)
     return layout.final_model(where, read_run(where / layout.RUN_RECORD)["env_id"])
 
@@ -308,15 +336,16 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def check_policy_spec(spec: str, env_id: str) -> None:
-    """ValueError unless ``spec`` names a policy for ``env_id`` (see the module doc), so that
-    a list of policies is checked before any of them runs."""
+def check_policy_spec(spec: str, env_id: str, zoo_dir: str | Path | None = None) -> None:
+    """ValueError unless ``spec`` names a policy for ``env_id`` (see the module doc; ``zoo:``
+    names are looked up in :func:`zoo_dirs`), so that a list of policies is checked before
+    any of them runs."""
     if spec in ANALYTIC_POLICIES:
         if spec not in natural_modes(env_id):
             raise ValueError(f"policy {spec!r} has no controller for {env_id}; its analytic "
                              f"policies: {', '.join(natural_modes(env_id)) or 'none'}")
     elif spec.startswith("zoo:"):
-        zoo_path(spec[4:])
+        zoo_path(spec[4:], zoo_dir)
     elif spec.endswith(".zip"):
         if not Path(spec).is_file():
             raise ValueError(f"no model file at {spec}")
@@ -326,12 +355,13 @@ def check_policy_spec(spec: str, env_id: str) -> None:
                          f"a model .zip")
 
 
-def load_policy(spec: str, env):
-    """The policy named by ``spec`` (see the module doc), checked against ``env``."""
+def load_policy(spec: str, env, zoo_dir: str | Path | None = None):
+    """The policy named by ``spec`` (see the module doc; ``zoo:`` names are looked up in
+    :func:`zoo_dirs`), checked against ``env``."""
     if spec in ANALYTIC_POLICIES:
         return analytic_policy(spec, env)
     if spec.startswith("zoo:"):
-        policy = LearnedPolicy(zoo_path(spec[4:]))
+        policy = LearnedPolicy(zoo_path(spec[4:], zoo_dir))
     elif spec.endswith(".zip"):
         policy = LearnedPolicy(spec)
     else:

@@ -30,6 +30,7 @@ from agents import layout
 from agents._io import write_json
 from agents.layout import latest_model, model_steps, read_run, stats_path
 from agents.policies import checked_stats_path
+from nonholo_envs._extras import require
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac")
@@ -306,6 +307,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
     is re-raised.  ``vec_env`` is "batched" (default) or "dummy" (:func:`make_vec_env`).
     Returns the run directory.
     """
+    require("train", "training")
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import (

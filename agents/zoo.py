@@ -1,10 +1,12 @@
-"""Shipped agents (``agents/zoo/ALGO/ENV_NAME_ID``, rl-zoo3's layout) and their cards.
+"""Shipped agents (``ZOO/ALGO/ENV_NAME_ID``, rl-zoo3's layout) and their cards.
 
 ``nonholo ship RUN_DIR NAME`` copies a training run's final model with its statistics, its
 ``run.json`` (which records the name) and rl-zoo3's configuration into the agent's folder of
-``agents/zoo`` (rl-zoo3's next experiment folder for a new name, :mod:`agents.layout`), so
+a zoo: ``--zoo-dir`` (default the user's zoo, :func:`agents.policies.user_zoo_dir`, never the
+installed package; a source checkout ships into the package with ``--zoo-dir agents/zoo``),
+rl-zoo3's next experiment folder for a new name (:mod:`agents.layout`), so
 that ``python -m rl_zoo3.enjoy --algo ALGO --env ENV_ID --gym-packages nonholo_envs -f
-agents/zoo --exp-id ID`` runs it as well as ``zoo:NAME``, and writes ``card.md``: the
+ZOO --exp-id ID`` runs it as well as ``zoo:NAME``, and writes ``card.md``: the
 training command, seed,
 timesteps and wall time, and an evaluation table measured by :func:`evaluate_card` on stated
 seeds (default 100 episodes, seeds 1000-1099, never used in training: training envs are seeded
@@ -15,6 +17,7 @@ a shipped agent's card; anyone can rerun it.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -22,11 +25,11 @@ from agents import layout
 from agents._io import write_bytes, write_json, write_text
 from agents.compare import compare
 from agents.policies import (
-    ZOO_DIR,
     agent_dir,
     check_agent_name,
     natural_modes,
     shipped_agents,
+    user_zoo_dir,
     write_manifest,
     zoo_path,
 )
@@ -35,28 +38,34 @@ CARD_SEED = 1000
 
 
 def evaluate_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
-                  scenario: str = "nominal") -> dict[str, Any]:
-    """Evaluate the shipped agent ``name`` beside the analytic controllers of its task."""
-    run = json.loads((agent_dir(name) / layout.RUN_RECORD).read_text())
+                  scenario: str = "nominal",
+                  zoo_dir: str | Path | None = None) -> dict[str, Any]:
+    """Evaluate the shipped agent ``name`` (in :func:`agents.policies.zoo_dirs`) beside the
+    analytic controllers of its task."""
+    run = json.loads((agent_dir(name, zoo_dir) / layout.RUN_RECORD).read_text())
     env_id = run["env_id"]
     policies = [f"zoo:{name}", *natural_modes(env_id)]
-    rows, table = compare(env_id, policies, episodes=episodes, seed=seed, scenario=scenario)
+    rows, table = compare(env_id, policies, episodes=episodes, seed=seed, scenario=scenario,
+                          zoo_dir=zoo_dir)
     return {"env_id": env_id, "rows": rows, "table": table, "episodes": episodes, "seed": seed,
             "scenario": scenario}
 
 
 def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
-               scenarios: tuple[str, ...] = ("nominal",), notes: str = "") -> Path:
-    """Measure and write the agent's ``card.md`` (and ``card.json``); without ``notes`` the
-    card keeps the Notes it has."""
-    zoo_path(name)
-    where = agent_dir(name)
+               scenarios: tuple[str, ...] = ("nominal",), notes: str = "",
+               zoo_dir: str | Path | None = None) -> Path:
+    """Measure and write the agent's ``card.md`` (and ``card.json``) in its folder (found in
+    :func:`agents.policies.zoo_dirs`); without ``notes`` the card keeps the Notes it has.
+    ValueError for an agent in a folder that cannot be written (the installed package)."""
+    zoo_path(name, zoo_dir)
+    where = agent_dir(name, zoo_dir)
+    _check_writable(where, name)
     path = where / "card.md"
     if not notes and path.exists():
         old = path.read_text().split("\n## Notes\n", 1)
         notes = old[1].strip() if len(old) == 2 else ""
     run = json.loads((where / layout.RUN_RECORD).read_text())
-    results = [evaluate_card(name, episodes, seed, sc) for sc in scenarios]
+    results = [evaluate_card(name, episodes, seed, sc, zoo_dir) for sc in scenarios]
     how = (f"{run['algo'].upper()} policy network trained by {run['training']}"
            if run.get("training") else run["algo"].upper())
     lines = [f"# {name}", "",
@@ -81,13 +90,20 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
 
 
 def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_SEED,
-         scenarios: tuple[str, ...] = ("nominal",), notes: str = "") -> Path:
-    """Copy a run's final model into the shipped agent ``name`` (a name, never a path; a new
-    name gets rl-zoo3's next folder ``agents/zoo/ALGO/ENV_NAME_ID``, a shipped one is
-    replaced in its folder), write its checksum manifest (``SHA256SUMS``, which ``zoo:NAME``
-    verifies before loading) and its card."""
+         scenarios: tuple[str, ...] = ("nominal",), notes: str = "",
+         zoo_dir: str | Path | None = None) -> Path:
+    """Copy a run's final model into the shipped agent ``name`` of the zoo ``zoo_dir``
+    (default :func:`agents.policies.user_zoo_dir`; ``name`` is a name, never a path; a new
+    name gets rl-zoo3's next folder ``ZOO/ALGO/ENV_NAME_ID``, one shipped in that zoo is
+    replaced in its folder, one shipped in another zoo is refused), write its checksum
+    manifest (``SHA256SUMS``, which ``zoo:NAME`` verifies before loading) and its card."""
     run_dir = Path(run_dir)
     check_agent_name(name)
+    zoo = Path(zoo_dir) if zoo_dir is not None else user_zoo_dir()
+    elsewhere = shipped_agents(zoo).get(name)
+    if elsewhere is not None and not elsewhere.resolve().is_relative_to(zoo.resolve()):
+        raise ValueError(f"agent name {name!r} is taken by {elsewhere}; choose another name "
+                         f"(or replace it there with --zoo-dir {elsewhere.parents[1]})")
     record = run_dir / layout.RUN_RECORD
     if not record.is_file():
         raise ValueError(f"{run_dir} has no {layout.RUN_RECORD}: not a `nonholo train` run")
@@ -101,8 +117,8 @@ def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_S
     stats = layout.stats_path(model)
     if run.get("normalize") and not stats.is_file():
         raise ValueError(f"{run_dir} normalised its observations but has no {stats}")
-    dest = shipped_agents().get(name) or layout.next_run_dir(ZOO_DIR, run["algo"],
-                                                             run["env_id"])
+    dest = elsewhere or layout.next_run_dir(zoo, run["algo"], run["env_id"])
+    _check_writable(zoo, name)
     layout.clear_run(dest)
     shipped = layout.final_model(dest, run["env_id"])
     layout.params_dir(dest, run["env_id"]).mkdir(parents=True, exist_ok=True)
@@ -113,4 +129,17 @@ def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_S
     write_json(dest / layout.RUN_RECORD, run)
     layout.write_zoo_config(dest, run)
     write_manifest(dest)
-    return write_card(name, episodes, seed, scenarios, notes)
+    return write_card(name, episodes, seed, scenarios, notes, zoo)
+
+
+def _check_writable(folder: Path, name: str) -> None:
+    """ValueError unless ``folder`` can be written and is not inside an installed package."""
+    installed = any(part in ("site-packages", "dist-packages") for part in folder.parts)
+    probe = folder
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if installed or not os.access(probe, os.W_OK):
+        raise ValueError(f"agent {name!r}: {folder} is read-only (an installed package); "
+                         f"re-measure it with `nonholo compare ENV --policies zoo:{name}`, or "
+                         f"ship a copy into a writable zoo (--zoo-dir, default "
+                         f"{user_zoo_dir()})")

@@ -1,4 +1,4 @@
-"""The ``nonholo`` command line.
+"""The ``nonholo`` command line (``nonholo --help``; :data:`DESCRIPTION`).
 
 Subcommands
 -----------
@@ -58,21 +58,19 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    root = Path(__file__).resolve().parents[1] / "benchmarks"
-    scripts = {"plants": ["bench_plants.py"], "vector": ["bench_vector.py"],
-               "all": ["bench_plants.py", "bench_vector.py"]}[args.which]
-    if not (root / scripts[0]).exists():
-        print(f"benchmark scripts not found in {root} (run from a source checkout)",
-              file=sys.stderr)
-        return 2
     import runpy
 
-    for script in scripts:
+    from nonholo_envs._extras import require
+
+    modules = {"plants": ["plants"], "vector": ["vector"], "crane": ["crane_solve"],
+               "all": ["plants", "crane_solve", "vector"]}[args.which]
+    if "plants" in modules:
+        require("derive", "nonholo bench plants (the plain-numpy peer is lambdified sympy)")
+    for module in modules:
         saved = sys.argv
-        sys.argv = [script] + (["--quick"] if args.quick and script == "bench_vector.py"
-                               else [])
+        sys.argv = [module] + (["--quick"] if args.quick and module == "vector" else [])
         try:
-            runpy.run_path(str(root / script), run_name="__main__")
+            runpy.run_module(f"nonholo_envs.bench.{module}", run_name="__main__")
         finally:
             sys.argv = saved
     return 0
@@ -102,12 +100,13 @@ def _train(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     from agents.compare import compare
+    from agents.policies import natural_modes
     from agents.train import parse_key_values
 
-    policies = [p for p in args.policies.split(",") if p]
+    policies = args.policies or list(natural_modes(args.env))
     rows, table = compare(args.env, policies, episodes=args.episodes, seed=args.seed,
                           scenario=args.scenario, out=args.out,
-                          env_kwargs=parse_key_values(args.env_kwargs))
+                          env_kwargs=parse_key_values(args.env_kwargs), zoo_dir=args.zoo_dir)
     print(table)
     print(f"wrote {Path(args.out) / 'report.md'}, report.json and figures")
     return 0
@@ -132,8 +131,9 @@ def _imitate(args: argparse.Namespace) -> int:
 def _ship(args: argparse.Namespace) -> int:
     from agents.zoo import ship
 
+    _check_scenarios(args.scenarios)
     path = ship(args.run, args.name, episodes=args.episodes, seed=args.seed,
-                scenarios=tuple(args.scenarios.split(",")), notes=args.notes)
+                scenarios=tuple(args.scenarios), notes=args.notes, zoo_dir=args.zoo_dir)
     print(path.read_text())
     return 0
 
@@ -141,14 +141,22 @@ def _ship(args: argparse.Namespace) -> int:
 def _card(args: argparse.Namespace) -> int:
     from agents.zoo import write_card
 
+    _check_scenarios(args.scenarios)
     path = write_card(args.name, episodes=args.episodes, seed=args.seed,
-                      scenarios=tuple(args.scenarios.split(",")))
+                      scenarios=tuple(args.scenarios), zoo_dir=args.zoo_dir)
     print(path.read_text())
     return 0
 
 
+def _check_scenarios(names: list[str]) -> None:
+    from agents.compare import SCENARIOS
+
+    bad = [n for n in names if n not in SCENARIOS]
+    if bad:
+        raise ValueError(f"unknown scenario {bad[0]!r}; allowed: {', '.join(SCENARIOS)}")
+
+
 def _benchmark(args: argparse.Namespace) -> int:
-    _require("ray", "rliable")
     if args.action == "run":
         from agents.benchmark.run import run
 
@@ -170,30 +178,9 @@ def _benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
-def _require(*modules: str) -> None:
-    """ValueError naming the extra to install when an optional module is missing."""
-    import importlib.util
-
-    missing = [m for m in modules if importlib.util.find_spec(m) is None]
-    if missing:
-        raise ValueError(f"{', '.join(missing)} not installed: pip install -e "
-                         f"'.[benchmark]' (or pip install 'nonholo-envs[benchmark]')")
-
-
 def argv_is_cli() -> bool:
     """True when running as the ``nonholo`` command (sys.argv holds its arguments)."""
     return Path(sys.argv[0]).name in ("nonholo", "cli.py", "__main__.py")
-
-
-def _layer_sizes(text: str) -> list[int]:
-    """``--net-arch 256,256`` -> [256, 256]."""
-    try:
-        sizes = [int(n) for n in text.split(",")]
-    except ValueError:
-        sizes = []
-    if not sizes or min(sizes) <= 0:
-        raise argparse.ArgumentTypeError(f"expected layer sizes > 0 like 256,256, got {text!r}")
-    return sizes
 
 
 def _number(kind: type, minimum: float, strict: bool):
@@ -221,145 +208,282 @@ POSITIVE = _number(float, 0.0, True)
 NONNEGATIVE = _number(float, 0.0, False)
 
 
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Defaults shown after every option's help (an option without a value, a flag, has its
+    meaning in the help itself: "(None: ...)"); descriptions kept as written."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default is None or action.default is False:
+            return action.help or ""
+        return super()._get_help_string(action)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose "unrecognized arguments" error explains the list syntax."""
+
+    def error(self, message: str):
+        if message.startswith("unrecognized arguments") and ":" in message.split(":", 1)[1]:
+            message += (" (a list is one argument, comma-separated, or the option repeated: "
+                        "--env-kwargs reference:line,dt:0.02)")
+        super().error(message)
+
+
+def split_list(text: str) -> list[str]:
+    """``"a:1,b:[2,3]"`` -> ``["a:1", "b:[2,3]"]``: split at the commas outside brackets and
+    quotes (the list syntax of every list option of ``nonholo``)."""
+    items, depth, quote, start = [], 0, "", 0
+    for i, ch in enumerate(text):
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "([{":
+            depth += 1
+        elif ch in ")]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            items.append(text[start:i])
+            start = i + 1
+    items.append(text[start:])
+    return [item.strip() for item in items if item.strip()]
+
+
+class _Items(list):
+    """A list default shown as it is typed: ``a,b``."""
+
+    def __str__(self) -> str:
+        return ",".join(map(str, self))
+
+
+class _ListAction(argparse.Action):
+    """A list option: comma-separated (:func:`split_list`), the option repeatable; each item
+    converted by ``item_type``; a given list replaces the default."""
+
+    def __init__(self, *args, item_type=str, **kwargs) -> None:
+        self.item_type = item_type
+        super().__init__(*args, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        current = getattr(namespace, self.dest, None)
+        items = [] if current is None or current is self.default else list(current)
+        for item in split_list(values):
+            try:
+                items.append(self.item_type(item))
+            except argparse.ArgumentTypeError as err:
+                raise argparse.ArgumentError(self, str(err)) from None
+        if not items:
+            try:
+                self.item_type(values)  # its own message, if it has one
+            except argparse.ArgumentTypeError as err:
+                raise argparse.ArgumentError(self, str(err)) from None
+            raise argparse.ArgumentError(self, f"expected at least one item, got {values!r}")
+        setattr(namespace, self.dest, items)
+
+
+def _layer_size(text: str) -> int:
+    try:
+        size = int(text)
+    except ValueError:
+        size = 0
+    if size <= 0:
+        raise argparse.ArgumentTypeError(f"expected layer sizes > 0 like 256,256, got {text!r}")
+    return size
+
+
+def _version() -> str:
+    from nonholo_envs import __version__
+
+    return f"nonholo-envs {__version__}"
+
+
+DESCRIPTION = """\
+Simulate, control, train and compare on the nonholonomic systems of the dissertation
+"Control of the motion of nonholonomic systems": the disk-rod-rotors (chapter 2) and the
+articulated crane (chapter 6). Lists are comma-separated (--policies lean,thesis) or the
+option repeated. A user error prints one line and exits 2 (NONHOLO_DEBUG=1: the traceback).
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nonholo``."""
     from agents.compare import SCENARIOS
-    from agents.policies import ANALYTIC_POLICIES
-    from nonholo_envs import ENV_IDS
+    from agents.policies import ANALYTIC_POLICIES, ZOO_ENV
+    from nonholo_envs import ENV_IDS, env_class
 
     env_ids = list(ENV_IDS)
+    modes = sorted({m for i in env_ids for m in env_class(i).ACTION_MODES})
+    zoo_help = (f"zoo searched first for zoo:NAME, then the package's (None: ${ZOO_ENV} or "
+                f"the user's data directory)")
 
-    parser = argparse.ArgumentParser(prog="nonholo", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="simulate both plants and write out/demo.png")
-    demo.add_argument("--out", default="out", help="output directory (default: out)")
-    demo.add_argument("--seconds", type=POSITIVE, default=10.0,
-                      help="simulated time (default 10)")
-    demo.set_defaults(func=_demo)
-    rep = sub.add_parser("reproduce", help="reproduce the dissertation's numerical studies")
+    parser = _Parser(prog="nonholo", description=DESCRIPTION, formatter_class=_Formatter)
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, helptext: str, func) -> argparse.ArgumentParser:
+        cmd = sub.add_parser(name, help=helptext, description=helptext[0].upper() + helptext[1:]
+                             + ".", formatter_class=_Formatter)
+        cmd.set_defaults(func=func)
+        return cmd
+
+    def env_arg(cmd: argparse.ArgumentParser) -> None:
+        cmd.add_argument("env", choices=env_ids, metavar="ENV",
+                         help=f"registered id: {', '.join(env_ids)}")
+
+    def env_kwargs(cmd: argparse.ArgumentParser) -> None:
+        cmd.add_argument("--env-kwargs", action=_ListAction, default=None,
+                         metavar="KEY:VALUE,...",
+                         help="env kwargs, rl-zoo3 style, e.g. reference:line,dt:0.02")
+
+    def run_folder(cmd: argparse.ArgumentParser, algo: str) -> None:
+        cmd.add_argument("--out", default=None, help="run folder (None: rl-zoo3's next "
+                         f"FOLDER/{algo}/ENV_NAME_ID, or the resumed run's)")
+        cmd.add_argument("-f", "--folder", default="logs",
+                         help="rl-zoo3's log folder of the default --out")
+        cmd.add_argument("--overwrite", action="store_true",
+                         help="replace the run already in --out (else it is refused)")
+
+    demo = command("demo", "simulate both plants (exact and printed models) and write a figure",
+                   _demo)
+    demo.add_argument("--out", default="out", help="output directory")
+    demo.add_argument("--seconds", type=POSITIVE, default=10.0, help="simulated time [s]")
+
+    rep = command("reproduce", "reproduce the dissertation's numerical studies (chapters 3-6)",
+                  _reproduce)
     rep.add_argument("chapter", choices=["ch3", "ch4", "ch5", "ch6", "all"],
                      help="study to run")
     rep.add_argument("--out", default="out/reproduce", help="output directory")
     rep.add_argument("--model", choices=["thesis", "exact"], default="thesis",
-                     help="disk model: the printed equations (default) or the exact ones; "
-                          "the crane (ch6) is always exact")
+                     help="disk model: the printed equations or the exact ones; the crane "
+                          "(ch6) is always exact")
     rep.add_argument("--seconds", type=POSITIVE, default=None,
-                     help="simulated time (default: 10 s ch3, t_f = 10 s ch4 and ch6, 30 s ch5)")
+                     help="simulated time [s] (None: 10 s ch3, t_f = 10 s ch4 and ch6, "
+                          "30 s ch5)")
     rep.add_argument("--angle-step", type=POSITIVE, default=None,
-                     help="substep rule angle bound in rad (default 0.2)")
-    rep.set_defaults(func=_reproduce)
-    bench = sub.add_parser("bench", help="steps/s against Gymnasium peers, single and batched; "
-                                         "compiled plants against plain numpy")
-    bench.add_argument("which", nargs="?", choices=["vector", "plants", "all"], default="vector",
+                     help="substep rule's angle bound [rad] (None: 0.2)")
+
+    bench = command("bench", "steps/s of the envs against Gymnasium peers, single and batched",
+                    _bench)
+    bench.add_argument("which", nargs="?", choices=["vector", "plants", "crane", "all"],
+                       default="vector",
                        help="vector: envs vs Pendulum-v1 / InvertedDoublePendulum-v5, "
-                            "SyncVectorEnv and batched (default); plants: RHS vs numpy")
+                            "SyncVectorEnv and batched; plants: RHS vs numpy; crane: the "
+                            "feasible planner's solve time")
     bench.add_argument("--quick", action="store_true", help="shorter timings, N <= 1024")
-    bench.set_defaults(func=_bench)
-    tr = sub.add_parser("train", help="train a PPO or SAC agent (Stable-Baselines3)")
-    tr.add_argument("env", choices=env_ids, metavar="ENV", help="registered id, e.g. "
-                    "nonholo/DiskTrack-v0")
-    tr.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
-    tr.add_argument("--action-mode", default=None,
-                    help="action mode (default: the hyperparameter file's env_kwargs)")
+
+    tr = command("train", "train a PPO or SAC agent (Stable-Baselines3, rl-zoo3 "
+                 "hyperparameter files)", _train)
+    env_arg(tr)
+    tr.add_argument("--algo", choices=["ppo", "sac"], default="ppo", help="algorithm")
+    tr.add_argument("--action-mode", choices=modes, default=None,
+                    help="action mode (None: the hyperparameter file's env_kwargs)")
     tr.add_argument("--timesteps", type=POSITIVE_INT, default=None,
-                    help="the run's total timesteps (default: n_timesteps of the "
+                    help="the run's total timesteps (None: n_timesteps of the "
                          "hyperparameters; a resumed run trains the remainder)")
-    tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--n-envs", type=POSITIVE_INT, default=None)
-    tr.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE",
-                    help="extra env kwargs, rl-zoo3 style, e.g. reference:line")
-    tr.add_argument("-conf", "--conf-file", dest="conf", default=None,
-                    help="rl-zoo3 YAML file (default agents/hyperparams/ALGO.yml)")
-    tr.add_argument("--hyperparams", nargs="*", default=None, metavar="KEY:VALUE",
-                    help="override entries of the YAML file, e.g. n_steps:512")
+    tr.add_argument("--seed", type=int, default=0, help="training seed (evaluation envs are "
+                    "seeded from seed + 10000)")
+    tr.add_argument("--n-envs", type=POSITIVE_INT, default=None,
+                    help="parallel envs (None: the hyperparameter file's)")
+    env_kwargs(tr)
+    tr.add_argument("--conf-file", dest="conf", default=None,
+                    help="rl-zoo3 YAML file (None: agents/hyperparams/ALGO.yml)")
+    tr.add_argument("--hyperparams", action=_ListAction, default=None,
+                    metavar="KEY:VALUE,...",
+                    help="override entries of the YAML file, e.g. n_steps:512,batch_size:64")
     tr.add_argument("--residual", choices=list(ANALYTIC_POLICIES), default=None,
                     help="learn a residual on top of this analytic controller")
-    tr.add_argument("--residual-scale", type=POSITIVE, default=0.3)
+    tr.add_argument("--residual-scale", type=POSITIVE, default=0.3,
+                    help="action = clip(controller + scale * agent action, -1, 1)")
     tr.add_argument("--resume", default=None, metavar="RUN_DIR_OR_ZIP",
                     help="continue a run: its directory (newest model) or a model .zip")
-    tr.add_argument("--overwrite", action="store_true",
-                    help="replace the run already in --out (else it is refused)")
     tr.add_argument("--eval-freq", type=POSITIVE_INT, default=None,
-                    help="steps between evaluations on separately seeded envs (default "
-                         "20000, or the resumed run's)")
+                    help="steps between evaluations on separately seeded envs (None: 20000, "
+                         "or the resumed run's)")
     tr.add_argument("--eval-episodes", type=POSITIVE_INT, default=None,
-                    help="episodes per evaluation (default 5, or the resumed run's)")
+                    help="episodes per evaluation (None: 5, or the resumed run's)")
     tr.add_argument("--checkpoint-freq", type=POSITIVE_INT, default=None,
-                    help="steps between checkpoints (default 50000, or the resumed run's)")
-    tr.add_argument("--out", default=None, help="run folder (default: rl-zoo3's next "
-                    "FOLDER/ALGO/ENV_NAME_ID, or the resumed run's)")
-    tr.add_argument("-f", "--folder", default="logs",
-                    help="rl-zoo3's log folder for the default --out (default logs)")
+                    help="steps between checkpoints (None: 50000, or the resumed run's)")
+    run_folder(tr, "ALGO")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.add_argument("--vec-env", choices=["batched", "dummy"], default="batched",
-                    help="batched: all envs in one compiled call (default); dummy: SB3's "
-                         "DummyVecEnv of gym.make envs")
-    tr.set_defaults(func=_train)
-    cmp_ = sub.add_parser("compare", help="analytic and learned policies on the same episodes")
-    cmp_.add_argument("env", choices=env_ids, metavar="ENV", help="registered id, e.g. "
-                      "nonholo/DiskTrack-v0")
-    cmp_.add_argument("--policies", default="thesis,lean",
-                      help="comma-separated: thesis, lean, plan-lqr, zoo:NAME, "
-                           "RUN/MODEL.zip (a model file of a run folder)")
-    cmp_.add_argument("--episodes", type=POSITIVE_INT, default=10)
+                    help="batched: all envs in one compiled call; dummy: SB3's DummyVecEnv "
+                         "of gym.make envs")
+
+    cmp_ = command("compare", "run analytic and learned policies on the same seeded episodes",
+                   _compare)
+    env_arg(cmp_)
+    cmp_.add_argument("--policies", action=_ListAction, default=None, metavar="POLICY,...",
+                      help="thesis, lean, plan-lqr, zoo:NAME, RUN/MODEL.zip (a model file of "
+                           "a run folder) (None: the task's analytic controllers)")
+    cmp_.add_argument("--episodes", type=POSITIVE_INT, default=10,
+                      help="episodes per policy (seeds SEED, SEED + 1, ...)")
     cmp_.add_argument("--seed", type=int, default=0, help="first episode seed")
     cmp_.add_argument("--scenario", default="nominal", choices=SCENARIOS, metavar="SCENARIO",
-                      help="nominal, table5.1-case1..6, rotor-limits or disturbed")
-    cmp_.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
+                      help=f"plant and disturbance scenario: {', '.join(SCENARIOS)}")
+    env_kwargs(cmp_)
     cmp_.add_argument("--out", default="out/compare", help="output directory")
-    cmp_.set_defaults(func=_compare)
-    im = sub.add_parser("imitate", help="behaviour-clone an analytic controller into an SB3 "
-                                        "PPO policy")
-    im.add_argument("env", choices=env_ids, metavar="ENV", help="registered id")
-    im.add_argument("--teacher", choices=list(ANALYTIC_POLICIES), default="lean")
-    im.add_argument("--action-mode", default=None)
-    im.add_argument("--episodes", type=POSITIVE_INT, default=40)
-    im.add_argument("--seed", type=int, default=0)
+    cmp_.add_argument("--zoo-dir", default=None, help=zoo_help)
+
+    im = command("imitate", "behaviour-clone an analytic controller into an SB3 PPO policy",
+                 _imitate)
+    env_arg(im)
+    im.add_argument("--teacher", choices=list(ANALYTIC_POLICIES), default="lean",
+                    help="the analytic controller cloned")
+    im.add_argument("--action-mode", choices=modes, default=None,
+                    help="action mode (None: the teacher's)")
+    im.add_argument("--episodes", type=POSITIVE_INT, default=40,
+                    help="teacher episodes (and student episodes per DAgger round)")
+    im.add_argument("--seed", type=int, default=0, help="first episode seed")
     im.add_argument("--noise", type=NONNEGATIVE, default=0.1,
                     help="std of the perturbation of executed actions (labels stay clean)")
-    im.add_argument("--epochs", type=POSITIVE_INT, default=40)
+    im.add_argument("--epochs", type=POSITIVE_INT, default=40, help="epochs per fit")
     im.add_argument("--dagger", type=COUNT, default=0,
                     help="DAgger rounds: student episodes labelled by the teacher")
-    im.add_argument("--net-arch", type=_layer_sizes, default=None, metavar="N,N,...",
-                    help="hidden layer sizes (default: the hyperparameter file's)")
-    im.add_argument("--lr-schedule", choices=["constant", "cosine"], default="constant")
-    im.add_argument("--env-kwargs", nargs="*", default=None, metavar="KEY:VALUE")
-    im.add_argument("--out", default=None, help="run folder (default: rl-zoo3's next "
-                    "FOLDER/ppo/ENV_NAME_ID)")
-    im.add_argument("-f", "--folder", default="logs",
-                    help="rl-zoo3's log folder for the default --out (default logs)")
-    im.add_argument("--overwrite", action="store_true",
-                    help="replace the run already in --out (else it is refused)")
-    im.set_defaults(func=_imitate)
-    bm = sub.add_parser("benchmark", help="learned vs analytic controllers over tasks, action "
-                                          "modes, algorithms and seeds, on Ray")
-    bm_sub = bm.add_subparsers(dest="action", required=True)
-    bm_run = bm_sub.add_parser("run", help="run every cell of SPEC.yml not yet done in --out")
+    im.add_argument("--net-arch", action=_ListAction, item_type=_layer_size, default=None,
+                    metavar="N,N,...",
+                    help="hidden layer sizes (None: the hyperparameter file's)")
+    im.add_argument("--lr-schedule", choices=["constant", "cosine"], default="constant",
+                    help="learning rate: constant 1e-3, or cosine-annealed to 1e-5 per fit")
+    env_kwargs(im)
+    run_folder(im, "ppo")
+
+    bm = command("benchmark", "learned vs analytic controllers over tasks, action modes, "
+                 "algorithms and seeds, on Ray", _benchmark)
+    bm_sub = bm.add_subparsers(dest="action", required=True, metavar="ACTION")
+    bm_run = bm_sub.add_parser("run", help="run every cell of SPEC.yml not yet done in --out",
+                               formatter_class=_Formatter)
     bm_run.add_argument("spec", metavar="SPEC.yml", help="benchmark spec, e.g. "
                         "agents/benchmark/default.yml")
     bm_run.add_argument("--out", required=True, help="benchmark folder (a rerun continues it)")
     bm_run.add_argument("--address", default=None, metavar="auto|ray://HOST:PORT",
-                        help="join a running Ray cluster (default: a local Ray in-process)")
+                        help="join a running Ray cluster (None: a local Ray in-process)")
     bm_run.add_argument("--max-concurrent", type=POSITIVE_INT, default=None,
-                        help="cells in flight at most (default: CPUs / cpus_per_trial)")
+                        help="cells in flight at most (None: CPUs / cpus_per_trial)")
     bm_run.set_defaults(func=_benchmark)
-    bm_rep = bm_sub.add_parser("report", help="rliable statistics of a benchmark folder")
+    bm_rep = bm_sub.add_parser("report", help="rliable statistics of a benchmark folder",
+                               formatter_class=_Formatter)
     bm_rep.add_argument("out", metavar="DIR", help="benchmark folder")
     bm_rep.set_defaults(func=_benchmark)
-    for name, func, helptext in (("ship", _ship, "copy a training run into agents/zoo as NAME "
-                                  "and write its card"),
+
+    for name, func, helptext in (("ship", _ship, "copy a training run into a zoo as the agent "
+                                  "NAME and write its card"),
                                  ("card", _card, "re-measure a shipped agent's card")):
-        p = sub.add_parser(name, help=helptext)
+        p = command(name, helptext, func)
         if name == "ship":
             p.add_argument("run", help="run directory of `nonholo train`")
-        p.add_argument("name", help="agent name in agents/zoo")
-        p.add_argument("--episodes", type=POSITIVE_INT, default=100)
+        p.add_argument("name", help="agent name (letters, digits, '.', '_', '-')")
+        p.add_argument("--episodes", type=POSITIVE_INT, default=100,
+                       help="evaluation episodes")
         p.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
-        p.add_argument("--scenarios", default="nominal",
-                       help="comma-separated scenarios (see nonholo compare)")
+        p.add_argument("--scenarios", action=_ListAction, default=_Items(["nominal"]),
+                       metavar="SCENARIO,...",
+                       help=f"evaluation scenarios: {', '.join(SCENARIOS)}")
         if name == "ship":
             p.add_argument("--notes", default="", help="text for the card's Notes section")
-        p.set_defaults(func=func)
+            p.add_argument("--zoo-dir", default=None, help="zoo written (None: "
+                           f"${ZOO_ENV} or the user's data directory; a source checkout "
+                           "ships into the package with agents/zoo)")
+        else:
+            p.add_argument("--zoo-dir", default=None, help=zoo_help)
     return parser
 
 

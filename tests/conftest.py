@@ -2,10 +2,25 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
 from nonholo_envs.plants import CraneParams, DiskParams
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _user_zoo(tmp_path_factory):
+    """Every test (and the commands it starts) sees an empty user zoo of its own, never the
+    developer's (``nonholo ship`` writes there by default)."""
+    saved = os.environ.get("NONHOLO_ZOO_DIR")
+    os.environ["NONHOLO_ZOO_DIR"] = str(tmp_path_factory.mktemp("user-zoo"))
+    yield
+    if saved is None:
+        os.environ.pop("NONHOLO_ZOO_DIR", None)
+    else:
+        os.environ["NONHOLO_ZOO_DIR"] = saved
 
 
 @pytest.fixture

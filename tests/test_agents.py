@@ -245,7 +245,6 @@ def test_remeasured_card_keeps_its_notes(tmp_path, monkeypatch):
     folder = agent_dir(name).relative_to(agents.policies.ZOO_DIR)
     shutil.copytree(agents.policies.ZOO_DIR / folder, tmp_path / folder)
     monkeypatch.setattr(agents.policies, "ZOO_DIR", tmp_path)
-    monkeypatch.setattr(agents.zoo, "ZOO_DIR", tmp_path)
     notes = (tmp_path / folder / "card.md").read_text().split("## Notes")[1].strip()
     card = agents.zoo.write_card(name, episodes=1).read_text()
     assert "1 episodes, seeds 1000-1000" in card and card.rstrip().endswith(notes)

@@ -48,9 +48,9 @@ def test_license_citation_and_typing_markers_ship():
     tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
     root = Path(__file__).resolve().parents[1]
     meta = tomllib.loads((root / "pyproject.toml").read_text())
-    assert meta["project"]["license"] == {"text": "MIT"}
+    assert meta["project"]["license"] == "MIT"  # SPDX (PEP 639)
+    assert meta["project"]["license-files"] == ["LICENSE"]
     assert (root / "LICENSE").read_text().startswith("MIT License")
-    assert "License :: OSI Approved :: MIT License" in meta["project"]["classifiers"]
     cff = yaml.safe_load((root / "CITATION.cff").read_text())
     assert cff["cff-version"] == "1.2.0" and cff["version"] == meta["project"]["version"]
     assert cff["references"][0]["title"] == "Control of the motion of nonholonomic systems"

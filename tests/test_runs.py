@@ -37,8 +37,8 @@ def _nonholo(*args: str, **kwargs) -> subprocess.Popen:
 
 
 def _hp_args() -> list[str]:
-    return ["--hyperparams", *(f"{k}:{v}" for k, v in SMALL.items()), "--env-kwargs",
-            *(f"{k}:{v}" for k, v in SHORT.items())]
+    return ["--hyperparams", ",".join(f"{k}:{v}" for k, v in SMALL.items()), "--env-kwargs",
+            ",".join(f"{k}:{v}" for k, v in SHORT.items())]
 
 
 def test_sigterm_saves_the_run_and_resume_ends_where_an_uninterrupted_run_ends(tmp_path):
@@ -162,14 +162,26 @@ def test_ship_writes_rl_zoo3_folders_with_manifests(tmp_path, monkeypatch):
 
     run = train("nonholo/DiskTrack-v0", "ppo", tmp_path / "run", timesteps=ROLLOUT,
                 action_mode="torque", hyperparams=SMALL, env_kwargs=SHORT, progress_bar=False)
-    zoo = tmp_path / "zoo"
-    monkeypatch.setattr(agents.policies, "ZOO_DIR", zoo)
-    monkeypatch.setattr(agents.zoo, "ZOO_DIR", zoo)
+    zoo, package = tmp_path / "zoo", tmp_path / "package"
+    monkeypatch.setenv("NONHOLO_ZOO_DIR", str(zoo))  # the user's zoo: ship's default
+    folder = agents.policies.agent_dir("crane-delta-ppo").relative_to(agents.policies.ZOO_DIR)
+    shutil.copytree(agents.policies.ZOO_DIR / folder, package / folder)
+    monkeypatch.setattr(agents.policies, "ZOO_DIR", package)
     agents.zoo.ship(run, "mine", episodes=1)
     agents.zoo.ship(run, "other", episodes=1)
     agents.zoo.ship(run, "mine", episodes=1)  # shipped again: replaced in its folder
-    assert agents.policies.shipped_agents() == {"mine": zoo / "ppo" / f"{TRACK}_1",
-                                                "other": zoo / "ppo" / f"{TRACK}_2"}
+    assert agents.policies.shipped_agents() == {
+        "mine": zoo / "ppo" / f"{TRACK}_1", "other": zoo / "ppo" / f"{TRACK}_2",
+        "crane-delta-ppo": package / folder}
+    assert not any(package.glob(f"*/{TRACK}_*"))  # the package's zoo is left alone
+    with pytest.raises(ValueError, match="'crane-delta-ppo' is taken by .*choose another"):
+        agents.zoo.ship(run, "crane-delta-ppo", episodes=1)
+    other = tmp_path / "other-zoo"  # an explicit zoo, searched before the package's
+    agents.zoo.ship(run, "third", episodes=1, zoo_dir=other)
+    assert agents.policies.zoo_path("third", other) == other / "ppo" / f"{TRACK}_1" / (
+        f"{TRACK}.zip")
+    with pytest.raises(ValueError, match="no shipped agent 'third'"):
+        agents.policies.zoo_path("third")
     where = zoo / "ppo" / f"{TRACK}_1"
     assert agents.policies.zoo_path("mine") == where / f"{TRACK}.zip"
     listed = [line.split("  ")[1] for line in (where / "SHA256SUMS").read_text().splitlines()]
@@ -185,6 +197,22 @@ def test_ship_writes_rl_zoo3_folders_with_manifests(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="normalised its observations but has no .*"
                                          "vecnormalize.pkl"):
         agents.zoo.ship(run, "mine", episodes=1)
+
+
+def test_card_refuses_an_agent_installed_read_only(tmp_path, monkeypatch):
+    import agents.policies
+    import agents.zoo
+
+    name = "crane-delta-ppo"
+    folder = agents.policies.agent_dir(name).relative_to(agents.policies.ZOO_DIR)
+    installed = tmp_path / "lib" / "site-packages" / "agents" / "zoo"
+    shutil.copytree(agents.policies.ZOO_DIR / folder, installed / folder)
+    monkeypatch.setattr(agents.policies, "ZOO_DIR", installed)
+    card = (installed / folder / "card.md").read_text()
+    with pytest.raises(ValueError, match="is read-only .*nonholo compare ENV --policies "
+                                         "zoo:crane-delta-ppo"):
+        agents.zoo.write_card(name, episodes=1)
+    assert (installed / folder / "card.md").read_text() == card
 
 
 def test_linear_schedules_never_go_below_zero():
@@ -230,7 +258,10 @@ USER_ERRORS = [
     ["train", "nonholo/DiskTrack-v0", "--action-mode", "v", "--timesteps", "10"],
     ["train", "nonholo/DiskTrack-v0", "--hyperparams", "policy_kwargs:__import__('os')",
      "--timesteps", "10"],
-    ["train", "nonholo/DiskTrack-v0", "-conf", "/nonexistent.yml"],
+    ["train", "nonholo/DiskTrack-v0", "--conf-file", "/nonexistent.yml"],
+    ["train", "nonholo/DiskTrack-v0", "--hyperparams", "n_steps:128", "batch_size:64"],
+    ["train", "nonholo/DiskTrack-v0", "-conf", "agents/hyperparams/ppo.yml"],
+    ["card", "crane-delta-ppo", "--scenarios", "nominal,stormy"],
     ["demo", "--seconds", "0"],
     ["demo", "--seconds", "nan"],
     ["reproduce", "ch3", "--angle-step", "0"],

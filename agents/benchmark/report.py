@@ -33,6 +33,7 @@ import numpy as np
 
 from agents._io import save_figure, write_json, write_text
 from agents.compare import wilson
+from nonholo_envs._extras import require
 
 METRICS = ("Median", "IQM", "Mean", "Optimality Gap")
 #: bootstrap replications of every interval (rliable's default is 50,000; 2,000 keeps a
@@ -210,6 +211,8 @@ def _fmt_ci(point: float, ci) -> str:
 def report(out: str | Path, reps: int = REPS) -> Path:
     """Write ``out/report/report.md``, ``report.json`` and the figures; returns the folder."""
     import warnings
+
+    require("benchmark", "nonholo benchmark report")
 
     with warnings.catch_warnings():  # arch 7 warns that rliable passes a RandomState
         warnings.simplefilter("ignore", FutureWarning)

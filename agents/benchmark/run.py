@@ -32,6 +32,7 @@ import numpy as np
 
 from agents._io import write_json, write_text
 from agents.benchmark.spec import BenchmarkSpec, Cell, EvalSet, load_spec
+from nonholo_envs._extras import require
 
 #: Ray's retries of a cell whose worker died (each resumes the run)
 MAX_RETRIES = 3
@@ -209,6 +210,8 @@ def run(spec_path: str | Path, out: str | Path, address: str | None = None,
     flight at most (default: as many as the CPUs allow, ``cpus_per_trial`` each).  Prints
     progress to ``stream``.  Returns {"done": [...], "failed": {cell: error}, "skipped": n}.
     """
+    require("benchmark", "nonholo benchmark run")
+    require("train", "nonholo benchmark run")
     import ray
 
     spec = load_spec(spec_path)

@@ -1,6 +1,6 @@
 """Cost of one right-hand-side evaluation and one RK4 substep: compiled (numba) vs plain numpy.
 
-Run with ``python benchmarks/bench_plants.py`` (or ``make bench``).  The plain-numpy peer
+Run with ``python -m nonholo_envs.bench.plants`` (or ``make bench``).  The plain-numpy peer
 evaluates the same derived expressions (``sympy.lambdify`` of the Kane derivation, numpy
 backend) and solves with ``numpy.linalg.solve``; both run in this process on the same states.
 """

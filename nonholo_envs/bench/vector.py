@@ -10,7 +10,7 @@ numba loop).  Everything is measured in interleaved rounds and
 reported as medians (this machine's speed drifts by tens of percent over a minute).  The
 substep rule is the plant issue's: the accuracy is unchanged, only the bookkeeping differs.
 
-    python benchmarks/bench_vector.py [--quick]
+    python -m nonholo_envs.bench.vector [--quick]
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Solve time of chapter 6's feasible command search, and the cost of one penalty + gradient
 evaluation: compiled parallel rollouts vs the same RK4 rollout in plain numpy (the peer).
 
-Run with ``python benchmarks/bench_crane_solve.py`` (or ``make bench``).
+Run with ``python -m nonholo_envs.bench.crane_solve`` (or ``make bench``).
 """
 
 from __future__ import annotations
