@@ -43,3 +43,22 @@ def save_figure(fig, path: str | Path, dpi: int = 90) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return write_bytes(path, buf.getvalue())
+
+
+#: fixed colours of the analytic policies and the reference, in every figure of every run
+POLICY_COLORS = {"reference": "black", "thesis": "tab:red", "lean": "tab:blue",
+                 "plan-lqr": "tab:purple", "random": "tab:gray"}
+_LEARNED_PALETTE = ("tab:green", "tab:orange", "tab:brown", "tab:pink", "tab:olive",
+                    "tab:cyan", "darkgoldenrod", "teal", "navy", "crimson")
+
+
+def policy_color(name: str) -> str:
+    """The colour of policy ``name``: fixed for the analytic ones (:data:`POLICY_COLORS`),
+    and for any other name one of a palette chosen by a checksum of the name, so that a
+    policy has the same colour in every report."""
+    import zlib
+
+    base = name.split("/")[0] if name.split("/")[0] in POLICY_COLORS else name
+    if base in POLICY_COLORS:
+        return POLICY_COLORS[base]
+    return _LEARNED_PALETTE[zlib.crc32(name.encode()) % len(_LEARNED_PALETTE)]

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import nonholo_envs
-from agents._io import save_figure, write_json, write_text
+from agents._io import policy_color, save_figure, write_json, write_text
 from nonholo_envs.envs.references import Circle
 
 #: Table 5.1 cases 1-6 (the plant's values; every policy keeps its nominal DiskParams())
@@ -412,7 +412,11 @@ def _scalars(rec: EpisodeRecord) -> dict[str, Any]:
 
 def _figures(env_id: str, records: dict[str, list[EpisodeRecord]], out: Path,
              env_kwargs: dict[str, Any]) -> list[Path]:
-    """Paths over the reference, errors and lean vs time, torques (first episode each)."""
+    """The first episode of each policy: contact-point paths over the reference (DiskTrack,
+    DiskPointToPoint), and the error (disk) or position (crane), the lean or swing, and the
+    actuator use (largest |torque_i| / bound_i) against time, one quantity per axis, the
+    bounds drawn, the axes scaled to the policies that stayed in bounds (a fall is marked and
+    named in the legend), each policy in its own colour (:func:`agents._io.policy_color`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -420,36 +424,83 @@ def _figures(env_id: str, records: dict[str, list[EpisodeRecord]], out: Path,
     import matplotlib.pyplot as plt
 
     paths = []
-    disk = nonholo_envs.task_name(env_id) in DISK_TASKS
+    task = nonholo_envs.task_name(env_id)
+    disk = task in DISK_TASKS
     firsts = {k: v[0] for k, v in records.items()}
+    env = gym.make(env_id, **{k: v for k, v in env_kwargs.items() if k != "action_mode"})
+    env.reset(seed=next(iter(firsts.values())).seed)
+    base = env.unwrapped
+    limits = getattr(base, "limits", None)
+    bounds = np.asarray(limits.torque, dtype=float) if limits is not None else None
+
+    def label(name: str, rec: EpisodeRecord) -> str:
+        ended = rec.termination
+        return name if ended in ("", "time limit", None) else (
+            f"{name} ({ended} at {rec.traces['t'][-1]:.1f} s)")
+
     if disk:
-        fig, ax = plt.subplots(figsize=(6, 6))
-        if nonholo_envs.task_name(env_id) == "DiskTrack":
-            env = gym.make(env_id, **{k: v for k, v in env_kwargs.items()
-                                      if k not in ("action_mode",)})
-            env.reset(seed=next(iter(firsts.values())).seed)
-            ref = env.unwrapped.reference
-            ts = np.linspace(0, env.unwrapped.episode_seconds, 400)
-            pts = np.array([ref(t)[0] for t in ts])
-            ax.plot(pts[:, 0], pts[:, 1], "k--", lw=1, label="reference")
+        fig, ax = plt.subplots(figsize=(7, 6.5))
         for name, rec in firsts.items():
             c = np.array(rec.traces["contact"])
-            ax.plot(c[:, 0], c[:, 1], label=name)
-        ax.set(aspect="equal", xlabel="x [m]", ylabel="y [m]", title="contact-point paths")
-        ax.legend(fontsize=7)
+            ax.plot(c[:, 0], c[:, 1], color=policy_color(name), lw=1.5, alpha=0.8,
+                    label=label(name, rec))
+            if rec.termination not in ("", "time limit", None):
+                ax.plot(*c[-1], "x", color=policy_color(name), ms=9, mew=2)
+        if task == "DiskTrack":  # on top, so that it shows where the paths cover it
+            ts = np.linspace(0, base.episode_seconds, 400)
+            pts = np.array([base.reference(t)[0] for t in ts])
+            ax.plot(pts[:, 0], pts[:, 1], color=policy_color("reference"), ls="--", lw=1,
+                    zorder=5, label="reference")
+        else:
+            ax.plot(*base.target, "*", color=policy_color("reference"), ms=12, zorder=5,
+                    label="target P2")
+        ax.set(aspect="equal", xlabel="x [m]", ylabel="y [m]",
+               title=f"contact-point paths, episode seed {next(iter(firsts.values())).seed}")
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2,
+                  frameon=False)
         paths.append(_save(fig, out / "paths.png"))
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    kept: list[list[float]] = [[], [], []]
     for name, rec in firsts.items():
-        t = rec.traces["t"]
-        axes[0].plot(t, rec.traces["error"] if disk else rec.traces["x"], label=name)
-        axes[1].plot(t, np.degrees(rec.traces["lean"]), label=name)
-        axes[2].plot(t, np.linalg.norm(np.array(rec.traces["torque"]), axis=1), label=name)
-    axes[0].set(ylabel="error [m]" if disk else "x [m]")
+        t = np.asarray(rec.traces["t"])
+        series = [np.asarray(rec.traces["error"] if disk else rec.traces["x"]),
+                  np.degrees(rec.traces["lean"]),
+                  np.abs(np.array(rec.traces["torque"])) / bounds if bounds is not None
+                  else np.abs(np.array(rec.traces["torque"]))]
+        series[2] = series[2].max(axis=1)
+        fell = rec.termination not in ("", "time limit", None)
+        for k, (axis, values) in enumerate(zip(axes, series)):
+            axis.plot(t, values, color=policy_color(name), lw=1.2,
+                      label=label(name, rec) if k == 0 else None)
+            if fell:
+                axis.plot(t[-1], values[-1], "x", color=policy_color(name), ms=8, mew=2)
+            else:
+                kept[k] += [float(np.nanmin(values)), float(np.nanmax(values))]
     if disk:
         axes[0].set_yscale("log")
-    axes[1].set(ylabel="lean [deg]" if disk else "load swing [deg]")
-    axes[2].set(ylabel="|torque| [N m]", xlabel="t [s]")
-    axes[0].legend(fontsize=7)
+        axes[0].set(ylabel="tracking error [m]" if task == "DiskTrack"
+                    else "distance to P2 [m]")
+        limit = math.degrees(getattr(base, "lean_limit", math.radians(45.0)))
+        axes[1].set(ylabel="lean theta - pi/2 [deg]")
+        for sign in (-1, 1):
+            axes[1].axhline(sign * limit, color="r", ls=":", lw=1)
+    else:
+        axes[0].axhline(base.x_f, color="k", ls=":", lw=1)
+        axes[0].set(ylabel="x [m] (goal dotted)")
+        for sign in (-1, 1):
+            axes[1].axhline(sign * math.degrees(base.task.gamma1), color="r", ls=":", lw=1)
+        axes[1].set(ylabel="load swing alpha [deg]")
+    axes[2].set(ylabel="actuator use max |torque_i| / bound_i" if bounds is not None
+                else "max |torque_i| [N m]", xlabel="t [s]")
+    if bounds is not None:
+        axes[2].axhline(1.0, color="r", ls=":", lw=1)
+    for k in (1, 2):  # scaled to what stayed in bounds; the bounds show when close
+        if kept[k]:
+            low, high = min(kept[k]), max(kept[k])
+            pad = 0.1 * (high - low) + 1e-3
+            axes[k].set_ylim(low - pad, high + pad)
+    axes[0].set_title(f"episode seed {next(iter(firsts.values())).seed}; dotted red: bounds")
+    axes[0].legend(fontsize=8, loc="best")
     paths.append(_save(fig, out / "time_series.png"))
     return paths
 
@@ -469,7 +520,7 @@ def _outcomes_figure(env_id: str, rows: list[dict[str, Any]],
     y = np.arange(len(names))
     rate = np.array([r["success_rate"] for r in rows])
     ci = np.array([r["success_ci"] for r in rows]).T
-    a0.barh(y, rate, color="tab:blue", alpha=0.6)
+    a0.barh(y, rate, color=[policy_color(n) for n in names], alpha=0.6)
     a0.errorbar(rate, y, xerr=np.clip([rate - ci[0], ci[1] - rate], 0.0, None), fmt="none",
                 color="k", capsize=3)
     a0.set(yticks=y, yticklabels=names, xlim=(0, 1), xlabel="success rate (Wilson 95%)")

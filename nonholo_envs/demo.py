@@ -73,7 +73,9 @@ def crane_demo(model: str = "exact", seconds: float = 10.0, dt: float = 0.01) ->
 
 
 def write_demo_figure(path, seconds: float = 10.0) -> dict[str, float]:
-    """Run both demos (exact and printed models) and save a 2x2 PNG figure to ``path``.
+    """Run both demos (exact and printed models) and save a 2x3 PNG figure to ``path``: the
+    disk's path, lean and energy, the crane's position, swing and joint angle with the bounds
+    of (6.24), one quantity per axis.
 
     Returns headline numbers of the runs.
     """
@@ -82,27 +84,41 @@ def write_demo_figure(path, seconds: float = 10.0) -> dict[str, float]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from nonholo_envs.envs.crane import CraneTask
+
     de, dp = disk_demo("exact", seconds), disk_demo("thesis", seconds)
     ce = crane_demo("exact", seconds)
-    fig, ax = plt.subplots(2, 2, figsize=(11, 8))
-    ax[0, 0].plot(de.states[:, 10], de.states[:, 11], label="exact h (this package)")
-    ax[0, 0].plot(dp.states[:, 10], dp.states[:, 11], "--", label="printed h (Appendix A)")
+    task = CraneTask()
+    exact, printed = {"color": "C0", "label": "exact (this package)"}, {
+        "color": "C1", "ls": "--", "label": "printed (Appendix A)"}
+    fig, ax = plt.subplots(2, 3, figsize=(14, 7.5))
+    ax[0, 0].plot(de.states[:, 10], de.states[:, 11], **exact)
+    ax[0, 0].plot(dp.states[:, 10], dp.states[:, 11], **printed)
     ax[0, 0].set(title="disk: contact point path", xlabel="x_c [m]", ylabel="y_c [m]")
     ax[0, 0].axis("equal")
-    ax[0, 0].legend()
-    ax[0, 1].plot(de.t, np.degrees(de.states[:, 0] - np.pi / 2), label="exact")
-    ax[0, 1].plot(dp.t, np.degrees(dp.states[:, 0] - np.pi / 2), "--", label="printed")
-    ax[0, 1].set(title="disk: lean theta - pi/2", xlabel="t [s]", ylabel="deg")
-    ax[0, 1].legend()
-    ax[1, 0].plot(ce.t, ce.states[:, 0], label="x [m]")
-    ax[1, 0].plot(ce.t, np.degrees(ce.states[:, 2]), label="alpha [deg]")
-    ax[1, 0].plot(ce.t, ce.states[:, 1], label="theta [rad]")
-    ax[1, 0].set(title="crane: transport to 20 m (demo PD law)", xlabel="t [s]")
-    ax[1, 0].legend()
-    ax[1, 1].plot(de.t, de.energy - de.energy[0], label="disk exact: E(t) - E(0) [J]")
-    ax[1, 1].plot(dp.t, dp.energy - dp.energy[0], "--", label="disk printed: E(t) - E(0) [J]")
-    ax[1, 1].set(title="disk energy (changes by the input work only)", xlabel="t [s]")
-    ax[1, 1].legend()
+    ax[0, 1].plot(de.t, np.degrees(de.states[:, 0] - np.pi / 2), **exact)
+    ax[0, 1].plot(dp.t, np.degrees(dp.states[:, 0] - np.pi / 2), **printed)
+    ax[0, 1].set(title="disk: lean", xlabel="t [s]", ylabel="theta - pi/2 [deg]")
+    ax[0, 2].plot(de.t, de.energy - de.energy[0], **exact)
+    ax[0, 2].plot(dp.t, dp.energy - dp.energy[0], **printed)
+    ax[0, 2].set(title="disk: energy (changes by the input work only)", xlabel="t [s]",
+                 ylabel="E(t) - E(0) [J]")
+    ax[0, 0].legend(loc="best", fontsize="small")
+    crane = {"color": "C2", "label": "demo PD law (not the planner)"}
+    ax[1, 0].plot(ce.t, ce.states[:, 0], **crane)
+    ax[1, 0].axhline(task.x_f, color="k", ls=":", lw=1, label="goal x_f")
+    ax[1, 0].set(title="crane: position", xlabel="t [s]", ylabel="x [m]")
+    ax[1, 0].legend(loc="lower right", fontsize="small")
+    ax[1, 1].plot(ce.t, np.degrees(ce.states[:, 2]), **crane)
+    ax[1, 1].set(title="crane: load swing", xlabel="t [s]", ylabel="alpha [deg]")
+    ax[1, 2].plot(ce.t, np.degrees(ce.states[:, 1]), **crane)
+    ax[1, 2].set(title="crane: joint angle", xlabel="t [s]", ylabel="theta [deg]")
+    for axis, (low, high) in ((ax[1, 1], (-task.gamma1, task.gamma1)),
+                              (ax[1, 2], (task.theta_min, task.theta_max))):
+        for bound in (low, high):
+            axis.axhline(np.degrees(bound), color="r", ls=":", lw=1)
+        axis.plot([], [], color="r", ls=":", lw=1, label="bound of (6.24)")
+        axis.legend(loc="best", fontsize="small")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -125,3 +125,12 @@ def test_a_runaway_ends_as_lost_reference_in_a_real_evaluation():
     assert rec.termination == "lost_reference" and not rec.success
     assert rec.metrics["final_error"] == 0.3
     assert rec.metrics["tracking_rmse"] > rec.metrics["tracking_rmse_run"]
+
+
+def test_policy_colours_are_fixed_across_runs():
+    from agents._io import POLICY_COLORS, policy_color
+
+    assert policy_color("lean") == POLICY_COLORS["lean"] != policy_color("thesis")
+    learned = policy_color("zoo:disktrack-nu-ppo")
+    assert learned == policy_color("zoo:disktrack-nu-ppo")  # a checksum, not the order
+    assert learned not in POLICY_COLORS.values()
