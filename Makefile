@@ -23,7 +23,7 @@ $(STAMP): pyproject.toml
 
 compare: setup
 	$(BIN)/nonholo compare nonholo/DiskTrack-v0 --policies $(COMPARE_POLICIES) --episodes 20 \
-		--seed 1000 --out out/compare
+		--seed 7000 --out out/compare
 
 demo: setup
 	$(BIN)/nonholo demo --out out

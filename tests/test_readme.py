@@ -1,4 +1,5 @@
-"""The README's Python examples run as written, and the demo command works."""
+"""The Python examples of the README and of the documentation site (docs/) run as written,
+the site builds with warnings as errors, and the demo command works."""
 
 from __future__ import annotations
 
@@ -10,17 +11,47 @@ import pytest
 
 from nonholo_envs.cli import main
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+PAGES = [README, *sorted((ROOT / "docs").rglob("*.md"))]
+#: (page, index in the page, code) of every python block
+BLOCKS = [(page.relative_to(ROOT).as_posix(), i, code) for page in PAGES
+          for i, code in enumerate(re.findall(r"```python\n(.*?)```", page.read_text(),
+                                              flags=re.S))]
 
 
-def test_readme_has_examples():
-    assert len(BLOCKS) >= 2
+def test_readme_and_docs_have_examples():
+    assert sum(page == "README.md" for page, _, _ in BLOCKS) >= 1
+    assert len(BLOCKS) >= 10
 
 
-@pytest.mark.parametrize("index", range(len(BLOCKS)))
-def test_readme_example_runs(index, capsys):
-    exec(compile(BLOCKS[index], f"README.md block {index}", "exec"), {})
+@pytest.mark.parametrize("page,index,code", BLOCKS,
+                         ids=[f"{page}[{i}]" for page, i, _ in BLOCKS])
+def test_example_runs(page, index, code, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(ROOT if "agents/benchmark" in code else tmp_path)  # files it writes
+    exec(compile(code, f"{page} block {index}", "exec"), {})
+
+
+def test_docs_site_builds_strictly(tmp_path):
+    """``mkdocs build --strict``: every page, link, API entry and the generated command-line
+    reference, warnings as errors."""
+    import subprocess
+    import sys
+
+    pytest.importorskip("mkdocs")
+    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d",
+                           str(tmp_path / "site")], cwd=ROOT, capture_output=True, text=True,
+                          timeout=600, env={**__import__("os").environ,
+                                            "NO_MKDOCS_2_WARNING": "1"})
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    site = tmp_path / "site"
+    for page in ("index.html", "envs/disk-track/index.html", "cli/index.html",
+                 "api/index.html"):
+        assert (site / page).is_file(), page
+    track = (site / "envs/disk-track/index.html").read_text()
+    assert "Action space" in track and "Version History" in track
+    assert "nonholo train --help" in (site / "cli/index.html").read_text() or (
+        "usage: nonholo train" in (site / "cli/index.html").read_text())
 
 
 def test_demo_command_writes_figure_and_numbers(tmp_path, capsys):
