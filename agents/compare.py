@@ -21,6 +21,7 @@ import numpy as np
 
 import nonholo_envs
 from agents._io import policy_color, save_figure, write_json, write_text
+from nonholo_envs._progress import progress
 from nonholo_envs.envs.references import Circle
 
 #: Table 5.1 cases 1-6 (the plant's values; every policy keeps its nominal DiskParams())
@@ -121,8 +122,10 @@ def _metrics(env, infos: list[dict], rotor: list[float], ended: bool,
     return out
 
 
-def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeRecord]:
-    """Run ``policy`` (SB3-style ``predict``) on ``env`` for the episodes ``seeds``.
+def evaluate(policy, env, seeds, record_traces: bool = True,
+             what: str | None = None) -> list[EpisodeRecord]:
+    """Run ``policy`` (SB3-style ``predict``) on ``env`` for the episodes ``seeds``
+    (progress on stderr as ``what`` when it takes a while: :mod:`nonholo_envs._progress`).
 
     On a circle reference the metrics include ``radius_error``: |mean distance of the contact
     point from the centre over the second half of the episode - R|, chapter 5's measure.
@@ -130,7 +133,8 @@ def evaluate(policy, env, seeds, record_traces: bool = True) -> list[EpisodeReco
     task = nonholo_envs.task_name(env.unwrapped.spec.id)
     disk = task in DISK_TASKS
     records = []
-    for seed in seeds:
+    seeds = list(seeds)
+    for seed in progress(seeds, len(seeds), what or "evaluate"):
         obs, _ = env.reset(seed=int(seed))
         base = env.unwrapped
         start_distance = (float(np.hypot(*(base.target - base.start)))
@@ -348,7 +352,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
         env = gym.make(env_id, **kwargs)
         policy = load_policy(spec, env, zoo_dir)
         t0 = time.time()
-        recs = evaluate(policy, env, seeds)
+        recs = evaluate(policy, env, seeds, what=f"compare {spec}")
         row = _summary(spec, env.unwrapped.action_mode, recs)
         row["wall_time_s"] = round(time.time() - t0, 1)
         rows.append(row)

@@ -30,16 +30,17 @@ import numpy as np
 from agents import layout
 from agents.layout import stats_path
 from nonholo_envs._extras import require
+from nonholo_envs._progress import progress
 
 
 def collect(env, teacher, episodes: int, seed: int, noise: float, rng: np.random.Generator,
-            actor=None):
+            actor=None, what: str = "imitate: episodes"):
     """(observations, teacher actions, successes) over ``episodes`` seeded episodes.
 
     The executed action is ``actor(obs)`` (the teacher's own action if ``actor`` is None)
     plus Gaussian noise of std ``noise``; the label is always the teacher's action."""
     obs_list, act_list, successes = [], [], []
-    for k in range(episodes):
+    for k in progress(range(episodes), episodes, what):
         obs, _ = env.reset(seed=seed + k)
         state, start = None, np.array([True])
         while True:
@@ -124,7 +125,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     def normalized(x):
         return np.clip((x - venv.obs_rms.mean) / np.sqrt(venv.obs_rms.var + 1e-8), -10, 10)
 
-    def fit(X, Y) -> float:
+    def fit(X, Y, what: str = "imitate: fit") -> float:
         """``epochs`` epochs of mean squared error of the action mean on (X, Y)."""
         Xn = torch.as_tensor(normalized(X), dtype=torch.float32)
         Yt = torch.as_tensor(Y, dtype=torch.float32)
@@ -133,7 +134,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
             group["lr"] = 1e-3
         sched = (torch.optim.lr_scheduler.CosineAnnealingLR(
             opt, epochs * ((n + 255) // 256), eta_min=1e-5) if lr_schedule == "cosine" else None)
-        for _ in range(epochs):
+        for _ in progress(range(epochs), epochs, what, unit="epochs"):
             perm = torch.randperm(n)
             total = 0.0
             for b in range(0, n, 256):
@@ -157,11 +158,12 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     rounds = []
     for r in range(1, dagger + 1):  # DAgger: label the student's own states
         Xr, Yr, student_successes = collect(env, policy, episodes, seed + r * episodes, noise,
-                                            rng, actor=student)
+                                            rng, actor=student,
+                                            what=f"imitate: DAgger round {r}, episodes")
         rounds.append({"round": r, "seeds": [seed + r * episodes, seed + (r + 1) * episodes - 1],
                        "student_success_rate": float(np.mean(student_successes))})
         X, Y = np.concatenate([X, Xr]), np.concatenate([Y, Yr])
-        final_mse = fit(X, Y)
+        final_mse = fit(X, Y, f"imitate: DAgger round {r}, fit")
     wall = time.time() - t0
     final = layout.final_model(out, env_id)
     model.save(str(final))

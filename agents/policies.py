@@ -346,9 +346,11 @@ def check_policy_spec(spec: str, env_id: str, zoo_dir: str | Path | None = None)
                              f"policies: {', '.join(natural_modes(env_id)) or 'none'}")
     elif spec.startswith("zoo:"):
         zoo_path(spec[4:], zoo_dir)
+        require("train", f"the learned policy {spec}")
     elif spec.endswith(".zip"):
         if not Path(spec).is_file():
             raise ValueError(f"no model file at {spec}")
+        require("train", f"the learned policy {spec}")
     else:
         raise ValueError(f"unknown policy {spec!r}; allowed: "
                          f"{', '.join(map(repr, ANALYTIC_POLICIES))}, 'zoo:NAME' or a path to "

@@ -239,6 +239,74 @@ def _stop_callback(stopper: _StopOnSignal, on_policy: bool):
     return StopOnSignal()
 
 
+#: info keys summed over an episode and logged as ``env/episode_<key>`` (the reward terms and
+#: the safe-RL cost of every task)
+EPISODE_SUMS = ("reward_track", "reward_lean", "reward_progress", "reward_closeness",
+                "reward_terminal", "penalty_rotor", "cost")
+#: info keys logged at an episode's last step as ``env/final_<key>``
+EPISODE_FINALS = ("tracking_error", "distance", "violations")
+
+
+def _env_scalars_callback(task_spec):
+    """A callback that logs what the envs report to TensorBoard, besides SB3's ``rollout/``
+    scalars, averaged between dumps: per finished episode ``env/success_rate``,
+    ``env/termination/REASON`` (the share of episodes ended by each reason, ``time_limit``
+    for truncation), the sums of the reward terms and of the cost (:data:`EPISODE_SUMS`),
+    final errors (:data:`EPISODE_FINALS`) and the episode's peak rotor speed
+    (``env/episode_peak_rotor_speed``, rad/s, disk tasks); per step ``env/substeps``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    rotors = [n for n in ("alpha1_dot", "alpha2_dot") if n in task_spec.observation.names]
+
+    class EnvScalars(BaseCallback):
+        def _on_training_start(self) -> None:
+            n = self.training_env.num_envs
+            self.sums = {key: np.zeros(n) for key in EPISODE_SUMS}
+            self.peak = np.zeros(n)
+            self.reasons: set[str] = set()
+
+        def _on_step(self) -> bool:
+            infos, dones = self.locals["infos"], self.locals["dones"]
+            n = len(infos)
+            for key in self.sums:  # vectorised over the envs: a few us per step
+                if key in infos[0]:
+                    self.sums[key] += np.fromiter((inf[key] for inf in infos), float, n)
+            if "substeps" in infos[0]:
+                self.logger.record_mean("env/substeps", float(np.mean(
+                    np.fromiter((inf["substeps"] for inf in infos), float, n))))
+            if rotors:
+                env = self.training_env
+                while not isinstance(env, VecNormalize) and hasattr(env, "venv"):
+                    env = env.venv
+                obs = (env.get_original_obs() if isinstance(env, VecNormalize)
+                       else self.locals["new_obs"])
+                speed = np.max(np.abs([task_spec.observation.value(obs, r) for r in rotors]),
+                               axis=0)
+                self.peak = np.maximum(self.peak, speed)
+            for i in np.flatnonzero(dones):
+                info = infos[i]
+                self.logger.record_mean("env/success_rate", float(info.get("is_success", 0)))
+                reason = info.get("termination") or (
+                    "time_limit" if info.get("TimeLimit.truncated") else "other")
+                self.reasons.add(reason)
+                for seen in self.reasons:  # a share: 0 for the reasons this episode missed
+                    self.logger.record_mean(f"env/termination/{seen}", float(seen == reason))
+                for key, sums in self.sums.items():
+                    if key in info:
+                        self.logger.record_mean(f"env/episode_{key}", float(sums[i]))
+                    sums[i] = 0.0
+                for key in EPISODE_FINALS:
+                    if key in info:
+                        self.logger.record_mean(f"env/final_{key}", float(info[key]))
+                if rotors:
+                    self.logger.record_mean("env/episode_peak_rotor_speed", float(self.peak[i]))
+                    self.peak[i] = 0.0
+            return True
+
+    return EnvScalars()
+
+
 def _save_best_files(venv, out: Path, record: dict[str, Any]):
     """A callback (EvalCallback's ``callback_on_new_best``) that writes the statistics of
     ``best_model.zip`` beside it and its step count (``best_timesteps``) into the run record,
@@ -422,8 +490,10 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
                            callback_on_new_best=_save_best_files(venv, out, record))
     _restore_evaluations(eval_cb, out / layout.EVALUATIONS)
     stop_cb = _stop_callback(stopper, on_policy=algo == "ppo")
+    task_spec = venv.get_attr("task_spec")[0]
     callbacks = CallbackList([
         stop_cb,
+        _env_scalars_callback(task_spec),
         CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out),
                            name_prefix=layout.CHECKPOINT_PREFIX,
                            save_vecnormalize=bool(normalize)),

@@ -32,6 +32,8 @@ def _demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "demo.png"
+    print(f"demo: simulating {args.seconds:g} s of the disk (exact and printed models) and the "
+          f"crane ...", file=sys.stderr, flush=True)
     numbers = write_demo_figure(path, seconds=args.seconds)
     (out / "demo.json").write_text(json.dumps(numbers, indent=2) + "\n")
     for key, value in numbers.items():
@@ -45,7 +47,8 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     chapters = list(CHAPTERS) if args.chapter == "all" else [args.chapter]
-    for chapter in chapters:
+    for k, chapter in enumerate(chapters, 1):
+        print(f"reproduce: {chapter} ({k}/{len(chapters)}) ...", file=sys.stderr, flush=True)
         kwargs = {"model": "exact" if chapter == "ch6" else args.model,
                   "angle_step": (DEFAULT_ANGLE_STEP if args.angle_step is None
                                  else args.angle_step)}

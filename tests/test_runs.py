@@ -378,3 +378,22 @@ def test_numba_cache_goes_to_a_user_directory_when_the_package_is_read_only(tmp_
         assert numba_cache_dir() == "/elsewhere"  # the user's choice wins
     finally:
         config.CACHE_DIR = old
+
+
+def test_training_logs_the_envs_scalars_to_tensorboard(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run = train("nonholo/DiskTrack-v0", "ppo", tmp_path / "run", timesteps=2 * ROLLOUT,
+                action_mode="torque", hyperparams=SMALL, env_kwargs=SHORT, progress_bar=False,
+                eval_freq=10**6)
+    events = EventAccumulator(str(next((run / "tb").iterdir())))
+    events.Reload()
+    tags = set(events.Tags()["scalars"])
+    for tag in ("env/success_rate", "env/termination/time_limit", "env/episode_reward_track",
+                "env/episode_cost", "env/final_tracking_error", "env/episode_peak_rotor_speed",
+                "env/substeps"):
+        assert tag in tags, sorted(tags)
+    share = [e.value for e in events.Scalars("env/termination/time_limit")]
+    assert all(0.0 <= v <= 1.0 for v in share)
+    peak = [e.value for e in events.Scalars("env/episode_peak_rotor_speed")]
+    assert all(0.0 <= v <= 400.0 * 1.01 for v in peak)  # within the rotor-speed bound
