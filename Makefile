@@ -49,4 +49,4 @@ derive: setup
 
 # numba's cache does not follow edits of callees in other modules; clear it after editing kernels
 clean-cache:
-	find nonholo_envs baselines benchmarks agents -name '*.nbi' -o -name '*.nbc' | xargs rm -f
+	find nonholo_envs baselines benchmarks agents -name '*.nbi' -o -name '*.nbc' -o -name '*.nbi.lock' | xargs rm -f

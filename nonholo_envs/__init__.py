@@ -43,7 +43,22 @@ def numba_cache_dir(package_dir: Path | None = None) -> str | None:
     return path
 
 
+def _lock_numba_cache() -> None:
+    """Serialise numba's cache index reads and writes of this project's kernels across
+    processes (:mod:`nonholo_envs._numba_cache`)."""
+    try:
+        from nonholo_envs import _numba_cache
+    except ImportError:  # pragma: no cover - numba is a core dependency
+        return
+    here = Path(__file__).resolve().parent
+    roots = [here, here.parent / "baselines", here.parent / "agents"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        roots.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    _numba_cache.install(roots)
+
+
 numba_cache_dir()
+_lock_numba_cache()
 
 #: Registered ids with their entry points, batched vector entry points, default episode
 #: lengths (steps) and default kwargs (a version's changed defaults; the class docstrings'
