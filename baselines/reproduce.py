@@ -77,13 +77,18 @@ def _plt():
     return plt
 
 
-def _save(plt, path: Path, t, series, ylabel: str, title: str, xy: bool = False) -> None:
+def _save(plt, path: Path, t, series, ylabel: str, title: str, xy: bool = False,
+          bounds: tuple[float, ...] = (), bound_label: str = "") -> None:
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for label, values in series:
         if xy:
             ax.plot(values[0], values[1], label=label)
         else:
             ax.plot(t, values, label=label)
+    for k, bound in enumerate(bounds):  # the constraint the figure is about, dotted red
+        ax.axhline(bound, color="r", ls=":", lw=1, label=bound_label if k == 0 else None)
+    if bounds:
+        ax.legend(fontsize=8)
     ax.set(xlabel="x_c [m]" if xy else "t [s]", ylabel=ylabel, title=title)
     if xy:
         ax.axis("equal")
@@ -302,8 +307,12 @@ def reproduce_ch6(out: Path, model: str = "exact", t_end: float = 10.0,
             ("6.7", np.degrees(eta[:, 5]), "dalpha/dt [deg/s]"),
             ("6.8", eta[:, 6], "v1 [m/s^2]"), ("6.9", eta[:, 7], "v2 [rad/s^2]"),
             ("6.10", u[:, 0], "u1 [N m]"), ("6.11", u[:, 1], "u2 [N m]")]
+    limits = {"6.4": (task.theta_min, task.theta_max),
+              "6.6": (-math.degrees(task.gamma1), math.degrees(task.gamma1)),
+              "6.7": (-math.degrees(task.gamma2), math.degrees(task.gamma2))}
     for num, values, label in figs:
-        _save(plt, out / f"fig{num}.png", t, [("", values)], label, f"Figure {num} (exact)")
+        _save(plt, out / f"fig{num}.png", t, [("", values)], label, f"Figure {num} (exact)",
+              bounds=limits.get(num, ()), bound_label="bound of (6.24)")
     final = eta[-1]
     numbers = {
         "model": "exact", "t_f_s": t_end, "N": ctrl.n_nodes, "beta": list(ctrl.beta),
