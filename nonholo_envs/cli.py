@@ -66,7 +66,8 @@ def _bench(args: argparse.Namespace) -> int:
     from nonholo_envs._extras import require
 
     modules = {"plants": ["plants"], "vector": ["vector"], "crane": ["crane_solve"],
-               "all": ["plants", "crane_solve", "vector"]}[args.which]
+               "single": ["single"], "all": ["plants", "crane_solve", "single", "vector"]}[
+        args.which]
     if "plants" in modules:
         require("derive", "nonholo bench plants (the plain-numpy peer is lambdified sympy)")
     for module in modules:
@@ -366,9 +367,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = command("bench", "steps/s of the envs against Gymnasium peers, single and batched",
                     _bench)
-    bench.add_argument("which", nargs="?", choices=["vector", "plants", "crane", "all"],
-                       default="vector",
-                       help="vector: envs vs Pendulum-v1 / InvertedDoublePendulum-v5, "
+    bench.add_argument("which", nargs="?", choices=["single", "vector", "plants", "crane", "all"],
+                       default="single",
+                       help="single: every id, mode and action regime against "
+                            "InvertedDoublePendulum-v5 on the same precomputed actions; vector: "
                             "SyncVectorEnv and batched; plants: RHS vs numpy; crane: the "
                             "feasible planner's solve time")
     bench.add_argument("--quick", action="store_true", help="shorter timings, N <= 1024")

@@ -13,11 +13,29 @@ control interval of length ``dt`` the number of RK4 substeps is
 
 where ``omega_max`` is the largest angular rate of the state at the start of the interval
 (for the disk: |theta_dot|, |phi_dot|, |psi1_dot|, |alpha1_dot|, |alpha2_dot|; for the crane:
-|theta_dot|, |alpha_dot|).  With the defaults :data:`DISK_SUBSTEP` (h_max = 1e-3 s,
-angle_step = 0.05 rad) ``tests/test_sim.py`` asserts a state error below 1e-6 against scipy's
-DOP853 (rtol 1e-13) over 10 s for rotor rates from 0 to 10,000 rad/s (measured: 6e-7 at
-10,000 rad/s, 1e-7 at 1,000 rad/s; 0.02 rad gives 5e-7 and 2e-7, which is the reference's own
-error, at 2.5 times the cost).
+|theta_dot|, |alpha_dot|).
+
+The disk's rule :data:`DISK_SUBSTEP` (h_max = 2 ms, angle_step = 0.15 rad) is chosen from
+measured error, against scipy's DOP853 at rtol 1e-13, mixed norm max_i |y_i - y_ref_i| /
+max(1, |y_ref_i|).  Over 10 s of scripted torques with both rotors at a constant rate, by
+angle step (rad):
+
+=====================  =======  =======  =======  =======  =======
+rotor rate [rad/s]     0.05     0.10     0.20     0.30     0.50
+=====================  =======  =======  =======  =======  =======
+300                    2.5e-9   8.8e-8   2.3e-6   1.5e-5   1.4e-4
+1,000                  1.2e-8   3.2e-7   9.3e-6   6.9e-5   7.4e-4
+3,000                  1.4e-8   4.2e-7   1.3e-5   9.8e-5   1.2e-3
+10,000                 4.1e-8   1.1e-6   3.6e-5   2.7e-4   3.4e-3
+=====================  =======  =======  =======  =======  =======
+
+The error grows as angle_step^5 and only weakly with the rate, so one angle step serves every
+rate: 0.15 rad gives 2e-5 over 10 s with one rotor at 10,000 rad/s (``tests/test_sim.py``
+bounds 0-10,000 rad/s at 5e-5), inside the integration contract of the environments (an
+episode's state within 1e-4 of DOP853 in every regime: ``tests/test_envs.py``), where RL
+episodes (random full-range torques, rotors at 250-400 rad/s) measured 1e-8 to 1e-7.  It
+takes a third of the substeps of the former 0.05 rad (1 ms): at 300 rad/s 40 substeps per 20
+ms step instead of 120.
 
 One integrator
 --------------
@@ -67,15 +85,15 @@ class SubstepRule:
         return substep_count(dt, omega_max, self.h_max, self.angle_step)
 
 
-#: Default rule for the disk-rod-rotors system.
-DISK_SUBSTEP = SubstepRule(h_max=1e-3, angle_step=0.05)
+#: Default rule for the disk-rod-rotors system: chosen from measured error (module doc).
+DISK_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.15)
 #: Default rule for the crane (its rates are small; h_max governs).
 CRANE_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.02)
 
 
 #: The most RK4 substeps one control interval of an environment may take: the bound on the
 #: work of one ``step()``.  With :data:`DISK_SUBSTEP` at dt = 20 ms it admits rates up to
-#: 62,500 rad/s (the default rotor bound is 400 rad/s); an env whose state needs more ends its
+#: 187,500 rad/s (the default rotor bound is 400 rad/s); an env whose state needs more ends its
 #: episode with ``info["termination"] = "substep_limit"``, and a reset into such a state is
 #: refused.  :func:`rollout` is not bounded (its caller chose the horizon).
 MAX_SUBSTEPS = 25_000

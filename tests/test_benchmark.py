@@ -274,3 +274,52 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
     trained_on = track.env_kwargs.get("reference", gym.spec(track.env).kwargs["reference"])
     assert trained_on == "random_turns"
     assert any(e.env_kwargs.get("reference", trained_on) != trained_on for e in track.evaluate)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_benchmark_joins_a_running_ray_cluster(tmp_path):
+    """``--address HOST:PORT``: a cluster started with ``ray start --head`` (on this
+    machine's loopback) runs the cells; its head is stopped by its own process group, never by
+    ``ray stop`` (which would stop every Ray on the machine)."""
+    ray_cli = str(Path(sys.executable).parent / "ray")
+    port = _free_port()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "RAY_USAGE_STATS_ENABLED": "0"}
+    log = open(tmp_path / "head.log", "w")  # closed in the finally below
+    head = subprocess.Popen([ray_cli, "start", "--head", "--block", f"--port={port}",
+                             "--node-ip-address=127.0.0.1", "--num-cpus=2",
+                             "--include-dashboard=false", "--disable-usage-stats"],
+                            env=env, stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    try:
+        t0 = time.time()
+        while subprocess.run([ray_cli, "status", f"--address=127.0.0.1:{port}"], env=env,
+                             capture_output=True).returncode != 0:
+            assert head.poll() is None, (tmp_path / "head.log").read_text()[-3000:]
+            assert time.time() - t0 < 120, "the Ray head did not come up"
+            time.sleep(1)
+        spec = _spec()
+        path = tmp_path / "spec.yml"
+        path.write_text(yaml.safe_dump(spec))
+        out = tmp_path / "bench"
+        code = "import sys; from nonholo_envs.cli import main; sys.exit(main(sys.argv[1:]))"
+        done = subprocess.run([sys.executable, "-c", code, "benchmark", "run", str(path),
+                               "--out", str(out), "--address", f"127.0.0.1:{port}"],
+                              cwd=ROOT, env=env, text=True, capture_output=True, timeout=600)
+        assert done.returncode == 0, done.stderr[-3000:]
+        assert "benchmark complete" in done.stdout
+        for cell in ("track/torque/ppo/seed0", "track/torque/random", "track/torque/lean"):
+            assert (out / "cells" / cell / "result.json").is_file(), cell
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+        log.close()

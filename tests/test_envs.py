@@ -16,6 +16,7 @@ from scipy.integrate import solve_ivp
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import nonholo_envs  # noqa: F401  (registers the ids)
+from nonholo_envs.envs import DiskLimits
 from nonholo_envs.envs import _stepping as st
 from nonholo_envs.plants import CraneParams, DiskParams
 
@@ -443,3 +444,56 @@ def test_fuzz_random_actions_parameters_and_seeds(case, seed, scale, actions):
             break
         if trunc:
             break
+
+
+def _mixed(a, b) -> float:
+    return float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
+
+
+RL_REGIMES = {  # mode, env kwargs, actions: what exploration and a trained policy send
+    "torque-random": ("torque", {"limits": DiskLimits(rotor_speed=(1e6, 1e6))}, "random"),
+    "nu-random": ("nu", {"limits": None}, "random"),
+    "u-random": ("u", {"limits": None}, "random"),
+    "torque-lean": ("torque", {}, "lean"),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("regime", list(RL_REGIMES))
+def test_episode_stays_within_1e_4_of_dop853_in_the_regimes_rl_visits(regime):
+    """The integration contract (issue 16): a default DiskTrack-v1 episode, run until it ends,
+    within 1e-4 of DOP853 (rtol 1e-11) on the same zero-order-hold closed loop, mixed norm, under
+    uniform random full-range actions in each mode (rotors at several hundred rad/s; the rotor
+    speed cut, which DOP853 cannot cross at tight tolerance, lifted or absent) and under the
+    lean controller's actions over the full 1000 steps with the default limits."""
+    from agents.policies import analytic_policy
+
+    mode, kwargs, actions = RL_REGIMES[regime]
+    env = gym.make("nonholo/DiskTrack-v1", action_mode=mode, **kwargs)
+    obs, _ = env.reset(seed=7001)
+    base = env.unwrapped
+    y0, rng = base._y.copy(), np.random.default_rng(16)
+    policy = analytic_policy("lean", env) if actions == "lean" else None
+    acts, peak = [], 0.0
+    while True:
+        act = (rng.uniform(-1, 1, 3).astype(np.float32) if policy is None
+               else policy.predict(obs)[0])
+        acts.append(np.asarray(act, float))
+        obs, _, term, trunc, info = env.step(act)
+        peak = max(peak, float(np.max(np.abs(base._y[8:10]))))
+        if term or trunc:
+            break
+    assert info.get("termination") in (None, "fallen", "lost_reference"), info
+
+    def derivative(z, act):
+        dy, _, status = st.disk_env_derivative(
+            z, act, np.zeros(3), st.plant_pair(base.plant, base.nominal), base.actuation)
+        assert status == st.OK
+        return dy
+
+    ref = _zoh_reference(derivative, y0, np.array(acts) * base.action_scale, base.dt)
+    assert _mixed(base._y, ref) <= 1e-4
+    if actions == "random":  # the regime is what it claims
+        assert peak >= 200.0 and len(acts) >= 50, (peak, len(acts))
+    else:
+        assert len(acts) == 1000 and peak < base._omega_max[0]  # no limit reached

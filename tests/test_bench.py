@@ -1,0 +1,54 @@
+"""The single-env benchmark compares like with like (issue 16): the same kind of precomputed
+action sequence for every side, the policy regime replaying a controller's own episode."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nonholo_envs  # noqa: F401
+from nonholo_envs.bench import single
+
+pytest.importorskip("mujoco")
+
+
+def test_action_sequences_are_precomputed_per_regime():
+    env = gym.make("nonholo/DiskTrack-v1", action_mode="nu")
+    zero = single.action_sequence(env.action_space, "zero", None)
+    rand = single.action_sequence(env.action_space, "random", None)
+    assert zero.shape == rand.shape == (single.N_ACTIONS, 3) and not zero.any()
+    assert rand.dtype == np.float32 and rand.min() < -0.99 and rand.max() > 0.99
+    np.testing.assert_array_equal(rand, single.action_sequence(env.action_space, "random",
+                                                               None))
+
+
+def test_the_policy_regime_replays_the_controllers_episode():
+    from agents.policies import analytic_policy
+
+    acts = single.recorded_actions("nonholo/CraneTransport-v1", "delta")
+    env = gym.make("nonholo/CraneTransport-v1", action_mode="delta")
+    policy = analytic_policy("plan-lqr", env)
+    obs, _ = env.reset(seed=single.RECORD_SEED)
+    state, start = None, np.array([True])
+    for _ in range(len(acts)):  # the controller itself, closed loop
+        action, state = policy.predict(obs, state, start, deterministic=True)
+        start = np.array([False])
+        obs, *_ = env.step(action)
+    closed = env.unwrapped.physical_state()["q"]
+    env.reset(seed=single.RECORD_SEED)
+    for a in acts:  # the replay
+        env.step(a)
+    np.testing.assert_array_equal(env.unwrapped.physical_state()["q"], closed)
+    assert len(acts) == 200  # a full episode
+    assert single.recorded_actions("nonholo/CraneTransport-v1", "torque") is not None  # thesis
+
+
+def test_every_mode_and_regime_is_measured_against_the_peer(capsys):
+    result = single.main(["--rounds", "1", "--seconds", "0.05", "--ids",
+                          "nonholo/CraneTransport-v1"])
+    cases = {row["case"] for row in result["rows"]}
+    assert cases == {f"nonholo/CraneTransport-v1 {m} {r}" for m in ("torque", "v", "delta")
+                     for r in single.REGIMES}
+    assert all(row["steps_per_s"] > 0 and row["ratio"] > 0 for row in result["rows"])
+    assert "| `nonholo/CraneTransport-v1` | delta | random |" in capsys.readouterr().out
