@@ -66,7 +66,8 @@ def _bench(args: argparse.Namespace) -> int:
     from nonholo_envs._extras import require
 
     modules = {"plants": ["plants"], "vector": ["vector"], "crane": ["crane_solve"],
-               "single": ["single"], "all": ["plants", "crane_solve", "single", "vector"]}[
+               "single": ["single"], "batched": ["batched"],
+               "all": ["plants", "crane_solve", "single", "batched", "vector"]}[
         args.which]
     if "plants" in modules:
         require("derive", "nonholo bench plants (the plain-numpy peer is lambdified sympy)")
@@ -367,11 +368,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = command("bench", "steps/s of the envs against Gymnasium peers, single and batched",
                     _bench)
-    bench.add_argument("which", nargs="?", choices=["single", "vector", "plants", "crane", "all"],
+    bench.add_argument("which", nargs="?",
+                       choices=["single", "batched", "vector", "plants", "crane", "all"],
                        default="single",
                        help="single: every id, mode and action regime against "
-                            "InvertedDoublePendulum-v5 on the same precomputed actions; vector: "
-                            "SyncVectorEnv and batched; plants: RHS vs numpy; crane: the "
+                            "InvertedDoublePendulum-v5 on the same precomputed actions; batched: "
+                            "SyncVectorEnv against the batched env at 1, 2 and chosen threads; "
+                            "vector: the zero-action table with the compiled limit; plants: RHS "
+                            "vs numpy; crane: the "
                             "feasible planner's solve time")
     bench.add_argument("--quick", action="store_true", help="shorter timings, N <= 1024")
 

@@ -44,6 +44,7 @@ from nonholo_envs.envs._common import (
     raise_reset_needed,
 )
 from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
+from nonholo_envs.envs._threads import ThreadChooser
 from nonholo_envs.envs.crane import CraneTransportEnv, near_thesis_start
 from nonholo_envs.envs.disk import DiskPointToPointEnv, DiskTrackEnv
 from nonholo_envs.envs.references import make_reference, reference_batch
@@ -98,7 +99,13 @@ def _crane_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out):
 
 # ------------------------------------------------------------------------------------------
 class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
-    """Shared machinery: templates, seeding, autoreset, info batching."""
+    """Shared machinery: templates, seeding, autoreset, info batching.
+
+    ``num_threads``: numba's thread count for the compiled part of a step; None (default)
+    chooses between 1 and numba's NUMBA_NUM_THREADS by timing the steps under each, so that
+    a batch is never slower than on one thread when other processes hold the cores
+    (:mod:`nonholo_envs.envs._threads`; ``envs.unwrapped.threads.current`` is the choice).
+    """
 
     env_class: type = gym.Env
     notice_label = "batched environment"
@@ -106,9 +113,12 @@ class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
 
     def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode =
                  AutoresetMode.NEXT_STEP, max_episode_steps: int | None = None,
-                 render_mode: str | None = None, **kwargs: Any) -> None:
+                 render_mode: str | None = None, num_threads: int | None = None,
+                 **kwargs: Any) -> None:
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        #: numba's thread count per step: chosen by measurement (None), never slower than 1
+        self.threads = ThreadChooser(num_threads)
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError as err:
@@ -267,7 +277,8 @@ class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
             else np.zeros(n, dtype=bool)
         active = ~resetting
         if np.any(active):
-            out = self._advance(active, a)
+            with self.threads.run():
+                out = self._advance(active, a)
             rewards[active] = out["reward"][active]
             terms[active] = out["terminated"][active]
             self._elapsed[active] += 1

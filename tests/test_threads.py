@@ -1,0 +1,72 @@
+"""The batched envs' thread count (issue 16): chosen by measurement, never slower than one
+thread, probes of the worse count amortised, results independent of the count."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numba
+import numpy as np
+import pytest
+
+import nonholo_envs  # noqa: F401
+from nonholo_envs.envs._threads import PROBE_EVERY, WARMUP, ThreadChooser
+
+TWO = numba.config.NUMBA_NUM_THREADS >= 2
+
+
+def _drive(chooser: ThreadChooser, cost: dict[int, float], steps: int) -> dict[int, int]:
+    used = {k: 0 for k in chooser.options}
+    for _ in range(steps):
+        k = chooser.choose()
+        used[k] += 1
+        chooser.record(k, cost[k])
+    return used
+
+
+@pytest.mark.skipif(not TWO, reason="one numba thread")
+def test_a_collapsed_thread_count_is_left_and_probed_rarely():
+    chooser = ThreadChooser()
+    most = chooser.options[-1]
+    cost = {1: 1.0, most: 30.0}  # two threads 30x slower: a descheduled thread
+    used = _drive(chooser, cost, 5000)
+    assert chooser.current == 1
+    spent = used[1] * cost[1] + used[most] * cost[most]
+    # the warm-up, then probes costing ~1/PROBE_EVERY of the time
+    assert spent <= 5000 * cost[1] * (1 + 1.5 / PROBE_EVERY) + WARMUP * cost[most]
+
+
+@pytest.mark.skipif(not TWO, reason="one numba thread")
+def test_the_faster_count_is_kept_and_a_change_of_load_is_followed():
+    chooser = ThreadChooser()
+    most = chooser.options[-1]
+    used = _drive(chooser, {1: 1.0, most: 0.6}, 1000)
+    assert chooser.current == most and used[most] > 0.9 * 1000
+    _drive(chooser, {1: 1.0, most: 5.0}, 20 * PROBE_EVERY)  # load arrives
+    assert chooser.current == 1
+    _drive(chooser, {1: 1.0, most: 0.6}, 60 * PROBE_EVERY)  # and goes
+    assert chooser.current == most
+
+
+def test_a_fixed_count_and_bad_counts():
+    assert ThreadChooser(1).choose() == 1
+    with pytest.raises(ValueError, match="num_threads must be an integer in 1.."):
+        ThreadChooser(0)
+    with pytest.raises(ValueError, match="num_threads must be an integer in 1.."):
+        gym.make_vec("nonholo/CraneTransport-v1", num_envs=2,
+                     vectorization_mode="vector_entry_point", num_threads=99)
+
+
+@pytest.mark.parametrize("env_id", ["nonholo/DiskTrack-v1", "nonholo/CraneTransport-v1"])
+def test_steps_do_not_depend_on_the_thread_count(env_id):
+    runs = []
+    for threads in (1, None):
+        envs = gym.make_vec(env_id, num_envs=40, vectorization_mode="vector_entry_point",
+                            num_threads=threads)
+        envs.reset(seed=3)
+        rng = np.random.default_rng(0)
+        for _ in range(12):
+            obs, rew, *_ = envs.step(rng.uniform(-1, 1, envs.action_space.shape)
+                                     .astype(np.float32))
+        runs.append((obs, rew))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
