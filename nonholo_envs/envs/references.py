@@ -10,6 +10,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 
 REFERENCE_NAMES = ("circle", "line", "figure8", "random", "random_turns")
 
@@ -181,22 +182,53 @@ class RandomTurns:
         self.drift = rng.uniform(0.0, 0.1) * speed * np.exp(1j * rng.uniform(-math.pi, math.pi))
         self._offset = -np.sum(self.radius * np.exp(1j * self.phase))
 
+    def params(self) -> np.ndarray:
+        """The curve as one row for :func:`_turns_at`: radii (2), rates (2), phases (2), drift
+        velocity (x, y) and the offset that starts it at the origin (x, y)."""
+        return np.array([*self.radius, *self.omega, *self.phase, self.drift.real,
+                         self.drift.imag, self._offset.real, self._offset.imag])
+
     def __call__(self, t: float) -> np.ndarray:
-        return random_turns_batch([self], np.array([t], dtype=np.float64))[0]
+        out = np.empty((1, 4, 2))
+        _turns_batch(self.params()[None, :], np.array([t], dtype=np.float64), out)
+        return out[0]
+
+
+@njit(cache=True, inline="always")
+def _turns_at(p, t, out):
+    """Position, velocity, acceleration and jerk (rows of ``out``, (4, 2)) at time ``t`` of
+    the curve with parameters ``p`` (:meth:`RandomTurns.params`): z_k = R_k exp(i (w_k t +
+    phi_k)) and its derivatives i w z, -w^2 z, -i w^3 z, plus the drift."""
+    px, py = p[8] + p[6] * t, p[9] + p[7] * t
+    vx, vy, ax, ay, jx, jy = p[6], p[7], 0.0, 0.0, 0.0, 0.0
+    for k in range(2):
+        w = p[2 + k]
+        angle = w * t + p[4 + k]
+        zx, zy = p[k] * math.cos(angle), p[k] * math.sin(angle)
+        px += zx
+        py += zy
+        vx -= w * zy
+        vy += w * zx
+        ax -= w * w * zx
+        ay -= w * w * zy
+        jx += w * w * w * zy
+        jy -= w * w * w * zx
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1] = px, py, vx, vy
+    out[2, 0], out[2, 1], out[3, 0], out[3, 1] = ax, ay, jx, jy
+
+
+@njit(cache=True)
+def _turns_batch(P, ts, out):
+    """:func:`_turns_at` of curve ``P[i]`` at ``ts[i]`` into ``out[i]`` for every i (one
+    compiled routine for the single env's reference and the batched env's)."""
+    for i in range(P.shape[0]):
+        _turns_at(P[i], ts[i], out[i])
 
 
 def random_turns_batch(refs: list[RandomTurns], ts: np.ndarray) -> np.ndarray:
     """Each RandomTurns ``refs[i]`` at its time ``ts[i]``: shape (N, 4, 2)."""
-    R = np.stack([r.radius for r in refs])
-    w = np.stack([r.omega for r in refs])
-    z = R * np.exp(1j * (w * ts[:, None] + np.stack([r.phase for r in refs])))
-    drift = np.array([r.drift for r in refs])
-    rows = (np.sum(z, axis=1) + drift * ts + np.array([r._offset for r in refs]),
-            np.sum(1j * w * z, axis=1) + drift, np.sum(-(w**2) * z, axis=1),
-            np.sum(-1j * w**3 * z, axis=1))
-    out = np.empty((ts.shape[0], 4, 2))
-    for k, row in enumerate(rows):
-        out[:, k, 0], out[:, k, 1] = row.real, row.imag
+    out = np.empty((len(refs), 4, 2))
+    _turns_batch(np.stack([r.params() for r in refs]), np.asarray(ts, dtype=np.float64), out)
     return out
 
 
@@ -211,7 +243,14 @@ def reference_batch(refs: list) -> tuple[Callable[[np.ndarray], np.ndarray], obj
     if all(type(r) is RandomSmooth for r in refs):
         return (lambda ts: random_smooth_batch(refs, ts)), None
     if all(type(r) is RandomTurns for r in refs):
-        return (lambda ts: random_turns_batch(refs, ts)), None
+        params = np.stack([r.params() for r in refs])  # once: the references stay the same
+
+        def turns(ts: np.ndarray) -> np.ndarray:
+            out = np.empty((params.shape[0], 4, 2))
+            _turns_batch(params, np.asarray(ts, dtype=np.float64), out)
+            return out
+
+        return turns, None
     return (lambda ts: np.stack([r(float(t)) for r, t in zip(refs, ts)])), None
 
 
