@@ -46,15 +46,16 @@ def numba_cache_dir(package_dir: Path | None = None) -> str | None:
 def _lock_numba_cache() -> None:
     """Serialise numba's cache index reads and writes of this project's kernels across
     processes (:mod:`nonholo_envs._numba_cache`)."""
-    try:
-        from nonholo_envs import _numba_cache
-    except ImportError:  # pragma: no cover - numba is a core dependency
-        return
+    from nonholo_envs import _numba_cache
+
     here = Path(__file__).resolve().parent
     roots = [here, here.parent / "baselines", here.parent / "agents"]
     if os.environ.get("NUMBA_CACHE_DIR"):
         roots.append(Path(os.environ["NUMBA_CACHE_DIR"]))
-    _numba_cache.install(roots)
+    try:
+        _numba_cache.install(roots)
+    except ImportError:  # numba is a core dependency; without it the kernels fail anyway
+        pass
 
 
 numba_cache_dir()

@@ -24,7 +24,12 @@ import numba
 import numpy as np
 
 import nonholo_envs
-from nonholo_envs.bench.single import RECORD_SEED, recorded_actions
+from nonholo_envs.bench.single import (
+    RECORD_SEED,
+    add_common_options,
+    load_torch_as_in_training,
+    recorded_actions,
+)
 
 IDS = ("nonholo/DiskTrack-v1", "nonholo/DiskPointToPoint-v1", "nonholo/CraneTransport-v1")
 SIZES = (64, 1024, 8192)
@@ -66,14 +71,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--ids", default=",".join(IDS), help="comma-separated ids")
     parser.add_argument("--sizes", default=",".join(map(str, SIZES)),
                         help="comma-separated batch sizes")
-    parser.add_argument("--with-torch", action="store_true",
-                        help="import torch first and set its threads as nonholo train does")
-    parser.add_argument("--json", default=None, help="also write the results here")
+    add_common_options(parser)
     args = parser.parse_args(argv)
-    if args.with_torch:
-        import torch
-
-        torch.set_num_threads(1)
+    load_torch_as_in_training(args.with_torch)
     sizes = [int(s) for s in args.sizes.split(",")]
     threads = [1, 2, None] if numba.config.NUMBA_NUM_THREADS >= 2 else [1]
     cases = []  # (name, envs, batches, seed, threads)

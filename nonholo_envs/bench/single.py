@@ -43,6 +43,22 @@ N_ACTIONS = 4096
 RECORD_SEED = 7000
 
 
+def add_common_options(parser: argparse.ArgumentParser) -> None:
+    """``--with-torch`` and ``--json``, shared by the like-with-like benchmarks."""
+    parser.add_argument("--with-torch", action="store_true",
+                        help="import torch first and set its threads as nonholo train does")
+    parser.add_argument("--json", default=None, help="also write the results here")
+
+
+def load_torch_as_in_training(wanted: bool) -> None:
+    """Import torch with one intra-op thread, as :func:`agents.train.train` sets it, so that
+    the measurement runs in a process like a training one."""
+    if wanted:
+        import torch
+
+        torch.set_num_threads(1)
+
+
 def recorded_actions(env_id: str, mode: str, seed: int = RECORD_SEED) -> np.ndarray | None:
     """The actions of the task's analytic controller (the first of :data:`POLICY` that runs in
     ``mode``) over one episode of ``env_id``; None when none does."""
@@ -110,14 +126,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seconds", type=float, default=1.0, help="seconds per case and round")
     parser.add_argument("--ids", default=",".join(nonholo_envs.ENV_IDS),
                         help="comma-separated ids")
-    parser.add_argument("--with-torch", action="store_true",
-                        help="import torch first and set its threads as nonholo train does")
-    parser.add_argument("--json", default=None, help="also write the results here")
+    add_common_options(parser)
     args = parser.parse_args(argv)
-    if args.with_torch:
-        import torch
-
-        torch.set_num_threads(1)
+    load_torch_as_in_training(args.with_torch)
     cases: dict[str, tuple[gym.Env, np.ndarray, bool]] = {}
     peer = gym.make(PEER)
     for regime in ("zero", "random"):
