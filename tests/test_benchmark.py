@@ -286,8 +286,10 @@ def _free_port() -> int:
 
 def test_benchmark_joins_a_running_ray_cluster(tmp_path):
     """``--address HOST:PORT``: a cluster started with ``ray start --head`` (on this
-    machine's loopback) runs the cells; its head is stopped by its own process group, never by
-    ``ray stop`` (which would stop every Ray on the machine)."""
+    machine's loopback) runs the cells, and without ``--address`` the benchmark still starts a
+    Ray of its own beside it (``ray.init()`` alone would join the running cluster and refuse
+    ``num_cpus``); the head is stopped by its own process group, never by ``ray stop`` (which
+    would stop every Ray on the machine)."""
     ray_cli = str(Path(sys.executable).parent / "ray")
     port = _free_port()
     env = {**os.environ, "PYTHONPATH": str(ROOT), "RAY_USAGE_STATS_ENABLED": "0"}
@@ -316,6 +318,11 @@ def test_benchmark_joins_a_running_ray_cluster(tmp_path):
         assert "benchmark complete" in done.stdout
         for cell in ("track/torque/ppo/seed0", "track/torque/random", "track/torque/lean"):
             assert (out / "cells" / cell / "result.json").is_file(), cell
+        # without --address the benchmark starts its own Ray, not joining the running one
+        local = subprocess.run([sys.executable, "-c", code, "benchmark", "run", str(path),
+                                "--out", str(tmp_path / "local")], cwd=ROOT, env=env,
+                               text=True, capture_output=True, timeout=600)
+        assert local.returncode == 0, local.stderr[-3000:]
     finally:
         os.killpg(head.pid, signal.SIGTERM)
         try:

@@ -238,6 +238,9 @@ def run(spec_path: str | Path, out: str | Path, address: str | None = None,
         init: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
                                 "configure_logging": False}
         if address in (None, "local"):
+            # "local": a new Ray in this process even when a `ray start` cluster runs on the
+            # machine (without an address, ray.init would join that one)
+            init["address"] = "local"
             init["num_cpus"] = os.cpu_count() or 1
         else:
             init["address"] = address
