@@ -262,6 +262,10 @@ def _env_scalars_callback(task_spec):
     class EnvScalars(BaseCallback):
         def _on_training_start(self) -> None:
             n = self.training_env.num_envs
+            env = self.training_env  # the statistics wrapper, if any: its raw observations
+            while not isinstance(env, VecNormalize) and hasattr(env, "venv"):
+                env = env.venv
+            self.normalizer = env if isinstance(env, VecNormalize) else None
             self.sums = {key: np.zeros(n) for key in EPISODE_SUMS}
             self.peak = np.zeros(n)
             self.reasons: set[str] = set()
@@ -276,10 +280,7 @@ def _env_scalars_callback(task_spec):
                 self.logger.record_mean("env/substeps", float(np.mean(
                     np.fromiter((inf["substeps"] for inf in infos), float, n))))
             if rotors:
-                env = self.training_env
-                while not isinstance(env, VecNormalize) and hasattr(env, "venv"):
-                    env = env.venv
-                obs = (env.get_original_obs() if isinstance(env, VecNormalize)
+                obs = (self.normalizer.get_original_obs() if self.normalizer is not None
                        else self.locals["new_obs"])
                 speed = np.max(np.abs([task_spec.observation.value(obs, r) for r in rotors]),
                                axis=0)

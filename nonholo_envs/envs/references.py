@@ -189,8 +189,10 @@ class RandomTurns:
                          self.drift.imag, self._offset.real, self._offset.imag])
 
     def __call__(self, t: float) -> np.ndarray:
+        if not hasattr(self, "_row"):  # built once: the curve never changes
+            self._row = self.params()[None, :]
         out = np.empty((1, 4, 2))
-        _turns_batch(self.params()[None, :], np.array([t], dtype=np.float64), out)
+        _turns_batch(self._row, np.array([t], dtype=np.float64), out)
         return out[0]
 
 
