@@ -12,9 +12,18 @@ saved with it (the run folder of :mod:`agents.layout`).
 ``dagger`` rounds (DAgger, Ross et al. 2011) then run the *student* on new seeded episodes,
 label the states it visits with the teacher's actions, add them to the data and train on
 the union; this needs a teacher that acts from any state (a feedback law, e.g. ``lean`` or
-``plan-lqr``, not an open-loop plan).  The result is an ordinary run folder: ``nonholo
-compare``, ``nonholo ship``, ``nonholo train --resume`` and ``rl_zoo3.enjoy`` take it like any
-other.
+``plan-lqr``, not an open-loop plan).
+
+``value_episodes`` then fit the *value* network too: the student drives that many new
+seeded episodes with the stochastic policy PPO starts from, and the value head is regressed
+onto their discounted returns of the training reward (``gamma`` of the hyperparameter file;
+an episode cut by the time limit is bootstrapped with the fitted value, as PPO does).  PPO
+started from a clone whose value network is untrained unlearns the clone within a few
+hundred thousand steps, its advantages being noise; ``nonholo train --pretrained RUN``
+starts PPO from this folder.
+
+The result is an ordinary run folder: ``nonholo compare``, ``nonholo ship``, ``nonholo train
+--pretrained`` and ``rl_zoo3.enjoy`` take it like any other.
 """
 
 from __future__ import annotations
@@ -57,16 +66,62 @@ def collect(env, teacher, episodes: int, seed: int, noise: float, rng: np.random
     return np.array(obs_list), np.array(act_list), successes
 
 
+#: the value fit: sweeps of fitted returns (each bootstraps the cut episodes with the last
+#: sweep's values) and minibatch steps per sweep at least
+VALUE_SWEEPS = 4
+VALUE_STEPS = 1000
+
+
+def rollouts(env, actor, episodes: int, seed: int, what: str = "imitate: value episodes"):
+    """(observations, rewards, episode ends) of ``episodes`` seeded episodes driven by
+    ``actor(obs)``; an episode end is 1 where the env terminated and -1 where it was
+    truncated (its return continues past the last observation)."""
+    obs_list, rewards, ends = [], [], []
+    for k in progress(range(episodes), episodes, what):
+        obs, _ = env.reset(seed=seed + k)
+        while True:
+            obs_list.append(np.asarray(obs, dtype=np.float32))
+            obs, reward, term, trunc, _ = env.step(actor(obs))
+            rewards.append(float(reward))
+            ends.append(1 if term else (-1 if trunc else 0))
+            if term or trunc:
+                obs_list.append(np.asarray(obs, dtype=np.float32))  # the bootstrap state
+                rewards.append(0.0)
+                ends.append(2)  # marks the extra row: no transition from it
+                break
+    return np.array(obs_list), np.array(rewards), np.array(ends)
+
+
+def discounted_returns(rewards: np.ndarray, ends: np.ndarray, gamma: float,
+                       bootstrap: np.ndarray) -> np.ndarray:
+    """Discounted returns of the rows of :func:`rollouts`: terminated episodes end in 0,
+    truncated ones in ``bootstrap`` (the value of the state after the cut, on its extra
+    row).  Extra rows get their bootstrap value."""
+    out = np.zeros(len(rewards))
+    g = 0.0
+    for i in range(len(rewards) - 1, -1, -1):
+        if ends[i] == 2:
+            out[i] = g = float(bootstrap[i])
+            continue
+        if ends[i] == 1:
+            g = 0.0
+        g = rewards[i] + gamma * g
+        out[i] = g
+    return out
+
+
 def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *,
             folder: str | Path = "logs",
             action_mode: str | None = None, episodes: int = 40, seed: int = 0,
             noise: float = 0.1, epochs: int = 40, dagger: int = 0,
+            value_episodes: int = 20,
             net_arch: list[int] | None = None, lr_schedule: str = "constant",
             env_kwargs: dict[str, Any] | None = None, command: str | None = None,
             overwrite: bool = False) -> Path:
     """Clone ``teacher`` into an SB3 PPO policy (then ``dagger`` DAgger rounds of
     ``episodes`` student episodes each); write the run folder ``out`` (None: rl-zoo3's next
-    experiment folder ``FOLDER/ppo/ENV_NAME_ID``).
+    experiment folder ``FOLDER/ppo/ENV_NAME_ID``); then fit the value network on
+    ``value_episodes`` student episodes (0: leave it untrained; see the module doc).
 
     ``net_arch`` (hidden layer sizes of the policy and value networks) overrides the
     hyperparameter file's; ``lr_schedule`` is "constant" (Adam at 1e-3) or "cosine"
@@ -84,18 +139,20 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     from agents.policies import analytic_policy
     from agents.train import algo_kwargs, load_hyperparams, prepare_run_dir, run_versions
 
-    if episodes <= 0 or epochs <= 0 or not (noise >= 0) or dagger < 0:
-        raise ValueError("episodes and epochs must be > 0, noise >= 0 and dagger >= 0")
+    if episodes <= 0 or epochs <= 0 or not (noise >= 0) or dagger < 0 or value_episodes < 0:
+        raise ValueError("episodes and epochs must be > 0, noise >= 0, dagger >= 0 and "
+                         "value_episodes >= 0")
     if lr_schedule not in ("constant", "cosine"):
         raise ValueError(f"unknown lr_schedule {lr_schedule!r}; allowed: 'constant', 'cosine'")
     if net_arch is not None and (not net_arch or not all(int(n) > 0 for n in net_arch)):
         raise ValueError(f"net_arch must be a list of layer sizes > 0, got {net_arch!r}")
     hp = load_hyperparams("ppo", env_id)
-    kwargs = dict(hp.get("env_kwargs") or {})
-    kwargs.pop("max_tracking_error", None)  # the teacher needs no training aid
-    kwargs.update(env_kwargs or {})
+    train_kwargs = {**(hp.get("env_kwargs") or {}), **(env_kwargs or {})}
     if action_mode is not None:
-        kwargs["action_mode"] = action_mode
+        train_kwargs["action_mode"] = action_mode
+    kwargs = dict(train_kwargs)
+    if "max_tracking_error" not in (env_kwargs or {}):
+        kwargs.pop("max_tracking_error", None)  # the teacher needs no training aid
     out = Path(out) if out is not None else layout.next_run_dir(folder, "ppo", env_id)
     prepare_run_dir(out, continuing=False, overwrite=overwrite)
     torch.manual_seed(seed)
@@ -164,6 +221,59 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
                        "student_success_rate": float(np.mean(student_successes))})
         X, Y = np.concatenate([X, Xr]), np.concatenate([Y, Yr])
         final_mse = fit(X, Y, f"imitate: DAgger round {r}, fit")
+
+    value_fit = None
+    if value_episodes:
+        critic = [*pol.mlp_extractor.value_net.parameters(), *pol.value_net.parameters()]
+        opt_value = torch.optim.Adam(critic, lr=1e-3)
+
+        def values(Xn: torch.Tensor) -> torch.Tensor:
+            latent = pol.mlp_extractor.forward_critic(pol.extract_features(
+                Xn, pol.vf_features_extractor))
+            return pol.value_net(latent).flatten()
+
+        def sampled(obs):  # the stochastic policy PPO's first rollouts draw from
+            action, _ = model.predict(normalized(obs).astype(np.float32), deterministic=False)
+            return action
+
+        value_env = gym.make(env_id, **train_kwargs)  # the reward PPO will see
+        value_seed = seed + (dagger + 1) * episodes
+        Xv, Rv, Ev = rollouts(value_env, sampled, value_episodes, value_seed)
+        value_env.close()
+        Xn = torch.as_tensor(normalized(Xv), dtype=torch.float32)
+        rows = np.flatnonzero(Ev != 2)
+        gamma = float(hp.get("gamma", 0.99))
+        bootstrap = np.zeros(len(Xv))
+        # each sweep: `epochs` passes over the data, at least VALUE_STEPS minibatch steps
+        passes = max(epochs, -(-VALUE_STEPS // -(-len(rows) // 256)))
+        shuffle = np.random.default_rng(seed)
+        for sweep in range(VALUE_SWEEPS):  # fitted returns: each bootstraps the cut episodes
+            target = torch.as_tensor(discounted_returns(Rv, Ev, gamma, bootstrap),
+                                     dtype=torch.float32)
+            if sweep == 0:  # start the head at the mean return, not 0
+                with torch.no_grad():
+                    pol.value_net.bias.fill_(float(target[rows].mean()))
+            for _ in progress(range(passes), passes,
+                              f"imitate: value fit {sweep + 1}/{VALUE_SWEEPS}", unit="epochs"):
+                perm = torch.as_tensor(rows[shuffle.permutation(len(rows))])
+                for b in range(0, len(perm), 256):
+                    idx = perm[b:b + 256]
+                    loss = torch.mean((values(Xn[idx]) - target[idx]) ** 2)
+                    opt_value.zero_grad()
+                    loss.backward()
+                    opt_value.step()
+            with torch.no_grad():
+                fitted = values(Xn).numpy().astype(np.float64)
+            after_cut = np.flatnonzero(Ev == 2)
+            truncated = after_cut[Ev[after_cut - 1] == -1]
+            bootstrap = np.zeros(len(Xv))
+            bootstrap[truncated] = fitted[truncated]
+        residual = target.numpy()[rows] - fitted[rows]
+        value_fit = {"episodes": value_episodes,
+                     "seeds": [value_seed, value_seed + value_episodes - 1],
+                     "gamma": gamma, "return_mean": float(target.numpy()[rows].mean()),
+                     "explained_variance": float(1 - residual.var()
+                                                 / max(target.numpy()[rows].var(), 1e-12))}
     wall = time.time() - t0
     final = layout.final_model(out, env_id)
     model.save(str(final))
@@ -180,6 +290,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         "residual": None, "resumed_from": None, "normalize": True,
         "teacher": teacher, "teacher_success_rate": float(np.mean(successes)),
         "episodes": episodes, "noise": noise, "epochs": epochs, "dagger_rounds": rounds,
+        "value_fit": value_fit,
         "net_arch": net_arch, "lr_schedule": lr_schedule,
         "final_mse": final_mse, "versions": run_versions(),
     }

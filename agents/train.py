@@ -348,7 +348,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
           conf: str | Path | None = None, hyperparams: dict[str, Any] | None = None,
           residual: str | None = None,
           residual_scale: float = 0.3, resume: str | Path | None = None,
-          overwrite: bool = False,
+          pretrained: str | Path | None = None, overwrite: bool = False,
           eval_freq: int | None = None, eval_episodes: int | None = None,
           checkpoint_freq: int | None = None, progress_bar: bool = True,
           command: str | None = None, verbose: int = 0, vec_env: str = "batched") -> Path:
@@ -371,6 +371,11 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
     directory that already holds a run is refused as ``out`` unless it is the one resumed or
     ``overwrite`` is set (its files are removed).
 
+    ``pretrained`` is a run directory (its newest model) or a model file whose policy (actor,
+    value network and action noise) and observation statistics start a *new* run: step 0,
+    this recipe's hyperparameters, e.g. a behaviour clone with its fitted value network
+    (:func:`agents.imitation.imitate`).  Its network architecture must be the recipe's.
+
     SIGTERM, SIGINT and exceptions never lose the run: the model, its statistics and
     ``run.json`` (``"status"``: finished, interrupted or failed) are saved, then an exception
     is re-raised.  ``vec_env`` is "batched" (default) or "dummy" (:func:`make_vec_env`).
@@ -388,6 +393,10 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
 
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; allowed: {', '.join(ALGOS)}")
+    if pretrained is not None and (resume is not None or residual is not None):
+        raise ValueError("--pretrained starts a new run from a policy: it goes with neither "
+                         "--resume nor --residual")
+    start_from = _pretrained_model(pretrained, env_id, algo) if pretrained is not None else None
     prev: dict[str, Any] = {}
     if resume is not None:
         resume = Path(resume)
@@ -466,6 +475,8 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
             eval_venv = VecNormalize(eval_venv, **norm_kwargs)
         model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu",
                     tensorboard_log=str(out / "tb"), verbose=verbose, **algo_kwargs(hp))
+        if start_from is not None:
+            _start_from(model, venv if normalize else None, start_from)
     if normalize:
         eval_venv.training = False
         eval_venv.norm_reward = False
@@ -477,6 +488,10 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
         "status": "running", "timesteps": start_steps, "target_timesteps": timesteps,
         "timesteps_this_run": 0, "wall_time_s": 0.0, "interrupted": False,
         "residual": wrapper_kwargs, "resumed_from": str(resume) if resume else None,
+        "pretrained": (str(start_from) if start_from is not None
+                       else prev.get("pretrained") if continuing else None),
+        "pretrained_training": (read_run(start_from).get("training") if start_from is not None
+                                else prev.get("pretrained_training") if continuing else None),
         "normalize": bool(normalize), "hyperparams": _jsonable(hp), **schedule,
         "versions": run_versions(),
     }
@@ -540,6 +555,49 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
         venv.close()
         eval_venv.close()
     return out
+
+
+def _pretrained_model(pretrained: str | Path, env_id: str, algo: str) -> Path:
+    """The model file ``pretrained`` names (a run directory: its newest model), checked to be
+    ``algo`` on ``env_id``."""
+    path = Path(pretrained)
+    if path.is_dir():
+        path = latest_model(path)
+    elif not path.is_file():
+        raise ValueError(f"no model to start from at {pretrained}: give a run directory or a "
+                         f"model .zip")
+    record = read_run(path)
+    if record and (record.get("env_id"), record.get("algo")) != (env_id, algo):
+        raise ValueError(f"{path} is a {record.get('algo')} model of {record.get('env_id')}, "
+                         f"not {algo} on {env_id}")
+    return path
+
+
+def _start_from(model, venv, path: Path) -> None:
+    """Load the policy parameters of the model file ``path`` into ``model`` and, where the run
+    normalises observations (``venv`` a VecNormalize), its observation statistics."""
+    import torch
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    _, params, _ = load_from_zip_file(str(path), device="cpu")
+    theirs = params["policy"]
+    ours = model.policy.state_dict()
+    shapes = {k: tuple(v.shape) for k, v in ours.items()}
+    if shapes != {k: tuple(v.shape) for k, v in theirs.items()}:
+        raise ValueError(f"{path}'s network is not this recipe's (policy_kwargs net_arch): "
+                         f"train it with the same architecture")
+    model.policy.load_state_dict({k: torch.as_tensor(v) for k, v in theirs.items()})
+    if venv is not None:
+        stats = checked_stats_path(path, read_run(path))
+        if stats is None:
+            raise ValueError(f"{path} has no VecNormalize statistics beside it "
+                             f"({stats_path(path).name}) and this recipe normalises "
+                             f"observations")
+        import pickle
+
+        with open(stats, "rb") as f:
+            saved = pickle.load(f)
+        venv.obs_rms = saved.obs_rms
 
 
 def _write_record(out: Path, record: dict[str, Any]) -> None:

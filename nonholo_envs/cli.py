@@ -91,7 +91,8 @@ def _train(args: argparse.Namespace) -> int:
                  env_kwargs=parse_key_values(args.env_kwargs), conf=args.conf,
                  hyperparams=parse_key_values(args.hyperparams),
                  residual=args.residual, residual_scale=args.residual_scale,
-                 resume=args.resume, overwrite=args.overwrite, eval_freq=args.eval_freq,
+                 resume=args.resume, pretrained=args.pretrained, overwrite=args.overwrite,
+                 eval_freq=args.eval_freq,
                  eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
                  progress_bar=not args.no_progress, vec_env=args.vec_env,
                  command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
@@ -125,7 +126,8 @@ def _imitate(args: argparse.Namespace) -> int:
     path = imitate(args.env, args.teacher, args.out, folder=args.folder,
                    action_mode=args.action_mode,
                    episodes=args.episodes, seed=args.seed, noise=args.noise,
-                   epochs=args.epochs, dagger=args.dagger, lr_schedule=args.lr_schedule,
+                   epochs=args.epochs, dagger=args.dagger,
+                   value_episodes=args.value_episodes, lr_schedule=args.lr_schedule,
                    net_arch=args.net_arch,
                    env_kwargs=parse_key_values(args.env_kwargs), overwrite=args.overwrite,
                    command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
@@ -404,6 +406,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="action = clip(controller + scale * agent action, -1, 1)")
     tr.add_argument("--resume", default=None, metavar="RUN_DIR_OR_ZIP",
                     help="continue a run: its directory (newest model) or a model .zip")
+    tr.add_argument("--pretrained", default=None, metavar="RUN_DIR_OR_ZIP",
+                    help="start a new run from this model's policy and observation "
+                         "statistics, e.g. a `nonholo imitate` clone with its value network")
     tr.add_argument("--eval-freq", type=POSITIVE_INT, default=None,
                     help="steps between evaluations on separately seeded envs (None: 20000, "
                          "or the resumed run's)")
@@ -447,6 +452,9 @@ def build_parser() -> argparse.ArgumentParser:
     im.add_argument("--epochs", type=POSITIVE_INT, default=40, help="epochs per fit")
     im.add_argument("--dagger", type=COUNT, default=0,
                     help="DAgger rounds: student episodes labelled by the teacher")
+    im.add_argument("--value-episodes", type=COUNT, default=20,
+                    help="student episodes whose returns fit the value network (for "
+                         "`nonholo train --pretrained`; 0: leave it untrained)")
     im.add_argument("--net-arch", action=_ListAction, item_type=_layer_size, default=None,
                     metavar="N,N,...",
                     help="hidden layer sizes (None: the hyperparameter file's)")

@@ -221,6 +221,85 @@ def test_behaviour_cloning_writes_a_loadable_run(tmp_path):
         imitate("nonholo/DiskTrack-v0", "lean", tmp_path, net_arch=[0])
 
 
+def test_discounted_returns_end_a_fall_at_zero_and_bootstrap_a_time_limit():
+    from agents.imitation import discounted_returns
+
+    # episode 1: two steps, then terminated; episode 2: two steps, then truncated
+    rewards = np.array([1.0, 2.0, 0.0, 1.0, 1.0, 0.0])
+    ends = np.array([0, 1, 2, 0, -1, 2])
+    bootstrap = np.array([0, 0, 0, 0, 0, 10.0])
+    g = discounted_returns(rewards, ends, 0.5, bootstrap)
+    np.testing.assert_allclose(g[:2], [1 + 0.5 * 2, 2])
+    np.testing.assert_allclose(g[3:5], [1 + 0.5 * (1 + 0.5 * 10), 1 + 0.5 * 10])
+
+
+def test_a_clones_value_network_is_fitted_to_its_returns(tmp_path):
+    import pickle
+
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.imitation import imitate
+    from agents.layout import stats_path
+
+    kwargs = {"episode_seconds": 5.0}
+    imitate("nonholo/DiskTrack-v0", "lean", tmp_path, action_mode="torque", episodes=2,
+            epochs=30, value_episodes=3, env_kwargs=kwargs)
+    fit = json.loads((tmp_path / "run.json").read_text())["value_fit"]
+    assert fit["episodes"] == 3 and fit["seeds"] == [2, 4] and fit["gamma"] == 0.99
+    assert fit["explained_variance"] > 0.9
+    model = PPO.load(str(tmp_path / TRACK), device="cpu")
+    with open(stats_path(tmp_path / TRACK), "rb") as f:
+        rms = pickle.load(f).obs_rms
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="torque", **kwargs)
+    obs, _ = env.reset(seed=2)  # the first value episode, driven by the student's mean
+    x = np.clip((obs - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10)
+    with torch.no_grad():
+        value = float(model.policy.predict_values(torch.as_tensor(x[None],
+                                                                  dtype=torch.float32))[0, 0])
+    ret, discount, done = 0.0, 1.0, False
+    while not done:
+        x = np.clip((obs - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10).astype(np.float32)
+        obs, reward, term, trunc, _ = env.step(model.predict(x, deterministic=True)[0])
+        ret, discount, done = ret + discount * reward, discount * 0.99, term or trunc
+    # an untrained value head says about 0; this one the episode's discounted return
+    assert ret > 50 and abs(value - ret) < 0.1 * ret, (value, ret)
+
+
+def test_train_starts_a_new_run_from_a_pretrained_policy(tmp_path):
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.imitation import imitate
+    from agents.train import train
+
+    kwargs = {"episode_seconds": 1.0}
+    imitate("nonholo/DiskTrack-v0", "lean", tmp_path / "clone", action_mode="torque",
+            episodes=1, epochs=2, value_episodes=1, env_kwargs=kwargs)
+    tiny = {"n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 0.0}
+    train("nonholo/DiskTrack-v0", "ppo", tmp_path / "run", action_mode="torque", timesteps=128,
+          n_envs=2, hyperparams=tiny, env_kwargs=kwargs, pretrained=tmp_path / "clone",
+          progress_bar=False)
+    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert record["pretrained"] == str(tmp_path / "clone" / TRACK)
+    assert record["timesteps"] == 128  # a new run: from step 0, not the clone's sample count
+    clone = PPO.load(str(tmp_path / "clone" / TRACK), device="cpu").policy.state_dict()
+    run = PPO.load(str(tmp_path / "run" / TRACK), device="cpu").policy.state_dict()
+    for name, value in clone.items():  # learning rate 0: the run still holds the clone
+        assert torch.equal(value, run[name]), name
+    with pytest.raises(ValueError, match="goes with neither --resume nor --residual"):
+        train("nonholo/DiskTrack-v0", "ppo", tmp_path / "x", pretrained=tmp_path / "clone",
+              residual="lean")
+    imitate("nonholo/DiskTrack-v0", "lean", tmp_path / "small", action_mode="torque",
+            episodes=1, epochs=1, value_episodes=0, net_arch=[8], env_kwargs=kwargs)
+    with pytest.raises(ValueError, match="network is not this recipe's"):
+        train("nonholo/DiskTrack-v0", "ppo", tmp_path / "y", action_mode="torque",
+              timesteps=128, n_envs=2, hyperparams=tiny, env_kwargs=kwargs,
+              pretrained=tmp_path / "small", progress_bar=False)
+    with pytest.raises(ValueError, match="no model to start from at"):
+        train("nonholo/DiskTrack-v0", "ppo", tmp_path / "z", pretrained=tmp_path / "nothing")
+
+
 def test_dagger_rounds_label_the_students_states(tmp_path):
     from agents.imitation import imitate
 

@@ -55,6 +55,19 @@ def _spec(**over) -> dict:
     ({"algorithms": [{"name": "ppo", "timesteps": {"crane": 10}}]},
      "timesteps per task must name each task once: track; got crane"),
     ({"algorithms": [{"name": "ppo", "timesteps": {"track": 0}}]}, "timesteps must be a positive"),
+    ({"algorithms": [{"name": "sac", "timesteps": 10, "pretrain": {"teacher": "lean"}}]},
+     "pretrain goes with ppo, not sac"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "residual": "lean",
+                      "pretrain": {"teacher": "lean"}}]}, "pretrain and residual exclude"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "pretrain": {"teacher": "plan-lqr"}}]},
+     "teacher 'plan-lqr' has no controller for task track"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "pretrain": {"teacher": {"crane": "lean"}}}]},
+     "teacher per task must name each task once: track; got crane"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10,
+                      "pretrain": {"teacher": "lean", "dagger": -1}}]},
+     "dagger must be an integer >= 0, got -1"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "pretrain": {"dagger": 1}}]},
+     "pretrain: missing key(s) teacher"),
 ])
 def test_a_bad_spec_is_refused_naming_what_is_wrong(change, message):
     with pytest.raises(ValueError) as err:
@@ -71,6 +84,42 @@ def test_cells_of_a_spec():
     assert ids == [f"track/torque/{a}/seed{s}" for a in ("ppo", "ppo+lean") for s in (0, 1, 2)
                    ] + ["track/torque/random", "track/torque/lean"]
     assert spec.episode_seeds() == [7000, 7001]
+
+
+def test_a_pretrained_algorithm_is_its_own_cells_and_leaves_the_others_definitions():
+    plain = {"name": "ppo", "timesteps": 100}
+    before = parse_spec(_spec(algorithms=[plain]))
+    spec = parse_spec(_spec(algorithms=[plain, {**plain, "pretrain": {"teacher": "lean",
+                                                                       "dagger": 1}}]))
+    by_id = {c.id: c for c in spec.cells()}
+    assert "track/torque/ppo-bc-lean/seed0" in by_id
+    # adding a pretrained algorithm redoes no finished cell of the plain one
+    assert (by_id["track/torque/ppo/seed0"].definition(spec)
+            == before.cells()[0].definition(before))
+    assert "pretrain" not in by_id["track/torque/ppo/seed0"].definition(spec)["algorithm"]
+    bc = by_id["track/torque/ppo-bc-lean/seed0"].definition(spec)["algorithm"]["pretrain"]
+    assert bc == {"teacher": "lean", "dagger": 1}
+    per_task = parse_spec(_spec(algorithms=[{**plain, "pretrain": {"teacher": {"track": "lean"}}}]))
+    assert per_task.algorithms[0].label == "ppo-bc"
+    assert per_task.cells()[0].definition(per_task)["algorithm"]["pretrain"]["teacher"] == "lean"
+
+
+def test_a_pretrained_cell_trains_from_its_clone(tmp_path):
+    from agents.benchmark.run import run_cell
+
+    spec = parse_spec(_spec(algorithms=[{
+        "name": "ppo", "timesteps": 256, "hyperparams": TINY_PPO, "eval_freq": 256,
+        "eval_episodes": 1, "checkpoint_freq": 256,
+        "pretrain": {"teacher": "lean", "episodes": 1, "epochs": 2, "value_episodes": 1}}]))
+    cell = spec.cells()[0]
+    result = run_cell(spec, cell, tmp_path)
+    here = cell_dir(tmp_path, cell)
+    clone = json.loads((here / "clone" / "run.json").read_text())
+    run = json.loads((here / "run" / "run.json").read_text())
+    assert clone["teacher"] == "lean" and clone["seed"] == 0 and clone["value_fit"]["episodes"] == 1
+    assert run["pretrained"].startswith(str(here / "clone"))
+    assert run["pretrained_training"] == "behaviour cloning of 'lean'"
+    assert run["timesteps"] == 256 and result["episodes"] == 4
 
 
 def test_a_budget_per_task_is_each_cells_and_only_its_definition():

@@ -120,18 +120,39 @@ def _train_cell(spec: BenchmarkSpec, cell: Cell, run: Path) -> dict[str, Any]:
     if record.get("status") == "finished":
         return record
     resume = resumable_model(run) if record else None
+    pretrained = None
+    if algo.pretrain and resume is None:
+        pretrained = _clone_cell(spec, cell, run.parent / "clone")
     hp = dict(algo.hyperparams)
     n_envs = hp.pop("n_envs", None)
     train(cell.task.env, algo.name, out=run,
           action_mode=cell.action_mode, timesteps=algo.budget(cell.task.name), seed=cell.seed,
           n_envs=n_envs, env_kwargs=cell.task.env_kwargs, hyperparams=hp,
-          residual=algo.residual, resume=resume, overwrite=resume is None and run.exists(),
+          residual=algo.residual, resume=resume, pretrained=pretrained,
+          overwrite=resume is None and run.exists(),
           progress_bar=False, command=f"nonholo benchmark run {spec.source} (cell {cell.id})",
           **algo.schedule)
     record = read_run(run / "run.json")
     if record.get("status") != "finished":
         raise RuntimeError(f"cell {cell.id}: training ended {record.get('status')}")
     return record
+
+
+def _clone_cell(spec: BenchmarkSpec, cell: Cell, clone: Path) -> Path:
+    """The behaviour clone a pretrained cell starts from (``nonholo imitate`` with the
+    algorithm's ``pretrain`` options and the cell's seed, into ``clone``); a finished clone
+    is reused, a partial one redone."""
+    from agents.imitation import imitate
+    from agents.layout import read_run
+
+    if read_run(clone / "run.json").get("status") == "finished":
+        return clone
+    options = {k: v for k, v in cell.algorithm.pretrain.items() if k != "teacher"}
+    return imitate(cell.task.env, cell.algorithm.teacher(cell.task.name), clone,
+                   action_mode=cell.action_mode, seed=cell.seed,
+                   env_kwargs=cell.task.env_kwargs, overwrite=True,
+                   command=f"nonholo benchmark run {spec.source} (cell {cell.id}, clone)",
+                   **options)
 
 
 def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]:

@@ -24,6 +24,11 @@ controllers and the evaluation::
         timesteps: 2000000          # every task's budget, or per task: {track-random: 2e6}
         hyperparams: {n_envs: 64}   # overrides of the YAML entry (optional)
         residual: null              # or an analytic controller to learn a residual on
+        pretrain:                   # or start from a behaviour clone (nonholo imitate)
+          teacher: lean             # one controller, or one per task: {track: lean, ...}
+          episodes: 40              # imitate's options (optional; its defaults)
+          dagger: 2
+          value_episodes: 20
         eval_freq: 20000            # nonholo train's schedule (optional; its defaults)
         eval_episodes: 5
         checkpoint_freq: 50000
@@ -121,15 +126,30 @@ class Algorithm:
     hyperparams: dict[str, Any] = field(default_factory=dict)
     residual: str | None = None
     schedule: dict[str, int] = field(default_factory=dict)  # eval_freq, eval_episodes, ...
+    pretrain: dict[str, Any] | None = None  # imitate's options; "teacher": str or per task
 
     def budget(self, task: str) -> int:
         """The env steps of a run on the task named ``task``."""
         return self.timesteps if isinstance(self.timesteps, int) else self.timesteps[task]
 
+    def teacher(self, task: str) -> str | None:
+        """The controller whose clone starts a run on the task named ``task`` (None: none)."""
+        if not self.pretrain:
+            return None
+        teacher = self.pretrain["teacher"]
+        return teacher if isinstance(teacher, str) else teacher[task]
+
     @property
     def label(self) -> str:
-        """The algorithm's name in reports: ``ppo``, or ``ppo+lean`` for a residual."""
-        return f"{self.name}+{self.residual}" if self.residual else self.name
+        """The algorithm's name in reports: ``ppo``, ``ppo+lean`` for a residual on lean,
+        ``ppo-bc-lean`` for PPO started from a clone of lean (``ppo-bc``: a teacher per
+        task)."""
+        if self.residual:
+            return f"{self.name}+{self.residual}"
+        if self.pretrain:
+            teacher = self.pretrain["teacher"]
+            return f"{self.name}-bc-{teacher}" if isinstance(teacher, str) else f"{self.name}-bc"
+        return self.name
 
 
 @dataclass(frozen=True)
@@ -150,6 +170,11 @@ class Cell:
         if self.algorithm:  # with this cell's budget only: another task's does not redo it
             algorithm = {**dataclasses.asdict(self.algorithm),
                          "timesteps": self.algorithm.budget(self.task.name)}
+            if algorithm["pretrain"] is None:
+                del algorithm["pretrain"]  # the definition of cells before pretraining
+            else:
+                algorithm["pretrain"] = {**algorithm["pretrain"],
+                                         "teacher": self.algorithm.teacher(self.task.name)}
         return json.loads(json.dumps({
             "kind": self.kind, "task": dataclasses.asdict(self.task),
             "action_mode": self.action_mode, "policy": self.policy, "seed": self.seed,
@@ -266,8 +291,8 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
     algos = []
     for i, a in enumerate(_entries(data, "algorithms")):
         where = f"algorithms[{i}]"
-        _check_keys(where, a, {"name", "timesteps", "hyperparams", "residual", *_SCHEDULE},
-                    {"name", "timesteps"})
+        _check_keys(where, a, {"name", "timesteps", "hyperparams", "residual", "pretrain",
+                               *_SCHEDULE}, {"name", "timesteps"})
         if a["name"] not in ALGOS:
             _fail(where, f"unknown algorithm {a['name']!r}; allowed: {', '.join(ALGOS)}")
         steps = a["timesteps"]
@@ -288,6 +313,9 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                 if residual not in natural_modes(t.env):
                     _fail(where, f"residual {residual!r} has no controller for task {t.name} "
                                  f"({t.env})")
+        pretrain = a.get("pretrain")
+        if pretrain is not None:
+            pretrain = _pretrain(where, pretrain, a["name"], residual, tasks)
         schedule = {}
         for key in _SCHEDULE:
             if key in a:
@@ -295,11 +323,51 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                 if not _is_int(v) or v <= 0:
                     _fail(where, f"{key} must be a positive integer, got {v!r}")
                 schedule[key] = v
-        algos.append(Algorithm(a["name"], steps, dict(hp), residual, schedule))
+        algos.append(Algorithm(a["name"], steps, dict(hp), residual, schedule, pretrain))
     if len({a.label for a in algos}) != len(algos):
-        _fail("algorithms", "two algorithms with the same name and residual")
+        _fail("algorithms", "two algorithms with the same label (name, residual, teacher)")
     return BenchmarkSpec(tuple(tasks), tuple(algos), tuple(seeds), numbers["episodes"],
                          numbers["eval_seed"], numbers["cpus_per_trial"], source)
+
+
+#: the options of ``pretrain`` (:func:`agents.imitation.imitate`'s) and their checks
+_PRETRAIN = {"episodes": (1, "a positive integer"), "dagger": (0, "an integer >= 0"),
+             "value_episodes": (0, "an integer >= 0"), "epochs": (1, "a positive integer")}
+
+
+def _pretrain(where: str, entry: Any, algo: str, residual: str | None,
+              tasks: list[Task]) -> dict[str, Any]:
+    """The checked ``pretrain`` entry of an algorithm."""
+    from agents.policies import natural_modes
+
+    where = f"{where}, pretrain"
+    if algo != "ppo":
+        _fail(where, f"a behaviour clone is an SB3 PPO policy: pretrain goes with ppo, not "
+                     f"{algo}")
+    if residual is not None:
+        _fail(where, "pretrain and residual exclude each other")
+    _check_keys(where, entry, {"teacher", "noise", *_PRETRAIN}, {"teacher"})
+    teacher = entry["teacher"]
+    names = [t.name for t in tasks]
+    if isinstance(teacher, dict):
+        if set(teacher) != set(names):
+            _fail(where, f"teacher per task must name each task once: {', '.join(names)}; "
+                         f"got {', '.join(map(str, teacher))}")
+    elif not isinstance(teacher, str):
+        _fail(where, f"teacher must be a controller name or one per task, got {teacher!r}")
+    for t in tasks:
+        name = teacher if isinstance(teacher, str) else teacher[t.name]
+        if name not in natural_modes(t.env):
+            _fail(where, f"teacher {name!r} has no controller for task {t.name} ({t.env}); "
+                         f"allowed: {', '.join(natural_modes(t.env))}")
+    for key, (minimum, what) in _PRETRAIN.items():
+        if key in entry and (not _is_int(entry[key]) or entry[key] < minimum):
+            _fail(where, f"{key} must be {what}, got {entry[key]!r}")
+    if "noise" in entry and (isinstance(entry["noise"], bool)
+                             or not isinstance(entry["noise"], (int, float))
+                             or not entry["noise"] >= 0):
+        _fail(where, f"noise must be a number >= 0, got {entry['noise']!r}")
+    return dict(entry)
 
 
 def _budget(where: str, steps: Any) -> int:
