@@ -374,7 +374,10 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
     ``pretrained`` is a run directory (its newest model) or a model file whose policy (actor,
     value network and action noise) and observation statistics start a *new* run: step 0,
     this recipe's hyperparameters, e.g. a behaviour clone with its fitted value network
-    (:func:`agents.imitation.imitate`).  Its network architecture must be the recipe's.
+    (:func:`agents.imitation.imitate`).  Its network architecture must be the recipe's; its
+    observation statistics stay fixed through the run (updated by exploring states, they
+    would change the inputs the network was fitted on: a clone evaluated with the drifting
+    statistics of its first 20k PPO steps, learning rate 0, lost a quarter of its return).
 
     SIGTERM, SIGINT and exceptions never lose the run: the model, its statistics and
     ``run.json`` (``"status"``: finished, interrupted or failed) are saved, then an exception
@@ -396,19 +399,11 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
     if pretrained is not None and (resume is not None or residual is not None):
         raise ValueError("--pretrained starts a new run from a policy: it goes with neither "
                          "--resume nor --residual")
-    start_from = _pretrained_model(pretrained, env_id, algo) if pretrained is not None else None
+    start_from = (_model_of(pretrained, env_id, algo, "to start from")[0]
+                  if pretrained is not None else None)
     prev: dict[str, Any] = {}
     if resume is not None:
-        resume = Path(resume)
-        if resume.is_dir():
-            resume = latest_model(resume)
-        elif not resume.exists():
-            raise ValueError(f"nothing to resume at {resume}: give a run directory or a model "
-                             f".zip")
-        prev = read_run(resume)
-        if prev and (prev.get("env_id"), prev.get("algo")) != (env_id, algo):
-            raise ValueError(f"{resume} is a {prev.get('algo')} run on {prev.get('env_id')}, "
-                             f"not {algo} on {env_id}")
+        resume, prev = _model_of(resume, env_id, algo, "to resume")
     if out is None:
         out = (run_dir_of(resume) if resume is not None
                else layout.next_run_dir(folder, algo, env_id))
@@ -557,20 +552,21 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
     return out
 
 
-def _pretrained_model(pretrained: str | Path, env_id: str, algo: str) -> Path:
-    """The model file ``pretrained`` names (a run directory: its newest model), checked to be
-    ``algo`` on ``env_id``."""
-    path = Path(pretrained)
+def _model_of(given: str | Path, env_id: str, algo: str,
+              what: str) -> tuple[Path, dict[str, Any]]:
+    """The model file ``given`` names (a run directory: its newest model) and its run
+    record, checked to be ``algo`` on ``env_id``; ``what`` ("to resume", "to start from")
+    names the use in the error."""
+    path = Path(given)
     if path.is_dir():
         path = latest_model(path)
     elif not path.is_file():
-        raise ValueError(f"no model to start from at {pretrained}: give a run directory or a "
-                         f"model .zip")
+        raise ValueError(f"no model {what} at {given}: give a run directory or a model .zip")
     record = read_run(path)
     if record and (record.get("env_id"), record.get("algo")) != (env_id, algo):
-        raise ValueError(f"{path} is a {record.get('algo')} model of {record.get('env_id')}, "
+        raise ValueError(f"{path} is a {record.get('algo')} run on {record.get('env_id')}, "
                          f"not {algo} on {env_id}")
-    return path
+    return path, record
 
 
 def _start_from(model, venv, path: Path) -> None:
@@ -598,6 +594,9 @@ def _start_from(model, venv, path: Path) -> None:
         with open(stats, "rb") as f:
             saved = pickle.load(f)
         venv.obs_rms = saved.obs_rms
+        # frozen: the statistics are part of the policy learned on them; updated by the
+        # first rollouts' (exploring) states they would change what the network sees
+        venv.training = False
 
 
 def _write_record(out: Path, record: dict[str, Any]) -> None:

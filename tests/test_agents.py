@@ -267,10 +267,13 @@ def test_a_clones_value_network_is_fitted_to_its_returns(tmp_path):
 
 
 def test_train_starts_a_new_run_from_a_pretrained_policy(tmp_path):
+    import pickle
+
     import torch
     from stable_baselines3 import PPO
 
     from agents.imitation import imitate
+    from agents.layout import stats_path
     from agents.train import train
 
     kwargs = {"episode_seconds": 1.0}
@@ -287,6 +290,12 @@ def test_train_starts_a_new_run_from_a_pretrained_policy(tmp_path):
     run = PPO.load(str(tmp_path / "run" / TRACK), device="cpu").policy.state_dict()
     for name, value in clone.items():  # learning rate 0: the run still holds the clone
         assert torch.equal(value, run[name]), name
+    stats = []
+    for folder in ("clone", "run"):  # and the clone's observation statistics, unchanged
+        with open(stats_path(tmp_path / folder / TRACK), "rb") as f:
+            stats.append(pickle.load(f).obs_rms)
+    np.testing.assert_array_equal(stats[0].mean, stats[1].mean)
+    np.testing.assert_array_equal(stats[0].var, stats[1].var)
     with pytest.raises(ValueError, match="goes with neither --resume nor --residual"):
         train("nonholo/DiskTrack-v0", "ppo", tmp_path / "x", pretrained=tmp_path / "clone",
               residual="lean")
@@ -298,6 +307,10 @@ def test_train_starts_a_new_run_from_a_pretrained_policy(tmp_path):
               pretrained=tmp_path / "small", progress_bar=False)
     with pytest.raises(ValueError, match="no model to start from at"):
         train("nonholo/DiskTrack-v0", "ppo", tmp_path / "z", pretrained=tmp_path / "nothing")
+    with pytest.raises(ValueError, match="no model to resume at"):
+        train("nonholo/DiskTrack-v0", "ppo", tmp_path / "z", resume=tmp_path / "nothing")
+    with pytest.raises(ValueError, match="is a ppo run on nonholo/DiskTrack-v0, not sac on"):
+        train("nonholo/DiskTrack-v0", "sac", tmp_path / "z", pretrained=tmp_path / "clone")
 
 
 def test_dagger_rounds_label_the_students_states(tmp_path):

@@ -133,6 +133,8 @@ class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
         self.num_envs = int(num_envs)
         self.envs = [self.env_class(**kwargs) for _ in range(self.num_envs)]
         e0 = self.envs[0]
+        #: the task's parameters, read once for the batch (refreshed by templates_changed)
+        self._task_args = e0.task_args()
         self.autoreset_mode = mode
         self.metadata = {**e0.metadata, "autoreset_mode": mode}
         self.render_mode = None
@@ -179,6 +181,7 @@ class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
     def templates_changed(self) -> None:
         """Drop what the batch keeps from its templates between resets (call after setting
         their attributes, as :class:`SB3VecEnv`'s ``set_attr`` and ``env_method`` do)."""
+        self._task_args = self.envs[0].task_args()
 
     def settable_attrs(self) -> tuple[str, ...]:
         """The template attributes :meth:`set_template_attr` honours per env: those the
@@ -433,6 +436,7 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
             self._reference_batch = None  # the references are no longer all the same
 
     def templates_changed(self) -> None:
+        super().templates_changed()
         self._reference_batch = None
 
     def settable_attrs(self) -> tuple[str, ...]:
@@ -452,7 +456,7 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
         ref = np.ascontiguousarray(self._reference_batch(self._t), dtype=np.float64)
         terms, reward, codes, success = self._outputs(len(disk_task.TRACK_TERMS))
         disk_task.track_outcome_batch(self._model, self._Y, self._torque, self._P, status, a,
-                                      ref, e0.task_args(), self._lean_cache, active, self._obs,
+                                      ref, self._task_args, self._lean_cache, active, self._obs,
                                       terms, reward, codes, success)
         n_terms = len(disk_task.TRACK_TERMS) - (e0.rotor_penalty is None)
         truncated = (codes == 0) & (self._t >= e0.episode_seconds - 1e-9)
@@ -489,13 +493,12 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
         return value
 
     def _advance(self, active, a):
-        e0 = self.envs[0]
         status, nsub = self._physics(active, a * self.action_scale)
         terms, reward, codes, success = self._outputs(len(disk_task.P2P_TERMS))
         final = np.zeros(self.num_envs, dtype=np.bool_)
         disk_task.p2p_outcome_batch(self._model, self._Y, self._torque, self._P, status,
                                     self._t, self._horizon, a, self._target, self._start,
-                                    e0.task_args(), active, self._obs, terms, reward, codes,
+                                    self._task_args, active, self._obs, terms, reward, codes,
                                     success, final)
         truncated = (codes == 0) & (self._t >= self._horizon - 1e-9)
         out = self._result(active, nsub, reward, codes, truncated, terms,
@@ -553,7 +556,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         self._v_held[rows] = 0.0
         self._violations[rows] = 0
         crane_task.observe_batch(self._Y, self._v_held, self._t, self._x_f,
-                                 self.envs[0].task_args(), rows, self._obs)
+                                 self._task_args, rows, self._obs)
         self._add_info_column(infos, "time", rows, np.zeros(len(fast)))
         self._add_info_column(infos, "torque", rows, np.zeros((len(fast), 2)))
         self._add_info_column(infos, "params", rows, [self.envs[i].plant.params for i in fast])
@@ -566,7 +569,6 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
                 and env.plant is self._plants[i] and env.plant.params is env.base_params)
 
     def _advance(self, active, a):
-        e0 = self.envs[0]
         n = self.num_envs
         phys = a * self.action_scale
         lanes = self._model == kernels.EXACT and self._nominal_model == kernels.EXACT
@@ -580,7 +582,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         codes = np.zeros(n, dtype=np.int64)
         truncated, in_af, success = (np.zeros(n, dtype=np.bool_) for _ in range(3))
         crane_task.outcome_batch(self._Y, status, self._t, self._v_held, self._x_f,
-                                 self._theta_range, self._violations, e0.task_args(), active,
+                                 self._theta_range, self._violations, self._task_args, active,
                                  self._obs, terms, reward, codes, truncated, in_af, success)
         info = self._step_info(active, nsub, codes, crane_task.TERMINATIONS)
         info["cost"] = (terms[:, 0].copy(), active.copy())
