@@ -15,7 +15,8 @@ the union; this needs a teacher that acts from any state (a feedback law, e.g. `
 ``plan-lqr``, not an open-loop plan).
 
 ``value_episodes`` then fit the *value* network too: the student drives that many new
-seeded episodes with the stochastic policy PPO starts from, and the value head is regressed
+seeded episodes with the stochastic policy PPO starts from (the clone's mean, the recipe's
+``log_std_init``), and the value head is regressed
 onto their discounted returns of the training reward (``gamma`` of the hyperparameter file;
 an episode cut by the time limit is bootstrapped with the fitted value, as PPO does).  PPO
 started from a clone whose value network is untrained unlearns the clone within a few
@@ -171,7 +172,9 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     # one env here: a minibatch larger than its rollout would only draw SB3's warning
     ppo_kwargs["batch_size"] = min(int(ppo_kwargs.get("batch_size", 64)),
                                    int(ppo_kwargs.get("n_steps", 2048)))
-    ppo_kwargs["policy_kwargs"] = {**ppo_kwargs.get("policy_kwargs", {}), "log_std_init": -3.0}
+    # the recipe's action noise (log_std_init), so that the value fit and a PPO run started
+    # from the clone see the same exploring policy
+    ppo_kwargs["policy_kwargs"] = dict(ppo_kwargs.get("policy_kwargs", {}))
     if net_arch is not None:
         arch = [int(n) for n in net_arch]
         ppo_kwargs["policy_kwargs"]["net_arch"] = {"pi": arch, "vf": list(arch)}

@@ -68,6 +68,10 @@ def _spec(**over) -> dict:
      "dagger must be an integer >= 0, got -1"),
     ({"algorithms": [{"name": "ppo", "timesteps": 10, "pretrain": {"dagger": 1}}]},
      "pretrain: missing key(s) teacher"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "tasks": ["crane"]}]},
+     "tasks must be a non-empty list of distinct task names among track; got ['crane']"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "tasks": []}]},
+     "tasks must be a non-empty list"),
 ])
 def test_a_bad_spec_is_refused_naming_what_is_wrong(change, message):
     with pytest.raises(ValueError) as err:
@@ -102,6 +106,22 @@ def test_a_pretrained_algorithm_is_its_own_cells_and_leaves_the_others_definitio
     per_task = parse_spec(_spec(algorithms=[{**plain, "pretrain": {"teacher": {"track": "lean"}}}]))
     assert per_task.algorithms[0].label == "ppo-bc"
     assert per_task.cells()[0].definition(per_task)["algorithm"]["pretrain"]["teacher"] == "lean"
+
+
+def test_an_algorithm_may_run_on_some_tasks_only():
+    crane = {"name": "crane", "env": "nonholo/CraneTransport-v1", "action_modes": ["delta"]}
+    plain = {"name": "ppo", "timesteps": 100}
+    tasks = [_spec()["tasks"][0], crane]
+    spec = parse_spec(_spec(tasks=tasks, algorithms=[
+        plain, {"name": "ppo", "timesteps": {"track": 50}, "tasks": ["track"],
+                "pretrain": {"teacher": "lean"}}]))
+    learned = [c.id for c in spec.cells() if c.kind == "learned"]
+    assert learned == ["track/torque/ppo/seed0", "track/torque/ppo-bc-lean/seed0",
+                       "crane/delta/ppo/seed0"]
+    # lean has no crane version: refused only where the algorithm runs
+    before = parse_spec(_spec(tasks=tasks, algorithms=[plain]))
+    assert ([c.definition(spec) for c in spec.cells() if c.policy == "ppo"]
+            == [c.definition(before) for c in before.cells() if c.policy == "ppo"])
 
 
 def test_a_pretrained_cell_trains_from_its_clone(tmp_path):
@@ -316,7 +336,7 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
     assert {t.env for t in spec.tasks} == {"nonholo/DiskTrack-v1",
                                            "nonholo/DiskPointToPoint-v1",
                                            "nonholo/CraneTransport-v1"}
-    assert {a.name for a in spec.algorithms} == {"ppo", "sac"}
+    assert {a.label for a in spec.algorithms} == {"ppo", "ppo-bc-lean", "sac"}
     track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v1")
     import gymnasium as gym
 

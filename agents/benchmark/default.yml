@@ -42,5 +42,17 @@ algorithms:
     timesteps: {track: 12000000, p2p: 2000000, crane: 1000000}
     eval_freq: 500000               # learning curves; the default 20k costs a third of a run
     checkpoint_freq: 500000         # resumable; fewer files than the default 50k
+  - name: ppo                       # PPO started from a behaviour clone of lean
+    tasks: [track]
+    timesteps: {track: 3000000}
+    pretrain: {teacher: lean, episodes: 40, dagger: 2, noise: 0.1, value_episodes: 20}
+    # a clone's tiny updates: at lr 3e-4 the first update moved 60% of its actions past the
+    # clip range; lr 1e-4 with target_kl 0.02 kept it within it
+    hyperparams: {learning_rate: 0.0001, target_kl: 0.02}
+    eval_freq: 500000
+    checkpoint_freq: 500000
   - name: sac                       # agents/hyperparams/sac.yml
     timesteps: {track: 500000, p2p: 300000, crane: 200000}
+    # 16 batched envs, one gradient step per 8 env steps: sac.yml's single env with one per
+    # step ran ~60 steps/s beside another cell (2.5 h per track cell)
+    hyperparams: {n_envs: 16, train_freq: 1, gradient_steps: 2}

@@ -22,6 +22,7 @@ controllers and the evaluation::
     algorithms:
       - name: ppo                   # agents/hyperparams/ppo.yml, the env's entry
         timesteps: 2000000          # every task's budget, or per task: {track-random: 2e6}
+        tasks: [track-random]       # the tasks it runs on (optional; default every task)
         hyperparams: {n_envs: 64}   # overrides of the YAML entry (optional)
         residual: null              # or an analytic controller to learn a residual on
         pretrain:                   # or start from a behaviour clone (nonholo imitate)
@@ -127,6 +128,11 @@ class Algorithm:
     residual: str | None = None
     schedule: dict[str, int] = field(default_factory=dict)  # eval_freq, eval_episodes, ...
     pretrain: dict[str, Any] | None = None  # imitate's options; "teacher": str or per task
+    tasks: tuple[str, ...] | None = None  # the tasks it runs on (None: every task)
+
+    def runs_on(self, task: str) -> bool:
+        """Whether the algorithm has cells on the task named ``task``."""
+        return self.tasks is None or task in self.tasks
 
     def budget(self, task: str) -> int:
         """The env steps of a run on the task named ``task``."""
@@ -170,9 +176,12 @@ class Cell:
         if self.algorithm:  # with this cell's budget only: another task's does not redo it
             algorithm = {**dataclasses.asdict(self.algorithm),
                          "timesteps": self.algorithm.budget(self.task.name)}
-            if algorithm["pretrain"] is None:
-                del algorithm["pretrain"]  # the definition of cells before pretraining
-            else:
+            for key in ("pretrain", "tasks"):  # keys added later: unset, the old definition
+                if algorithm[key] is None:
+                    del algorithm[key]
+            if algorithm.get("tasks") is not None:
+                del algorithm["tasks"]  # which other tasks it runs on is not this cell's
+            if "pretrain" in algorithm:
                 algorithm["pretrain"] = {**algorithm["pretrain"],
                                          "teacher": self.algorithm.teacher(self.task.name)}
         return json.loads(json.dumps({
@@ -209,7 +218,7 @@ class BenchmarkSpec:
         learned, reference = [], []
         for task in self.tasks:
             for mode in task.action_modes:
-                for algo in self.algorithms:
+                for algo in (a for a in self.algorithms if a.runs_on(task.name)):
                     for seed in self.seeds:
                         learned.append(Cell("learned", task, mode, algo.label, seed, algo))
                 reference.append(Cell("random", task, mode, "random"))
@@ -292,11 +301,19 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
     for i, a in enumerate(_entries(data, "algorithms")):
         where = f"algorithms[{i}]"
         _check_keys(where, a, {"name", "timesteps", "hyperparams", "residual", "pretrain",
-                               *_SCHEDULE}, {"name", "timesteps"})
+                               "tasks", *_SCHEDULE}, {"name", "timesteps"})
         if a["name"] not in ALGOS:
             _fail(where, f"unknown algorithm {a['name']!r}; allowed: {', '.join(ALGOS)}")
         steps = a["timesteps"]
-        names = [t.name for t in tasks]
+        only = a.get("tasks")
+        if only is not None:
+            known = [t.name for t in tasks]
+            if (not isinstance(only, list) or not only or len(set(only)) != len(only)
+                    or any(name not in known for name in only)):
+                _fail(where, f"tasks must be a non-empty list of distinct task names among "
+                             f"{', '.join(known)}; got {only!r}")
+        names = [t.name for t in tasks if only is None or t.name in only]
+        tasks_here = [t for t in tasks if t.name in names]
         if isinstance(steps, dict):
             if set(steps) != set(names):
                 _fail(where, f"timesteps per task must name each task once: "
@@ -309,13 +326,13 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
             _fail(where, "hyperparams must be a mapping")
         residual = a.get("residual")
         if residual is not None:
-            for t in tasks:
+            for t in tasks_here:
                 if residual not in natural_modes(t.env):
                     _fail(where, f"residual {residual!r} has no controller for task {t.name} "
                                  f"({t.env})")
         pretrain = a.get("pretrain")
         if pretrain is not None:
-            pretrain = _pretrain(where, pretrain, a["name"], residual, tasks)
+            pretrain = _pretrain(where, pretrain, a["name"], residual, tasks_here)
         schedule = {}
         for key in _SCHEDULE:
             if key in a:
@@ -323,7 +340,8 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                 if not _is_int(v) or v <= 0:
                     _fail(where, f"{key} must be a positive integer, got {v!r}")
                 schedule[key] = v
-        algos.append(Algorithm(a["name"], steps, dict(hp), residual, schedule, pretrain))
+        algos.append(Algorithm(a["name"], steps, dict(hp), residual, schedule, pretrain,
+                               None if only is None else tuple(only)))
     if len({a.label for a in algos}) != len(algos):
         _fail("algorithms", "two algorithms with the same label (name, residual, teacher)")
     return BenchmarkSpec(tuple(tasks), tuple(algos), tuple(seeds), numbers["episodes"],

@@ -63,7 +63,9 @@ def safety_cost(y, torque, task):
     events at the step's end among an actuator torque at its bound (3; ``torque`` is the
     torque of the last substep; ``task.cost_torque0-2``, N m, inf if unbounded), a rotor at
     :data:`ROTOR_COST_FRACTION` of its speed bound or more (2; ``task.cost_rotor1-2``,
-    rad/s), and the lean beyond ``task.cost_lean`` (1, rad)."""
+    rad/s), and the lean beyond ``task.cost_lean`` (1, rad).  A rotor torque cut by the
+    rotor-speed limit (:func:`nonholo_envs.envs._stepping.rotor_speed_cut`, only at the
+    speed bound) is counted by that rotor's speed event."""
     cost = 0.0
     if abs(torque[0]) >= task.cost_torque0 * (1.0 - 1e-12):
         cost += 1.0
