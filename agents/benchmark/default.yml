@@ -46,8 +46,10 @@ algorithms:
     tasks: [track]
     timesteps: {track: 3000000}
     pretrain: {teacher: lean, episodes: 40, dagger: 2, noise: 0.1, value_episodes: 20}
-    # a clone's tiny updates: at lr 3e-4 the first update moved 60% of its actions past the
-    # clip range; lr 1e-4 with target_kl 0.02 kept it within it
+    # small steps from a good policy: on seed 0's clone, 400k steps at lr 3e-4 clipped 18-27%
+    # of the samples per update (approx. KL 0.02-0.03), lr 1e-4 with target_kl 0.02 3-9%
+    # (KL 0.01); both kept the clone's return, and its value fit explained 76% of the
+    # first rollout's returns
     hyperparams: {learning_rate: 0.0001, target_kl: 0.02}
     eval_freq: 500000
     checkpoint_freq: 500000
