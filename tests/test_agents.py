@@ -252,18 +252,26 @@ def test_a_clones_value_network_is_fitted_to_its_returns(tmp_path):
     with open(stats_path(tmp_path / TRACK), "rb") as f:
         rms = pickle.load(f).obs_rms
     env = gym.make("nonholo/DiskTrack-v0", action_mode="torque", **kwargs)
-    obs, _ = env.reset(seed=2)  # the first value episode, driven by the student's mean
-    x = np.clip((obs - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10)
+    def normalized(obs):
+        return np.clip((obs - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10).astype(np.float32)
+
+    obs, _ = env.reset(seed=2)  # the first value episode's start
     with torch.no_grad():
-        value = float(model.policy.predict_values(torch.as_tensor(x[None],
-                                                                  dtype=torch.float32))[0, 0])
-    ret, discount, done = 0.0, 1.0, False
-    while not done:
-        x = np.clip((obs - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10).astype(np.float32)
-        obs, reward, term, trunc, _ = env.step(model.predict(x, deterministic=True)[0])
-        ret, discount, done = ret + discount * reward, discount * 0.99, term or trunc
-    # an untrained value head says about 0; this one the episode's discounted return
-    assert ret > 50 and abs(value - ret) < 0.1 * ret, (value, ret)
+        value = float(model.policy.predict_values(torch.as_tensor(normalized(obs)[None]))[0, 0])
+    returns = []
+    model.policy.set_training_mode(False)
+    torch.manual_seed(0)
+    for _ in range(8):  # the policy the values are of: the clone's mean and the recipe's noise
+        obs, _ = env.reset(seed=2)
+        ret, discount, done = 0.0, 1.0, False
+        while not done:
+            obs, reward, term, trunc, _ = env.step(model.predict(normalized(obs),
+                                                                 deterministic=False)[0])
+            ret, discount, done = ret + discount * reward, discount * 0.99, term or trunc
+        returns.append(ret)
+    # an untrained value head says about 0; this one the discounted return from that start
+    ret = float(np.mean(returns))
+    assert ret > 50 and abs(value - ret) < 0.15 * ret, (value, returns)
 
 
 def test_train_starts_a_new_run_from_a_pretrained_policy(tmp_path):

@@ -161,6 +161,21 @@ def test_a_budget_per_task_is_each_cells_and_only_its_definition():
     assert by_id3["track/torque/ppo/seed0"].definition(spec3) == track.definition(spec)
 
 
+def _complete_checkpoint(run: Path) -> bool:
+    """Whether ``run`` holds a checkpoint a resume can load: its model and, saved after it,
+    its statistics (a worker killed between the two leaves a checkpoint that is skipped)."""
+    import pickle
+
+    for stats in run.glob("rl_model_vecnormalize_*_steps.pkl"):
+        try:
+            with open(stats, "rb") as f:
+                pickle.load(f)
+        except Exception:  # noqa: BLE001 - still being written
+            continue
+        return True
+    return False
+
+
 def _wait_for(predicate, timeout: float, proc: subprocess.Popen) -> None:
     t0 = time.time()
     while not predicate():
@@ -188,8 +203,8 @@ def test_benchmark_runs_on_ray_resumes_a_killed_worker_and_never_redoes_a_cell(t
                             stderr=subprocess.PIPE)
     learned = out / "cells" / "track" / "torque" / "ppo" / "seed0"
     run = learned / "run"
-    _wait_for(lambda: any(run.glob("rl_model_*_steps.zip")) and (learned / "worker.pid")
-              .is_file(), 600, proc)
+    _wait_for(lambda: _complete_checkpoint(run) and (learned / "worker.pid").is_file(), 600,
+              proc)
     os.kill(int((learned / "worker.pid").read_text()), signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 0, stderr
