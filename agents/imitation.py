@@ -17,7 +17,8 @@ the union; this needs a teacher that acts from any state (a feedback law, e.g. `
 ``value_episodes`` then fit the *value* network too: the student drives that many new
 seeded episodes with the stochastic policy PPO starts from (the clone's mean, the recipe's
 ``log_std_init``), and the value head is regressed
-onto their discounted returns of the training reward (``gamma`` of the hyperparameter file;
+onto their discounted returns of the training reward (``gamma``: the PPO run's discount,
+default the hyperparameter file's;
 an episode cut by the time limit is bootstrapped with the fitted value, as PPO does).  PPO
 started from a clone whose value network is untrained unlearns the clone within a few
 hundred thousand steps, its advantages being noise; ``nonholo train --pretrained RUN``
@@ -115,14 +116,15 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
             folder: str | Path = "logs",
             action_mode: str | None = None, episodes: int = 40, seed: int = 0,
             noise: float = 0.1, epochs: int = 40, dagger: int = 0,
-            value_episodes: int = 20,
+            value_episodes: int = 20, gamma: float | None = None,
             net_arch: list[int] | None = None, lr_schedule: str = "constant",
             env_kwargs: dict[str, Any] | None = None, command: str | None = None,
             overwrite: bool = False) -> Path:
     """Clone ``teacher`` into an SB3 PPO policy (then ``dagger`` DAgger rounds of
     ``episodes`` student episodes each); write the run folder ``out`` (None: rl-zoo3's next
     experiment folder ``FOLDER/ppo/ENV_NAME_ID``); then fit the value network on
-    ``value_episodes`` student episodes (0: leave it untrained; see the module doc).
+    ``value_episodes`` student episodes (0: leave it untrained; see the module doc) with the
+    discount ``gamma`` (None: the hyperparameter file's; give the PPO run's if it differs).
 
     ``net_arch`` (hidden layer sizes of the policy and value networks) overrides the
     hyperparameter file's; ``lr_schedule`` is "constant" (Adam at 1e-3) or "cosine"
@@ -143,6 +145,8 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     if episodes <= 0 or epochs <= 0 or not (noise >= 0) or dagger < 0 or value_episodes < 0:
         raise ValueError("episodes and epochs must be > 0, noise >= 0, dagger >= 0 and "
                          "value_episodes >= 0")
+    if gamma is not None and not 0 < gamma <= 1:
+        raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
     if lr_schedule not in ("constant", "cosine"):
         raise ValueError(f"unknown lr_schedule {lr_schedule!r}; allowed: 'constant', 'cosine'")
     if net_arch is not None and (not net_arch or not all(int(n) > 0 for n in net_arch)):
@@ -245,7 +249,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         value_env.close()
         Xn = torch.as_tensor(normalized(Xv), dtype=torch.float32)
         rows = np.flatnonzero(Ev != 2)
-        gamma = float(hp.get("gamma", 0.99))
+        gamma = float(hp.get("gamma", 0.99) if gamma is None else gamma)
         bootstrap = np.zeros(len(Xv))
         # each sweep: `epochs` passes over the data, at least VALUE_STEPS minibatch steps
         passes = max(epochs, -(-VALUE_STEPS // -(-len(rows) // 256)))

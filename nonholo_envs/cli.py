@@ -127,7 +127,8 @@ def _imitate(args: argparse.Namespace) -> int:
                    action_mode=args.action_mode,
                    episodes=args.episodes, seed=args.seed, noise=args.noise,
                    epochs=args.epochs, dagger=args.dagger,
-                   value_episodes=args.value_episodes, lr_schedule=args.lr_schedule,
+                   value_episodes=args.value_episodes, gamma=args.gamma,
+                   lr_schedule=args.lr_schedule,
                    net_arch=args.net_arch,
                    env_kwargs=parse_key_values(args.env_kwargs), overwrite=args.overwrite,
                    command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
@@ -455,6 +456,8 @@ def build_parser() -> argparse.ArgumentParser:
     im.add_argument("--value-episodes", type=COUNT, default=20,
                     help="student episodes whose returns fit the value network (for "
                          "`nonholo train --pretrained`; 0: leave it untrained)")
+    im.add_argument("--gamma", type=float, default=None,
+                    help="discount of the value fit: the PPO run's (None: ppo.yml's)")
     im.add_argument("--net-arch", action=_ListAction, item_type=_layer_size, default=None,
                     metavar="N,N,...",
                     help="hidden layer sizes (None: the hyperparameter file's)")

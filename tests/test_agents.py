@@ -219,6 +219,8 @@ def test_behaviour_cloning_writes_a_loadable_run(tmp_path):
         imitate("nonholo/DiskTrack-v0", "lean", tmp_path, lr_schedule="step")
     with pytest.raises(ValueError, match="net_arch must be"):
         imitate("nonholo/DiskTrack-v0", "lean", tmp_path, net_arch=[0])
+    with pytest.raises(ValueError, match=r"gamma must be in \(0, 1\], got 1.5"):
+        imitate("nonholo/DiskTrack-v0", "lean", tmp_path, gamma=1.5)
 
 
 def test_discounted_returns_end_a_fall_at_zero_and_bootstrap_a_time_limit():

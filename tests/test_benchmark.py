@@ -128,7 +128,8 @@ def test_a_pretrained_cell_trains_from_its_clone(tmp_path):
     from agents.benchmark.run import run_cell
 
     spec = parse_spec(_spec(algorithms=[{
-        "name": "ppo", "timesteps": 256, "hyperparams": TINY_PPO, "eval_freq": 256,
+        "name": "ppo", "timesteps": 256, "hyperparams": {**TINY_PPO, "gamma": 0.98},
+        "eval_freq": 256,
         "eval_episodes": 1, "checkpoint_freq": 256,
         "pretrain": {"teacher": "lean", "episodes": 1, "epochs": 2, "value_episodes": 1}}]))
     cell = spec.cells()[0]
@@ -137,6 +138,8 @@ def test_a_pretrained_cell_trains_from_its_clone(tmp_path):
     clone = json.loads((here / "clone" / "run.json").read_text())
     run = json.loads((here / "run" / "run.json").read_text())
     assert clone["teacher"] == "lean" and clone["seed"] == 0 and clone["value_fit"]["episodes"] == 1
+    assert clone["value_fit"]["gamma"] == 0.98  # the run's discount, not ppo.yml's
+    assert run["hyperparams"]["gamma"] == 0.98
     assert run["pretrained"].startswith(str(here / "clone"))
     assert run["pretrained_training"] == "behaviour cloning of 'lean'"
     assert run["timesteps"] == 256 and result["episodes"] == 4

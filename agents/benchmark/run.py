@@ -148,6 +148,8 @@ def _clone_cell(spec: BenchmarkSpec, cell: Cell, clone: Path) -> Path:
     if read_run(clone / "run.json").get("status") == "finished":
         return clone
     options = {k: v for k, v in cell.algorithm.pretrain.items() if k != "teacher"}
+    if "gamma" in cell.algorithm.hyperparams:  # the value fit discounts as the run will
+        options["gamma"] = float(cell.algorithm.hyperparams["gamma"])
     return imitate(cell.task.env, cell.algorithm.teacher(cell.task.name), clone,
                    action_mode=cell.action_mode, seed=cell.seed,
                    env_kwargs=cell.task.env_kwargs, overwrite=True,
