@@ -225,6 +225,36 @@ def test_disk_episode_matches_dop853_reference(mode, kwargs, amp):
     assert np.max(np.abs(env._y[8:10])) < env._omega_max[0]  # no limit was reached
 
 
+@pytest.mark.parametrize("mode", ["u", "nu"])
+@pytest.mark.parametrize("case", [None, 5])
+def test_the_layers_mass_matrix_drives_the_plant_only_when_it_is_the_plants(mode, case):
+    """In u and nu mode the layer builds the nominal model's M, h at the stage state; when the
+    plant is the nominal model the right-hand side reuses them.  Either way the derivative is
+    the plant's under the layer's torque, bit for bit: the torque-mode derivative under that
+    torque (which builds the plant's M, h itself).  Table 5.1 case 5 is a plant that is not
+    the nominal model: reusing the layer's M, h there would give another derivative."""
+    from nonholo_envs.plants import DiskParams, table_5_1
+
+    kwargs = {} if case is None else {"params": table_5_1(case), "nominal_params": DiskParams()}
+    layered = gym.make("nonholo/DiskTrack-v0", action_mode=mode, **kwargs).unwrapped
+    torque = gym.make("nonholo/DiskTrack-v0", action_mode="torque", **kwargs).unwrapped
+    rng = np.random.default_rng(1)
+    for k in range(20):
+        layered.reset(seed=k)
+        for a in rng.uniform(-1, 1, (5, 3)):  # move off the start state
+            layered.step(a.astype(np.float32))
+        y = layered._y.copy()
+        act = rng.uniform(-1, 1, 3) * layered.action_scale
+        dy, tau, status = st.disk_env_derivative(
+            y, act, np.zeros(3), st.plant_pair(layered.plant, layered.nominal), layered.actuation)
+        assert status == st.OK
+        dy_t, tau_t, status_t = st.disk_env_derivative(
+            y, tau, np.zeros(3), st.plant_pair(torque.plant, torque.nominal), torque.actuation)
+        assert status_t == st.OK
+        np.testing.assert_array_equal(tau_t, tau)
+        np.testing.assert_array_equal(dy_t[:12], dy[:12])
+
+
 def test_crane_episode_matches_dop853_reference():
     env = gym.make("nonholo/CraneTransport-v0", action_mode="delta").unwrapped
     env.reset(seed=3)

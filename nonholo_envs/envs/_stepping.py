@@ -169,6 +169,17 @@ def _limit(tau, tau_max, omega_max, qd):
 
 
 @njit(cache=True, inline="always")
+def same_values(a, b):
+    """Whether the parameter rows ``a`` and ``b`` hold the same values."""
+    if a.shape[0] != b.shape[0]:
+        return False
+    for i in range(a.shape[0]):
+        if a[i] != b[i]:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
 def disk_env_rhs(y, act, dist, plants, actuation, dy, tau, ws):
     """d/dt of the augmented disk state under the action mode; returns a status code.
 
@@ -183,6 +194,7 @@ def disk_env_rhs(y, act, dist, plants, actuation, dy, tau, ws):
     q = y[0:5]
     qd = y[5:10]
     du3 = 0.0
+    built = False  # M, h of the plant at this state are in the workspace
     if mode == DISK_TORQUE:
         for i in range(3):
             tau[i] = act[i]
@@ -200,10 +212,17 @@ def disk_env_rhs(y, act, dist, plants, actuation, dy, tau, ws):
         if not layers.inverse_dynamics_u(plants.nominal_model, q, qd, uvec, pn, tau, M, h, Om,
                                           F):
             return SINGULAR_LAYER
+        # the layer built the nominal model's M, h at this state: the plant's, bit for bit,
+        # when the plant is the nominal model (no randomisation, no Table 5.1 case)
+        built = plants.model == plants.nominal_model and same_values(plants.params, pn)
     _limit(tau, actuation.tau_max, actuation.omega_max, qd)
     for i in range(3):
         uvec[i] = tau[i] + dist[i]
-    if not kernels.disk_rhs(y[0:12], uvec, plants.params, plants.model, dy[0:12], M, h, qdd):
+    if built:
+        ok = kernels.disk_rhs_of(y[0:12], uvec, plants.params, dy[0:12], M, h, qdd)
+    else:
+        ok = kernels.disk_rhs(y[0:12], uvec, plants.params, plants.model, dy[0:12], M, h, qdd)
+    if not ok:
         return FAILED
     dy[12] = du3
     return OK

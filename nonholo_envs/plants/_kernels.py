@@ -249,6 +249,13 @@ def disk_mass_schur(m00, m01, m03, m11, m12, m14, m22, m33, m44, b0, b1, b2, b3,
 def disk_accelerations(model, q, qd, tau, p, qdd, M, h):
     """qdd from M qdd = Gamma - h with Gamma = (0, 0, tau0, tau1, tau2); False if singular."""
     disk_mass_bias(model, q, qd, p, M, h)
+    return disk_accelerations_of(tau, qdd, M, h)
+
+
+@njit(cache=True, inline="always")
+def disk_accelerations_of(tau, qdd, M, h):
+    """:func:`disk_accelerations` with ``M``, ``h`` of the state already built (overwrites
+    ``h``)."""
     h[0] = -h[0]
     h[1] = -h[1]
     h[2] = tau[0] - h[2]
@@ -260,7 +267,15 @@ def disk_accelerations(model, q, qd, tau, p, qdd, M, h):
 @njit(cache=True, inline="always")
 def disk_rhs(y, tau, p, model, dy, M, h, qdd):
     """dy/dt of the full disk state, including the contact point from (2.73)."""
-    ok = disk_accelerations(model, y[0:5], y[5:10], tau, p, qdd, M, h)
+    disk_mass_bias(model, y[0:5], y[5:10], p, M, h)
+    return disk_rhs_of(y, tau, p, dy, M, h, qdd)
+
+
+@njit(cache=True, inline="always")
+def disk_rhs_of(y, tau, p, dy, M, h, qdd):
+    """:func:`disk_rhs` with ``M``, ``h`` of the state already built (overwrites ``h``): an
+    inverse-dynamics layer that inverted this very plant at this state has them."""
+    ok = disk_accelerations_of(tau, qdd, M, h)
     for i in range(5):
         dy[i] = y[5 + i]
         dy[5 + i] = qdd[i]
