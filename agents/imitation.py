@@ -19,10 +19,10 @@ seeded episodes with the stochastic policy PPO starts from (the clone's mean, th
 ``log_std_init``), and the value head is regressed
 onto their discounted returns of the training reward (``gamma``: the PPO run's discount,
 default the hyperparameter file's;
-an episode cut by the time limit is bootstrapped with the fitted value, as PPO does).  PPO
-started from a clone whose value network is untrained unlearns the clone within a few
-hundred thousand steps, its advantages being noise; ``nonholo train --pretrained RUN``
-starts PPO from this folder.
+an episode cut by the time limit is bootstrapped with the fitted value, as PPO does).  With
+an untrained value head the first PPO advantages of a run started from the clone are noise;
+fitted so, the head explained 76% of the first rollout's returns (DiskTrack-v1, torque mode,
+seed 0).  ``nonholo train --pretrained RUN`` starts PPO from this folder.
 
 The result is an ordinary run folder: ``nonholo compare``, ``nonholo ship``, ``nonholo train
 --pretrained`` and ``rl_zoo3.enjoy`` take it like any other.
@@ -77,7 +77,8 @@ VALUE_STEPS = 1000
 def rollouts(env, actor, episodes: int, seed: int, what: str = "imitate: value episodes"):
     """(observations, rewards, episode ends) of ``episodes`` seeded episodes driven by
     ``actor(obs)``; an episode end is 1 where the env terminated and -1 where it was
-    truncated (its return continues past the last observation)."""
+    truncated (its return continues past the last observation), and each episode closes with
+    an extra row (end 2, reward 0) holding the state after its last step."""
     obs_list, rewards, ends = [], [], []
     for k in progress(range(episodes), episodes, what):
         obs, _ = env.reset(seed=seed + k)

@@ -376,8 +376,8 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
     this recipe's hyperparameters, e.g. a behaviour clone with its fitted value network
     (:func:`agents.imitation.imitate`).  Its network architecture must be the recipe's; its
     observation statistics stay fixed through the run (updated by exploring states, they
-    would change the inputs the network was fitted on: a clone evaluated with the drifting
-    statistics of its first 20k PPO steps, learning rate 0, lost a quarter of its return).
+    would change the inputs the network was fitted on: at learning rate 0, a clone's
+    evaluation 10k steps in returned 675 with updated statistics, 958 with frozen ones).
 
     SIGTERM, SIGINT and exceptions never lose the run: the model, its statistics and
     ``run.json`` (``"status"``: finished, interrupted or failed) are saved, then an exception
