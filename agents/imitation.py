@@ -74,6 +74,22 @@ VALUE_SWEEPS = 4
 VALUE_STEPS = 1000
 
 
+def _minibatch_pass(opt, perm, loss_of, sched=None) -> float:
+    """One pass of Adam steps over the rows ``perm`` in minibatches of 256 (``loss_of(idx)``
+    the batch's mean loss; ``sched`` stepped after each); returns the summed loss x rows."""
+    total = 0.0
+    for b in range(0, len(perm), 256):
+        idx = perm[b:b + 256]
+        loss = loss_of(idx)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        if sched is not None:
+            sched.step()
+        total += float(loss.detach()) * len(idx)
+    return total
+
+
 def rollouts(env, actor, episodes: int, seed: int, what: str = "imitate: value episodes"):
     """(observations, rewards, episode ends) of ``episodes`` seeded episodes driven by
     ``actor(obs)``; an episode end is 1 where the env terminated and -1 where it was
@@ -199,20 +215,13 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
             group["lr"] = 1e-3
         sched = (torch.optim.lr_scheduler.CosineAnnealingLR(
             opt, epochs * ((n + 255) // 256), eta_min=1e-5) if lr_schedule == "cosine" else None)
+        def loss_of(idx):
+            mean = pol.action_net(pol.mlp_extractor.forward_actor(pol.extract_features(
+                Xn[idx], pol.pi_features_extractor)))
+            return torch.mean((mean - Yt[idx]) ** 2)
+
         for _ in progress(range(epochs), epochs, what, unit="epochs"):
-            perm = torch.randperm(n)
-            total = 0.0
-            for b in range(0, n, 256):
-                idx = perm[b:b + 256]
-                mean = pol.action_net(pol.mlp_extractor.forward_actor(pol.extract_features(
-                    Xn[idx], pol.pi_features_extractor)))
-                loss = torch.mean((mean - Yt[idx]) ** 2)
-                opt.zero_grad()
-                loss.backward()
-                opt.step()
-                if sched is not None:
-                    sched.step()
-                total += float(loss.detach()) * len(idx)
+            total = _minibatch_pass(opt, torch.randperm(n), loss_of, sched)
         return total / n
 
     def student(obs):
@@ -255,6 +264,12 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         # each sweep: `epochs` passes over the data, at least VALUE_STEPS minibatch steps
         passes = max(epochs, -(-VALUE_STEPS // -(-len(rows) // 256)))
         shuffle = np.random.default_rng(seed)
+        after_cut = np.flatnonzero(Ev == 2)
+        truncated = after_cut[Ev[after_cut - 1] == -1]  # the extra rows that bootstrap
+
+        def value_loss(idx):
+            return torch.mean((values(Xn[idx]) - target[idx]) ** 2)
+
         for sweep in range(VALUE_SWEEPS):  # fitted returns: each bootstraps the cut episodes
             target = torch.as_tensor(discounted_returns(Rv, Ev, gamma, bootstrap),
                                      dtype=torch.float32)
@@ -263,17 +278,10 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
                     pol.value_net.bias.fill_(float(target[rows].mean()))
             for _ in progress(range(passes), passes,
                               f"imitate: value fit {sweep + 1}/{VALUE_SWEEPS}", unit="epochs"):
-                perm = torch.as_tensor(rows[shuffle.permutation(len(rows))])
-                for b in range(0, len(perm), 256):
-                    idx = perm[b:b + 256]
-                    loss = torch.mean((values(Xn[idx]) - target[idx]) ** 2)
-                    opt_value.zero_grad()
-                    loss.backward()
-                    opt_value.step()
+                _minibatch_pass(opt_value, torch.as_tensor(rows[shuffle.permutation(len(rows))]),
+                                value_loss)
             with torch.no_grad():
                 fitted = values(Xn).numpy().astype(np.float64)
-            after_cut = np.flatnonzero(Ev == 2)
-            truncated = after_cut[Ev[after_cut - 1] == -1]
             bootstrap = np.zeros(len(Xv))
             bootstrap[truncated] = fitted[truncated]
         residual = target.numpy()[rows] - fitted[rows]

@@ -399,8 +399,8 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
     if pretrained is not None and (resume is not None or residual is not None):
         raise ValueError("--pretrained starts a new run from a policy: it goes with neither "
                          "--resume nor --residual")
-    start_from = (_model_of(pretrained, env_id, algo, "to start from")[0]
-                  if pretrained is not None else None)
+    start_from, start_record = (_model_of(pretrained, env_id, algo, "to start from")
+                                if pretrained is not None else (None, {}))
     prev: dict[str, Any] = {}
     if resume is not None:
         resume, prev = _model_of(resume, env_id, algo, "to resume")
@@ -471,7 +471,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
         model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu",
                     tensorboard_log=str(out / "tb"), verbose=verbose, **algo_kwargs(hp))
         if start_from is not None:
-            _start_from(model, venv if normalize else None, start_from)
+            _start_from(model, venv if normalize else None, start_from, start_record)
     if normalize:
         eval_venv.training = False
         eval_venv.norm_reward = False
@@ -485,7 +485,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
         "residual": wrapper_kwargs, "resumed_from": str(resume) if resume else None,
         "pretrained": (str(start_from) if start_from is not None
                        else prev.get("pretrained") if continuing else None),
-        "pretrained_training": (read_run(start_from).get("training") if start_from is not None
+        "pretrained_training": (start_record.get("training") if start_from is not None
                                 else prev.get("pretrained_training") if continuing else None),
         "normalize": bool(normalize), "hyperparams": _jsonable(hp), **schedule,
         "versions": run_versions(),
@@ -569,9 +569,10 @@ def _model_of(given: str | Path, env_id: str, algo: str,
     return path, record
 
 
-def _start_from(model, venv, path: Path) -> None:
-    """Load the policy parameters of the model file ``path`` into ``model`` and, where the run
-    normalises observations (``venv`` a VecNormalize), its observation statistics."""
+def _start_from(model, venv, path: Path, record: dict[str, Any]) -> None:
+    """Load the policy parameters of the model file ``path`` (its run record ``record``) into
+    ``model`` and, where the run normalises observations (``venv`` a VecNormalize), its
+    observation statistics."""
     import torch
     from stable_baselines3.common.save_util import load_from_zip_file
 
@@ -584,7 +585,7 @@ def _start_from(model, venv, path: Path) -> None:
                          f"train it with the same architecture")
     model.policy.load_state_dict({k: torch.as_tensor(v) for k, v in theirs.items()})
     if venv is not None:
-        stats = checked_stats_path(path, read_run(path))
+        stats = checked_stats_path(path, record)
         if stats is None:
             raise ValueError(f"{path} has no VecNormalize statistics beside it "
                              f"({stats_path(path).name}) and this recipe normalises "

@@ -176,12 +176,10 @@ class Cell:
         if self.algorithm:  # with this cell's budget only: another task's does not redo it
             algorithm = {**dataclasses.asdict(self.algorithm),
                          "timesteps": self.algorithm.budget(self.task.name)}
-            for key in ("pretrain", "tasks"):  # keys added later: unset, the old definition
-                if algorithm[key] is None:
-                    del algorithm[key]
-            if algorithm.get("tasks") is not None:
-                del algorithm["tasks"]  # which other tasks it runs on is not this cell's
-            if "pretrain" in algorithm:
+            del algorithm["tasks"]  # which other tasks it runs on is not this cell's
+            if algorithm["pretrain"] is None:
+                del algorithm["pretrain"]  # unset: the definition of cells before the key
+            else:
                 algorithm["pretrain"] = {**algorithm["pretrain"],
                                          "teacher": self.algorithm.teacher(self.task.name)}
         return json.loads(json.dumps({
@@ -312,8 +310,8 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                     or any(name not in known for name in only)):
                 _fail(where, f"tasks must be a non-empty list of distinct task names among "
                              f"{', '.join(known)}; got {only!r}")
-        names = [t.name for t in tasks if only is None or t.name in only]
-        tasks_here = [t for t in tasks if t.name in names]
+        tasks_here = [t for t in tasks if only is None or t.name in only]
+        names = [t.name for t in tasks_here]
         if isinstance(steps, dict):
             if set(steps) != set(names):
                 _fail(where, f"timesteps per task must name each task once: "

@@ -181,6 +181,7 @@ class RandomTurns:
         self.phase = rng.uniform(-math.pi, math.pi, size=2)
         self.drift = rng.uniform(0.0, 0.1) * speed * np.exp(1j * rng.uniform(-math.pi, math.pi))
         self._offset = -np.sum(self.radius * np.exp(1j * self.phase))
+        self._row = self.params()[None, :]  # what __call__ evaluates: the curve never changes
 
     def params(self) -> np.ndarray:
         """The curve as one row for :func:`_turns_at`: radii (2), rates (2), phases (2), drift
@@ -189,8 +190,6 @@ class RandomTurns:
                          self.drift.imag, self._offset.real, self._offset.imag])
 
     def __call__(self, t: float) -> np.ndarray:
-        if not hasattr(self, "_row"):  # built once: the curve never changes
-            self._row = self.params()[None, :]
         out = np.empty((1, 4, 2))
         _turns_batch(self._row, np.array([t], dtype=np.float64), out)
         return out[0]
