@@ -43,8 +43,8 @@ algorithms:
     eval_freq: 500000               # learning curves; the default 20k costs a third of a run
     checkpoint_freq: 500000         # resumable; fewer files than the default 50k
   - name: ppo                       # PPO started from a behaviour clone of lean
-    tasks: [track]
-    timesteps: {track: 3000000}
+    tasks: [track, p2p]             # plain PPO reached 0% on p2p (seeds 0, 1); lean 100%
+    timesteps: {track: 3000000, p2p: 1000000}
     pretrain: {teacher: lean, episodes: 40, dagger: 2, noise: 0.1, value_episodes: 20}
     # small steps from a good policy: on seed 0's clone, 400k steps at lr 3e-4 clipped 18-27%
     # of the samples per update (approx. KL 0.02-0.03), lr 1e-4 with target_kl 0.02 3-9%
