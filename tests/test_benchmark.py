@@ -417,3 +417,40 @@ def test_benchmark_joins_a_running_ray_cluster(tmp_path):
         except subprocess.TimeoutExpired:
             os.killpg(head.pid, signal.SIGKILL)
         log.close()
+
+
+def test_the_recipe_file_is_part_of_a_cells_definition(tmp_path, monkeypatch):
+    import agents.train
+    from agents.benchmark.run import adopt_recorded_recipes, is_done
+
+    spec = parse_spec(_spec())
+    cell = spec.cells()[0]
+    current = cell.definition(spec)
+    recipe = agents.train.load_hyperparams("ppo", "nonholo/DiskTrack-v0")
+    assert current["algorithm"]["recipe"] == json.loads(json.dumps(recipe))
+    # an edit of agents/hyperparams/ppo.yml changes the definition (the cell is redone)
+    table = yaml.safe_load((agents.train.HYPERPARAMS_DIR / "ppo.yml").read_text())
+    table["nonholo/DiskTrack-v0"]["n_epochs"] = 99
+    (tmp_path / "conf").mkdir()
+    (tmp_path / "conf" / "ppo.yml").write_text(yaml.safe_dump(table))
+    with monkeypatch.context() as m:
+        m.setattr(agents.train, "HYPERPARAMS_DIR", tmp_path / "conf")
+        assert cell.definition(spec) != current
+
+    # a cell stored before the recipe entered the definition: kept only when its run
+    # recorded the hyperparameters the recipe and the spec's overrides give
+    legacy = json.loads(json.dumps(current))
+    del legacy["algorithm"]["recipe"]
+    ran = {**json.loads(json.dumps(recipe)), **{k: v for k, v in TINY_PPO.items()
+                                                 if k != "n_envs"}}
+    for out, recorded, kept in ((tmp_path / "same", ran, True),
+                                (tmp_path / "other", {**ran, "n_epochs": 7}, False)):
+        here = cell_dir(out, cell)
+        (here / "run").mkdir(parents=True)
+        (here / "definition.json").write_text(json.dumps(legacy))
+        (here / "result.json").write_text(json.dumps({"definition": legacy}))
+        (here / "run" / "run.json").write_text(json.dumps({"hyperparams": recorded}))
+        assert not is_done(out, cell, spec)
+        assert adopt_recorded_recipes(out, spec.cells(), spec) == ([cell.id] if kept else [])
+        assert is_done(out, cell, spec) is kept
+        assert (json.loads((here / "definition.json").read_text()) == current) is kept

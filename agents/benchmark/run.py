@@ -51,6 +51,46 @@ def is_done(out: Path, cell: Cell, spec: BenchmarkSpec) -> bool:
     return json.loads(path.read_text()).get("definition") == cell.definition(spec)
 
 
+def adopt_recorded_recipes(out: Path, cells: list[Cell], spec: BenchmarkSpec) -> list[str]:
+    """Keep the work of learned cells stored before a cell's definition held its recipe
+    (the ``recipe`` entry: the hyperparameter file's entry for the env).
+
+    Such a cell's stored definitions (``definition.json``, and ``result.json``'s) are
+    updated to the current one only when they equal it but for the recipe and its run's
+    ``run.json`` records the very hyperparameters that recipe and the spec's overrides give
+    (what ``nonholo train`` ran with); any other cell is left to be redone as a changed one.
+    Returns the ids of the cells updated."""
+    adopted = []
+    for cell in cells:
+        if cell.kind != "learned":
+            continue
+        here = cell_dir(out, cell)
+        run_json = here / "run" / "run.json"
+        if not run_json.is_file():
+            continue
+        current = cell.definition(spec)
+        legacy = json.loads(json.dumps(current))
+        recipe = legacy["algorithm"].pop("recipe")
+        overrides = {k: v for k, v in cell.algorithm.hyperparams.items() if k != "n_envs"}
+        expected = json.loads(json.dumps({**recipe, **overrides}))
+        if json.loads(run_json.read_text()).get("hyperparams") != expected:
+            continue
+        updated = False
+        for path in (here / "definition.json", here / "result.json"):
+            if not path.is_file():
+                continue
+            stored = json.loads(path.read_text())
+            if path.name == "definition.json" and stored == legacy:
+                write_json(path, current)
+                updated = True
+            elif path.name == "result.json" and stored.get("definition") == legacy:
+                write_json(path, {**stored, "definition": current})
+                updated = True
+        if updated:
+            adopted.append(cell.id)
+    return adopted
+
+
 def eval_env_kwargs(cell: Cell, evalset: EvalSet) -> dict[str, Any]:
     """The env kwargs of ``cell``'s episodes on ``evalset``: compare's evaluation defaults
     and the scenario's (:func:`agents.compare.evaluation_kwargs`), the task's, the set's, and
@@ -242,6 +282,10 @@ def run(spec_path: str | Path, out: str | Path, address: str | None = None,
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "spec.json", spec.to_dict())
     cells = spec.cells()
+    adopted = adopt_recorded_recipes(out, cells, spec)
+    if adopted:
+        print(f"benchmark: {len(adopted)} cell(s) stored before their definition held the "
+              f"recipe ran the current one (run.json): kept", file=stream, flush=True)
     todo = [c for c in cells if not is_done(out, c, spec)]
     skipped = len(cells) - len(todo)
     stale = [c.id for c in todo if (cell_dir(out, c) / "result.json").is_file()]

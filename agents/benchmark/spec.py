@@ -174,8 +174,13 @@ class Cell:
         changed is redone, one whose definition is the same never is)."""
         algorithm = None
         if self.algorithm:  # with this cell's budget only: another task's does not redo it
+            from agents.train import load_hyperparams
+
             algorithm = {**dataclasses.asdict(self.algorithm),
-                         "timesteps": self.algorithm.budget(self.task.name)}
+                         "timesteps": self.algorithm.budget(self.task.name),
+                         # the recipe file's entry (agents/hyperparams/ALGO.yml) the
+                         # spec's hyperparams override: an edit of it redoes the cell
+                         "recipe": load_hyperparams(self.algorithm.name, self.task.env)}
             del algorithm["tasks"]  # which other tasks it runs on is not this cell's
             if algorithm["pretrain"] is None:
                 del algorithm["pretrain"]  # unset: the definition of cells before the key
