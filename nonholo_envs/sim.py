@@ -172,19 +172,22 @@ def rk4_substeps(rhs, t, y, n, h, args, ws, k1, k2, k3, k4, yt, check_finite, m)
     control interval 20%); the four stages run before their statuses are checked (a
     failing stage's successors compute on whatever it wrote, and are discarded); and the
     caller passes ``m`` as a literal (the state's length), which inlining makes the loops'
-    constant bound.
+    constant bound.  The stage number reaches ``rhs`` as an int64, not a literal: a ``rhs``
+    that is a compiled function of its own (not inlined) is then compiled once, not once per
+    stage (the disk env's stage: 6 s of compilation instead of 27).
     """
     for sub in range(n):
-        s1 = rhs(t, y, args, k1, ws, sub, 0)
+        s0 = sub - sub  # 0, typed int64: a literal stage number compiles rhs once per stage
+        s1 = rhs(t, y, args, k1, ws, sub, s0)
         for i in range(m):
             yt[i] = rk4_stage_state(y[i], k1[i], h, 0)
-        s2 = rhs(rk4_stage_time(t, h, 1), yt, args, k2, ws, sub, 1)
+        s2 = rhs(rk4_stage_time(t, h, 1), yt, args, k2, ws, sub, s0 + 1)
         for i in range(m):
             yt[i] = rk4_stage_state(y[i], k2[i], h, 1)
-        s3 = rhs(rk4_stage_time(t, h, 2), yt, args, k3, ws, sub, 2)
+        s3 = rhs(rk4_stage_time(t, h, 2), yt, args, k3, ws, sub, s0 + 2)
         for i in range(m):
             yt[i] = rk4_stage_state(y[i], k3[i], h, 2)
-        s4 = rhs(rk4_stage_time(t, h, 3), yt, args, k4, ws, sub, 3)
+        s4 = rhs(rk4_stage_time(t, h, 3), yt, args, k4, ws, sub, s0 + 3)
         if s1 != OK or s2 != OK or s3 != OK or s4 != OK:
             return s1 if s1 != OK else (s2 if s2 != OK else (s3 if s3 != OK else s4))
         for i in range(m):

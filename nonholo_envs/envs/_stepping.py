@@ -286,7 +286,10 @@ def disk_env_step_into(y0, act, dist, plants, actuation, interval, scratch):
                         scratch.k3, scratch.k4, scratch.yt, True, 13), n
 
 
-@njit(cache=True, inline="always")
+# not inlined: written out four times by rk4_substeps, the inlined layer and plant made the
+# first step of a fresh install compile for 79 s (CPU, 2-core Xeon); called, 16 s, with a
+# control interval's cost unchanged within the noise (-4% to +5% by mode, interleaved runs)
+@njit(cache=True)
 def _disk_env_stage(t, y, args, dy, ws, substep, stage):
     """:func:`disk_env_rhs` as :func:`~nonholo_envs.sim.rk4_substeps` calls it; the torque of
     each substep's first stage is kept (the last one is the step's ``info["torque"]``)."""
