@@ -391,7 +391,9 @@ def crane_env_step_into(y0, act, plants, actuation, interval, scratch):
                         scratch.k1, scratch.k2, scratch.k3, scratch.k4, scratch.yt, True, 13), n
 
 
-@njit(cache=True, inline="always")
+# not inlined, as _disk_env_stage: the crane's first step compiled for 38 s (CPU), now 8 s,
+# a control interval's cost unchanged within the noise (interleaved runs)
+@njit(cache=True)
 def _crane_env_stage(t, y, args, dy, ws, substep, stage):
     """:func:`crane_env_rhs` as :func:`~nonholo_envs.sim.rk4_substeps` calls it; the torques
     of each substep's first stage are kept."""
