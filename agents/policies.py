@@ -6,6 +6,9 @@ Policy specs (``nonholo compare --policies``):
                  chapter 4 PointToPointController, chapter 6 FeasibleCranePolicy)
 ``lean``         LeanAwareTrackingController (DiskTrack-v0), LeanAwarePointToPointController
                  (DiskPointToPoint-v0)
+``lean-replan``  LeanAwarePointToPointController planning again at every step until 4 s
+                 before t_f (``replan_until=4.0``; DiskPointToPoint only): a teacher whose
+                 actions follow from the observation, for behaviour cloning
 ``plan-lqr``     chapter 6's feasible plan (solved with margins: terminal tolerances x 0.1,
                  swing bounds x 0.95) tracked by a time-varying LQR: FeasibleCranePolicy with
                  ``feedback`` (CraneTransport-v0)
@@ -40,9 +43,12 @@ ZOO_ENV = "NONHOLO_ZOO_DIR"
 #: the analytic policies of each task (:func:`nonholo_envs.task_name`, every version) and
 #: the action mode each runs in by default
 NATURAL_MODE = {"DiskTrack": {"thesis": "nu", "lean": "torque"},
-                "DiskPointToPoint": {"thesis": "nu", "lean": "torque"},
+                "DiskPointToPoint": {"thesis": "nu", "lean": "torque", "lean-replan": "torque"},
                 "CraneTransport": {"thesis": "delta", "plan-lqr": "delta"}}
-ANALYTIC_POLICIES = ("thesis", "lean", "plan-lqr")
+ANALYTIC_POLICIES = ("thesis", "lean", "lean-replan", "plan-lqr")
+#: ``lean-replan``'s ``replan_until`` (s): planned again over the last seconds, the path asks
+#: for more jerk than the lean tracks (LeanAwarePointToPointController)
+REPLAN_UNTIL = 4.0
 
 
 def natural_modes(env_id: str) -> dict[str, str]:
@@ -73,6 +79,12 @@ def analytic_policy(name: str, env):
 
         return FeasibleCranePolicy.for_env(env, feedback=PlanTrackingWeights(),
                                            terminal_margin=0.1, path_margin=0.95)
+    if name == "lean-replan":
+        if task != "DiskPointToPoint":
+            raise ValueError(f"'lean-replan' is for the DiskPointToPoint task, not {env_id}")
+        from baselines.lean_tracking import LeanAwarePointToPointController
+
+        return LeanAwarePointToPointController.for_env(env, replan_until=REPLAN_UNTIL)
     if name == "lean":
         from baselines import lean_tracking
 

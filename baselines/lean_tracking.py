@@ -302,11 +302,25 @@ class LeanAwarePointToPointController:
     (:class:`~baselines.point_to_point.Horizon`); the recurrent state holds the plan (12
     coefficients per env) and the episode's t_f.
 
+    With ``replan_until`` (s) it plans again at every step while more than that is left:
+    from the observed position and velocity, the acceleration of the plan in force, to the
+    same target, final velocity and acceleration in the time left.  The Gramian plan is
+    time-consistent (planned again from a state on it, it is the same path), so on the path
+    this changes nothing; off it, the action becomes a function of what the env observes
+    (and the plan's acceleration, close to the observed one), not of where the episode
+    started, which is what a behaviour clone fits.  Planned again over the last seconds, the
+    path asks for more jerk than the lean tracks (on 10 DiskPointToPoint-v1 episodes, torque
+    mode: 10 succeeded re-planning until 4 s before t_f, 2 until 1 s; planning from the
+    observed acceleration instead, 2 of 20 until 3 s).
+
     Parameters
     ----------
     dt, action_scale, target, final_velocity, final_acceleration, t_f, action_mode,
     omega_scale, torque_limits
         The env's settings (see :meth:`for_env`).
+    replan_until : float or None
+        Plan again at every step while more than this many seconds are left (None: plan once,
+        at the episode start, as section 4.6 does).
     **kwargs
         ``nominal_params``, ``weights``, ``model`` of the tracking controller.
     """
@@ -314,7 +328,12 @@ class LeanAwarePointToPointController:
     def __init__(self, dt: float, action_scale, target, final_velocity, final_acceleration,
                  t_f: float, action_mode: str = "torque", omega_scale: float = 400.0,
                  torque_limits=(20.0, 5.0, 5.0),
-                 t_f_range: tuple[float, float] | None = None, **kwargs) -> None:
+                 t_f_range: tuple[float, float] | None = None,
+                 replan_until: float | None = None, **kwargs) -> None:
+        if replan_until is not None and not (math.isfinite(replan_until) and replan_until > 0):
+            raise ValueError(f"replan_until must be None or a finite number of seconds > 0, "
+                             f"got {replan_until!r}")
+        self.replan_until = replan_until
         self.tracker = LeanAwareTrackingController(dt, action_scale, action_mode, omega_scale,
                                                    torque_limits, **kwargs)
         self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
@@ -362,6 +381,12 @@ class LeanAwarePointToPointController:
             t_f = plans[i, 12]
             t = min(self.horizon.elapsed(o[i_left], t_f), t_f)
             polynomial_reference(t, plans[i, :12].reshape(6, 2), ref)
+            if (not starts[i] and self.replan_until is not None
+                    and t_f - t > self.replan_until):  # plan again over the time left
+                plans[i, 12], t = t_f - t, 0.0
+                plans[i, :12] = gramian_plan(np.array([pos, vel, ref[2]]), self.q2,
+                                             plans[i, 12]).ravel()
+                polynomial_reference(0.0, plans[i, :12].reshape(6, 2), ref)
             acc = self.q2[2] - x[to_acceleration]
             # the DiskTrack observation of tracking the plan, in its own scales
             task = np.concatenate([pos - ref[0], vel - ref[1], acc - ref[2], ref[1], ref[2],

@@ -427,8 +427,8 @@ def build_parser() -> argparse.ArgumentParser:
                    _compare)
     env_arg(cmp_)
     cmp_.add_argument("--policies", action=_ListAction, default=None, metavar="POLICY,...",
-                      help="thesis, lean, plan-lqr, zoo:NAME, RUN/MODEL.zip (a model file of "
-                           "a run folder) (None: the task's analytic controllers)")
+                      help=f"{', '.join(ANALYTIC_POLICIES)}, zoo:NAME, RUN/MODEL.zip (a model "
+                           "file of a run folder) (None: the task's analytic controllers)")
     cmp_.add_argument("--episodes", type=POSITIVE_INT, default=10,
                       help="episodes per policy (seeds SEED, SEED + 1, ...)")
     cmp_.add_argument("--seed", type=int, default=0, help="first episode seed")

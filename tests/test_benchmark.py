@@ -354,7 +354,8 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
     assert {t.env for t in spec.tasks} == {"nonholo/DiskTrack-v1",
                                            "nonholo/DiskPointToPoint-v1",
                                            "nonholo/CraneTransport-v1"}
-    assert {a.label for a in spec.algorithms} == {"ppo", "ppo-bc-lean", "sac"}
+    assert {a.label for a in spec.algorithms} == {"ppo", "ppo-bc-lean", "ppo-bc-lean-replan",
+                                                  "sac"}
     track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v1")
     import gymnasium as gym
 

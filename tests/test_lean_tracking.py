@@ -203,3 +203,53 @@ def test_lean_aware_point_to_point_errors():
     ctrl = LeanAwarePointToPointController.for_env(gym.make("nonholo/DiskPointToPoint-v0"))
     with pytest.raises(ValueError, match="20 entries"):
         ctrl.predict(np.zeros(25))
+
+
+def test_the_gramian_plan_is_time_consistent():
+    """Planned again from a state on it over the time left, the Gramian path (4.10)-(4.17)
+    is the same path: what lets LeanAwarePointToPointController(replan_until=...) plan at
+    every step without changing an on-path episode."""
+    from baselines.point_to_point import gramian_plan
+    from baselines.tracking import polynomial_reference
+
+    q1 = np.array([[0.0, 0.0], [2.0, 0.5], [0.3, -0.2]])
+    q2 = np.array([[12.0, 5.0], [0.0, 1.5], [0.0, 0.0]])
+    plan, at = gramian_plan(q1, q2, 10.0).reshape(6, 2), np.empty((4, 2))
+    polynomial_reference(3.0, plan, at)
+    again, there = gramian_plan(at[:3].copy(), q2, 7.0).reshape(6, 2), np.empty((4, 2))
+    for s in (0.0, 2.5, 7.0):
+        polynomial_reference(3.0 + s, plan, at)
+        polynomial_reference(s, again, there)
+        np.testing.assert_allclose(there, at, rtol=1e-9, atol=1e-9)
+    # off the path it is another path: the start's plan is not what a new one would be
+    polynomial_reference(3.0, plan, at)
+    off = gramian_plan(at[:3] + [[0.5, 0.0], [0, 0], [0, 0]], q2, 7.0).reshape(6, 2)
+    assert not np.allclose(off, again)
+
+
+def test_lean_replan_plans_again_until_its_last_seconds_and_arrives():
+    from agents.policies import REPLAN_UNTIL, analytic_policy
+    from baselines.lean_tracking import LeanAwarePointToPointController
+
+    env = gym.make("nonholo/DiskPointToPoint-v1")
+    policy = analytic_policy("lean-replan", env)
+    assert policy.replan_until == REPLAN_UNTIL
+    obs, _ = env.reset(seed=7000)
+    state, start, left = None, np.array([True]), []
+    while True:
+        action, state = policy.predict(obs, state, start)
+        start = np.array([False])
+        left.append(float(state[0, 12]))  # the horizon of the plan in force
+        obs, _, term, trunc, info = env.step(action)
+        if term or trunc:
+            break
+    assert info["is_success"] and info["final_position_error"] < 0.1, info
+    dt, t_f = env.unwrapped.dt, env.unwrapped.horizon
+    # each step's plan spans the time left until REPLAN_UNTIL, then the last one is kept
+    k = int(round((t_f - REPLAN_UNTIL) / dt))
+    np.testing.assert_allclose(left[1:k - 1], t_f - dt * np.arange(1, k - 1), atol=1e-6)
+    assert len(set(np.round(left[k + 1:], 9))) == 1
+    with pytest.raises(ValueError, match="replan_until must be None or a finite"):
+        LeanAwarePointToPointController.for_env(env, replan_until=0.0)
+    with pytest.raises(ValueError, match="'lean-replan' is for the DiskPointToPoint task"):
+        analytic_policy("lean-replan", gym.make("nonholo/DiskTrack-v1"))

@@ -53,6 +53,13 @@ algorithms:
     hyperparams: {learning_rate: 0.0001, target_kl: 0.02}
     eval_freq: 500000
     checkpoint_freq: 500000
+  - name: ppo                       # the same from a clone of lean planning at every step
+    tasks: [p2p]                    # (lean-replan: its actions follow from the observation;
+    timesteps: {p2p: 1000000}       # lean's clone fitted 2.5x worse on seed 0)
+    pretrain: {teacher: lean-replan, episodes: 40, dagger: 2, noise: 0.1, value_episodes: 20}
+    hyperparams: {learning_rate: 0.0001, target_kl: 0.02}
+    eval_freq: 500000
+    checkpoint_freq: 500000
   - name: sac                       # agents/hyperparams/sac.yml
     timesteps: {track: 500000, p2p: 300000, crane: 200000}
     # 16 batched envs, one gradient step per 8 env steps: sac.yml's single env with one per
