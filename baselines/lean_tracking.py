@@ -378,12 +378,14 @@ class LeanAwarePointToPointController:
                 acc0 = a * x[i_psid] * x[i_phd] * np.array([x[i_cp], x[i_sp]])  # u3 = 0
                 plans[i, 12] = t_f = self.horizon.at_start(o[i_left])
                 plans[i, :12] = gramian_plan(np.array([pos, vel, acc0]), self.q2, t_f).ravel()
-            t_f = plans[i, 12]
-            t = min(self.horizon.elapsed(o[i_left], t_f), t_f)
+            t_f = plans[i, 12]  # the horizon of the plan in force
+            if self.replan_until is None:
+                t = min(self.horizon.elapsed(o[i_left], t_f), t_f)
+            else:  # a plan made mid-episode has its own time: t_f minus the time left
+                t = min(max(t_f - float(o[i_left]) * self.horizon.scale, 0.0), t_f)
             polynomial_reference(t, plans[i, :12].reshape(6, 2), ref)
-            if (not starts[i] and self.replan_until is not None
-                    and t_f - t > self.replan_until):  # plan again over the time left
-                plans[i, 12], t = t_f - t, 0.0
+            if not starts[i] and self.replan_until is not None and t_f - t > self.replan_until:
+                plans[i, 12] = t_f - t  # plan again over the time left
                 plans[i, :12] = gramian_plan(np.array([pos, vel, ref[2]]), self.q2,
                                              plans[i, 12]).ravel()
                 polynomial_reference(0.0, plans[i, :12].reshape(6, 2), ref)

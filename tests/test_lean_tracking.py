@@ -249,6 +249,10 @@ def test_lean_replan_plans_again_until_its_last_seconds_and_arrives():
     k = int(round((t_f - REPLAN_UNTIL) / dt))
     np.testing.assert_allclose(left[1:k - 1], t_f - dt * np.arange(1, k - 1), atol=1e-6)
     assert len(set(np.round(left[k + 1:], 9))) == 1
+    # DiskPointToPoint-v0's fixed horizon: a plan made mid-episode keeps its own time
+    v0 = gym.make("nonholo/DiskPointToPoint-v0")
+    info, _ = _episode(v0, analytic_policy("lean-replan", v0), 0)
+    assert info["is_success"] and info["final_position_error"] < 0.1, info
     with pytest.raises(ValueError, match="replan_until must be None or a finite"):
         LeanAwarePointToPointController.for_env(env, replan_until=0.0)
     with pytest.raises(ValueError, match="'lean-replan' is for the DiskPointToPoint task"):
