@@ -76,16 +76,15 @@ def adopt_recorded_recipes(out: Path, cells: list[Cell], spec: BenchmarkSpec) ->
         if json.loads(run_json.read_text()).get("hyperparams") != expected:
             continue
         updated = False
-        for path in (here / "definition.json", here / "result.json"):
-            if not path.is_file():
-                continue
-            stored = json.loads(path.read_text())
-            if path.name == "definition.json" and stored == legacy:
-                write_json(path, current)
-                updated = True
-            elif path.name == "result.json" and stored.get("definition") == legacy:
-                write_json(path, {**stored, "definition": current})
-                updated = True
+        stored = here / "definition.json"
+        if stored.is_file() and json.loads(stored.read_text()) == legacy:
+            write_json(stored, current)
+            updated = True
+        result = here / "result.json"
+        record = json.loads(result.read_text()) if result.is_file() else {}
+        if record.get("definition") == legacy:
+            write_json(result, {**record, "definition": current})
+            updated = True
         if updated:
             adopted.append(cell.id)
     return adopted
