@@ -55,6 +55,8 @@ def _spec(**over) -> dict:
     ({"algorithms": [{"name": "ppo", "timesteps": {"crane": 10}}]},
      "timesteps per task must name each task once: track; got crane"),
     ({"algorithms": [{"name": "ppo", "timesteps": {"track": 0}}]}, "timesteps must be a positive"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 0}]},
+     "timesteps must be a positive integer (or one per task), got 0"),
     ({"algorithms": [{"name": "sac", "timesteps": 10, "pretrain": {"teacher": "lean"}}]},
      "pretrain goes with ppo, not sac"),
     ({"algorithms": [{"name": "ppo", "timesteps": 10, "residual": "lean",
@@ -72,6 +74,8 @@ def _spec(**over) -> dict:
      "tasks must be a non-empty list of distinct task names among track; got ['crane']"),
     ({"algorithms": [{"name": "ppo", "timesteps": 10, "tasks": []}]},
      "tasks must be a non-empty list"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10}, {"name": "ppo", "timesteps": 20}]},
+     "two algorithms with the same label (name, residual, teacher) on task track"),
 ])
 def test_a_bad_spec_is_refused_naming_what_is_wrong(change, message):
     with pytest.raises(ValueError) as err:
@@ -124,6 +128,21 @@ def test_an_algorithm_may_run_on_some_tasks_only():
             == [c.definition(before) for c in before.cells() if c.policy == "ppo"])
 
 
+def test_one_label_may_run_with_other_options_on_other_tasks():
+    crane = {"name": "crane", "env": "nonholo/CraneTransport-v1", "action_modes": ["delta"]}
+    tasks = [_spec()["tasks"][0], crane]
+    split = parse_spec(_spec(tasks=tasks, algorithms=[
+        {"name": "ppo", "timesteps": 100, "tasks": ["track"]},
+        {"name": "ppo", "timesteps": 100, "tasks": ["crane"], "hyperparams": {"n_epochs": 5}}]))
+    by_id = {c.id: c for c in split.cells() if c.kind == "learned"}
+    assert list(by_id) == ["track/torque/ppo/seed0", "crane/delta/ppo/seed0"]
+    assert by_id["crane/delta/ppo/seed0"].algorithm.hyperparams == {"n_epochs": 5}
+    # the track cell's definition is the one of a single entry on both tasks
+    joint = parse_spec(_spec(tasks=tasks, algorithms=[{"name": "ppo", "timesteps": 100}]))
+    assert (by_id["track/torque/ppo/seed0"].definition(split)
+            == joint.cells()[0].definition(joint))
+
+
 def test_a_pretrained_cell_trains_from_its_clone(tmp_path):
     from agents.benchmark.run import run_cell
 
@@ -143,6 +162,51 @@ def test_a_pretrained_cell_trains_from_its_clone(tmp_path):
     assert run["pretrained"].startswith(str(here / "clone"))
     assert run["pretrained_training"] == "behaviour cloning of 'lean'"
     assert run["timesteps"] == 256 and result["episodes"] == 4
+
+
+def test_a_clone_alone_is_a_cell_evaluated_without_rl_steps(tmp_path):
+    from agents.benchmark.run import run_cell
+    from agents.policies import load_policy
+
+    pretrain = {"teacher": "lean", "episodes": 1, "epochs": 2, "value_episodes": 1}
+    spec = parse_spec(_spec(algorithms=[
+        {"name": "ppo", "timesteps": 0, "pretrain": pretrain},
+        {"name": "ppo", "timesteps": 128, "hyperparams": TINY_PPO, "pretrain": pretrain,
+         "eval_freq": 128, "eval_episodes": 1, "checkpoint_freq": 128}]))
+    assert spec.algorithms[0].label == "bc-lean" and spec.algorithms[0].clone_only
+    assert spec.algorithms[1].label == "ppo-bc-lean" and not spec.algorithms[1].clone_only
+    cell, ppo_cell = spec.cells()[:2]
+    assert cell.id == "track/torque/bc-lean/seed0"
+    assert cell.definition(spec)["algorithm"]["timesteps"] == 0
+    result = run_cell(spec, cell, tmp_path)
+    here = cell_dir(tmp_path, cell)
+    assert not (here / "run").exists()  # no PPO run
+    assert result["timesteps"] == 0 and result["episodes"] == 4
+    # the episodes are the clone's: its deterministic policy gives the same first return
+    import gymnasium as gym
+
+    from agents.benchmark.run import eval_env_kwargs
+    from agents.compare import evaluate
+
+    env = gym.make(cell.task.env, **eval_env_kwargs(cell, cell.task.evaluate[0]))
+    policy = load_policy(str(here / "clone" / "nonholo-DiskTrack-v0.zip"), env)
+    first = evaluate(policy, env, [7000], record_traces=False)[0]
+    rows = [json.loads(line) for line in (here / "episodes.jsonl").read_text().splitlines()]
+    assert rows[0]["episode_seed"] == 7000 and rows[0]["return"] == pytest.approx(first.ret)
+    # PPO from a clone of the same definition starts from a copy of it, not a new one
+    run_cell(spec, ppo_cell, tmp_path)
+    copied = cell_dir(tmp_path, ppo_cell) / "clone"
+    assert ((copied / "run.json").read_text() == (here / "clone" / "run.json").read_text())
+    assert json.loads((copied / "run.json").read_text())["command"].endswith(
+        f"(cell {cell.id}, clone)")
+    run = json.loads((cell_dir(tmp_path, ppo_cell) / "run" / "run.json").read_text())
+    assert run["pretrained"].startswith(str(copied)) and run["timesteps"] == 128
+    # a per-task budget of 0 must be every task's
+    crane = {"name": "crane", "env": "nonholo/CraneTransport-v1", "action_modes": ["delta"]}
+    with pytest.raises(ValueError, match="timesteps 0 .the clone alone. must be every task's"):
+        parse_spec(_spec(tasks=[_spec()["tasks"][0], crane], algorithms=[{
+            "name": "ppo", "timesteps": {"track": 0, "crane": 10},
+            "pretrain": {"teacher": {"track": "lean", "crane": "plan-lqr"}}}]))
 
 
 def test_a_budget_per_task_is_each_cells_and_only_its_definition():
@@ -355,7 +419,7 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
                                            "nonholo/DiskPointToPoint-v1",
                                            "nonholo/CraneTransport-v1"}
     assert {a.label for a in spec.algorithms} == {"ppo", "ppo-bc-lean", "ppo-bc-lean-replan",
-                                                  "sac"}
+                                                  "bc-lean", "sac"}
     track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v1")
     import gymnasium as gym
 

@@ -43,14 +43,27 @@ algorithms:
     eval_freq: 500000               # learning curves; the default 20k costs a third of a run
     checkpoint_freq: 500000         # resumable; fewer files than the default 50k
   - name: ppo                       # PPO started from a behaviour clone of lean
-    tasks: [track, p2p]             # plain PPO reached 0% on p2p (seeds 0, 1); lean 100%
-    timesteps: {track: 3000000, p2p: 1000000}
+    tasks: [track]
+    timesteps: {track: 3000000}
     pretrain: {teacher: lean, episodes: 40, dagger: 2, noise: 0.1, value_episodes: 20}
     # small steps from a good policy: on seed 0's clone, 400k steps at lr 3e-4 clipped 18-27%
     # of the samples per update (approx. KL 0.02-0.03), lr 1e-4 with target_kl 0.02 3-9%
     # (KL 0.01); both kept the clone's return, and its value fit explained 76% of the
     # first rollout's returns
     hyperparams: {learning_rate: 0.0001, target_kl: 0.02}
+    eval_freq: 500000
+    checkpoint_freq: 500000
+  - name: ppo                       # the clone of lean alone (no RL steps): bc-lean
+    tasks: [p2p]                    # 10 DAgger rounds: seed 0's students succeeded in 18% of
+    timesteps: 0                    # round 1's episodes, 85% of round 6's, 95% of round 10's
+    pretrain: &p2p_clone {teacher: lean, episodes: 40, dagger: 10, noise: 0.1, value_episodes: 20}
+  - name: ppo                       # PPO from that clone (the same clone, trained once)
+    tasks: [p2p]
+    timesteps: {p2p: 1000000}
+    pretrain: *p2p_clone
+    # 4 episodes per update (n_steps 256) at lr 1e-4 lost the clone's return within 600k
+    # steps; 8 times the rollout at half the rate kept it (seed 0, tuning episodes 9000-9049)
+    hyperparams: {learning_rate: 0.00005, target_kl: 0.01, n_steps: 2048, batch_size: 1024}
     eval_freq: 500000
     checkpoint_freq: 500000
   - name: ppo                       # the same from a clone of lean planning at every step

@@ -149,8 +149,9 @@ def resumable_model(run: Path) -> Path | None:
     return None
 
 
-def _train_cell(spec: BenchmarkSpec, cell: Cell, run: Path) -> dict[str, Any]:
-    """Train (or resume) the cell's run; returns its run.json."""
+def _train_cell(spec: BenchmarkSpec, cell: Cell, run: Path, out: Path) -> dict[str, Any]:
+    """Train (or resume) the cell's run; returns its run.json (the clone's for a clone-only
+    cell)."""
     from agents.layout import read_run
     from agents.train import train
 
@@ -158,10 +159,12 @@ def _train_cell(spec: BenchmarkSpec, cell: Cell, run: Path) -> dict[str, Any]:
     record = read_run(run / "run.json") if (run / "run.json").is_file() else {}
     if record.get("status") == "finished":
         return record
+    if algo.clone_only:  # the clone is the cell's model
+        return read_run(_clone_cell(spec, cell, run.parent / "clone", out) / "run.json")
     resume = resumable_model(run) if record else None
     pretrained = None
     if algo.pretrain and resume is None:
-        pretrained = _clone_cell(spec, cell, run.parent / "clone")
+        pretrained = _clone_cell(spec, cell, run.parent / "clone", out)
     hp = dict(algo.hyperparams)
     n_envs = hp.pop("n_envs", None)
     train(cell.task.env, algo.name, out=run,
@@ -177,23 +180,56 @@ def _train_cell(spec: BenchmarkSpec, cell: Cell, run: Path) -> dict[str, Any]:
     return record
 
 
-def _clone_cell(spec: BenchmarkSpec, cell: Cell, clone: Path) -> Path:
-    """The behaviour clone a pretrained cell starts from (``nonholo imitate`` with the
-    algorithm's ``pretrain`` options and the cell's seed, into ``clone``); a finished clone
-    is reused, a partial one redone."""
-    from agents.imitation import imitate
-    from agents.layout import read_run
-
-    if read_run(clone / "run.json").get("status") == "finished":
-        return clone
+def _clone_options(cell: Cell) -> dict[str, Any]:
+    """``nonholo imitate``'s options for the clone of a pretrained cell."""
     options = {k: v for k, v in cell.algorithm.pretrain.items() if k != "teacher"}
     if "gamma" in cell.algorithm.hyperparams:  # the value fit discounts as the run will
         options["gamma"] = float(cell.algorithm.hyperparams["gamma"])
-    return imitate(cell.task.env, cell.algorithm.teacher(cell.task.name), clone,
-                   action_mode=cell.action_mode, seed=cell.seed,
-                   env_kwargs=cell.task.env_kwargs, overwrite=True,
-                   command=f"nonholo benchmark run {spec.source} (cell {cell.id}, clone)",
-                   **options)
+    return options
+
+
+def clone_definition(cell: Cell) -> dict[str, Any]:
+    """Everything a pretrained cell's clone depends on: cells with the same one (``bc-lean``
+    and ``ppo-bc-lean`` of one seed, say) share it, trained once."""
+    return json.loads(json.dumps({
+        "env": cell.task.env, "env_kwargs": cell.task.env_kwargs,
+        "action_mode": cell.action_mode, "seed": cell.seed,
+        "teacher": cell.algorithm.teacher(cell.task.name), "options": _clone_options(cell)},
+        sort_keys=True))
+
+
+def _clone_cell(spec: BenchmarkSpec, cell: Cell, clone: Path, out: Path) -> Path:
+    """The behaviour clone a pretrained cell starts from (``nonholo imitate`` with the
+    algorithm's ``pretrain`` options and the cell's seed, into ``clone``): a finished clone
+    is reused, a finished one of another cell with the same :func:`clone_definition`
+    copied, a partial one redone.  ``clone/definition.json`` records its definition."""
+    import shutil
+
+    from agents.imitation import imitate
+    from agents.layout import read_run
+
+    wanted = clone_definition(cell)
+    stored = clone / "definition.json"
+    if read_run(clone / "run.json").get("status") == "finished" and (
+            not stored.is_file() or json.loads(stored.read_text()) == wanted):
+        return clone  # (a clone from before the record: its cell's definition vouches)
+    for other in spec.cells():
+        src = cell_dir(out, other) / "clone"
+        if (other.id == cell.id or other.kind != "learned" or not other.algorithm.pretrain
+                or not (src / "definition.json").is_file()
+                or json.loads((src / "definition.json").read_text()) != wanted
+                or read_run(src / "run.json").get("status") != "finished"):
+            continue
+        if clone.exists():
+            shutil.rmtree(clone)
+        shutil.copytree(src, clone)
+        return clone
+    imitate(cell.task.env, wanted["teacher"], clone, action_mode=cell.action_mode,
+            seed=cell.seed, env_kwargs=cell.task.env_kwargs, overwrite=True,
+            command=f"nonholo benchmark run {spec.source} (cell {cell.id}, clone)",
+            **_clone_options(cell))
+    write_json(stored, wanted)
+    return clone
 
 
 def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]:
@@ -227,10 +263,11 @@ def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]
                               "policy": cell.policy, "train_seed": cell.seed,
                               "definition": definition}
     if cell.kind == "learned":
-        record = _train_cell(spec, cell, here / "run")
+        record = _train_cell(spec, cell, here / "run", Path(out))
         result["train_wall_time_s"] = record.get("wall_time_s")
-        result["timesteps"] = record.get("timesteps")
-        model = final_model(here / "run", cell.task.env)
+        result["timesteps"] = 0 if cell.algorithm.clone_only else record.get("timesteps")
+        model = final_model(here / ("clone" if cell.algorithm.clone_only else "run"),
+                            cell.task.env)
     rows = []
     for evalset in cell.task.evaluate:
         env = gym.make(cell.task.env, **eval_env_kwargs(cell, evalset))

@@ -22,6 +22,7 @@ controllers and the evaluation::
     algorithms:
       - name: ppo                   # agents/hyperparams/ppo.yml, the env's entry
         timesteps: 2000000          # every task's budget, or per task: {track-random: 2e6}
+                                    # (0 with pretrain: the clone alone, label bc-TEACHER)
         tasks: [track-random]       # the tasks it runs on (optional; default every task)
         hyperparams: {n_envs: 64}   # overrides of the YAML entry (optional)
         residual: null              # or an analytic controller to learn a residual on
@@ -149,13 +150,21 @@ class Algorithm:
     def label(self) -> str:
         """The algorithm's name in reports: ``ppo``, ``ppo+lean`` for a residual on lean,
         ``ppo-bc-lean`` for PPO started from a clone of lean (``ppo-bc``: a teacher per
-        task)."""
+        task), ``bc-lean`` for the clone of lean alone (``timesteps: 0``)."""
         if self.residual:
             return f"{self.name}+{self.residual}"
         if self.pretrain:
             teacher = self.pretrain["teacher"]
-            return f"{self.name}-bc-{teacher}" if isinstance(teacher, str) else f"{self.name}-bc"
+            bc = "bc" if self.clone_only else f"{self.name}-bc"
+            return f"{bc}-{teacher}" if isinstance(teacher, str) else bc
         return self.name
+
+    @property
+    def clone_only(self) -> bool:
+        """Whether the entry evaluates the behaviour clone itself (``pretrain`` with
+        ``timesteps: 0``: no RL steps after the imitation)."""
+        steps = [self.timesteps] if isinstance(self.timesteps, int) else self.timesteps.values()
+        return self.pretrain is not None and not any(steps)
 
 
 @dataclass(frozen=True)
@@ -321,9 +330,12 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
             if set(steps) != set(names):
                 _fail(where, f"timesteps per task must name each task once: "
                              f"{', '.join(names)}; got {', '.join(map(str, steps))}")
-            steps = {name: _budget(where, steps[name]) for name in names}
+            steps = {name: _budget(where, steps[name], "pretrain" in a) for name in names}
+            if "pretrain" in a and 0 in steps.values() and any(steps.values()):
+                _fail(where, f"timesteps 0 (the clone alone) must be every task's or none's, "
+                             f"got {steps!r}")
         else:
-            steps = _budget(where, steps)
+            steps = _budget(where, steps, "pretrain" in a)
         hp = a.get("hyperparams") or {}
         if not isinstance(hp, dict):
             _fail(where, "hyperparams must be a mapping")
@@ -345,8 +357,11 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                 schedule[key] = v
         algos.append(Algorithm(a["name"], steps, dict(hp), residual, schedule, pretrain,
                                None if only is None else tuple(only)))
-    if len({a.label for a in algos}) != len(algos):
-        _fail("algorithms", "two algorithms with the same label (name, residual, teacher)")
+    for t in tasks:  # a label names one cell folder per task: entries may split the tasks
+        here = [a.label for a in algos if a.runs_on(t.name)]
+        if len(set(here)) != len(here):
+            _fail("algorithms", f"two algorithms with the same label (name, residual, "
+                                f"teacher) on task {t.name}")
     return BenchmarkSpec(tuple(tasks), tuple(algos), tuple(seeds), numbers["episodes"],
                          numbers["eval_seed"], numbers["cpus_per_trial"], source)
 
@@ -391,11 +406,15 @@ def _pretrain(where: str, entry: Any, algo: str, residual: str | None,
     return dict(entry)
 
 
-def _budget(where: str, steps: Any) -> int:
+def _budget(where: str, steps: Any, pretrained: bool = False) -> int:
     if isinstance(steps, float) and steps.is_integer():
         steps = int(steps)
+    if pretrained and _is_int(steps) and steps == 0:
+        return 0  # the behaviour clone evaluated alone
     if not _is_int(steps) or steps <= 0:
-        _fail(where, f"timesteps must be a positive integer (or one per task), got {steps!r}")
+        more = " (0 with pretrain: the clone alone)" if pretrained else ""
+        _fail(where, f"timesteps must be a positive integer (or one per task){more}, got "
+                     f"{steps!r}")
     return int(steps)
 
 
