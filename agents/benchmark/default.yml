@@ -61,8 +61,9 @@ algorithms:
     tasks: [p2p]
     timesteps: {p2p: 1000000}
     pretrain: *p2p_clone
-    # 4 episodes per update (n_steps 256) at lr 1e-4 lost the clone's return within 600k
-    # steps; 8 times the rollout at half the rate kept it (seed 0, tuning episodes 9000-9049)
+    # about 4 episodes per update (n_steps 256) at lr 1e-4 lost a clone's success (84% ->
+    # 20% in 600k steps); 8 times the rollout at half the rate raised it (84% -> 92%; the
+    # 10-round clone 94% -> 96%; seed 0, tuning episodes 9000-9049)
     hyperparams: {learning_rate: 0.00005, target_kl: 0.01, n_steps: 2048, batch_size: 1024}
     eval_freq: 500000
     checkpoint_freq: 500000
