@@ -19,6 +19,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install torch==2.13.0
 	$(BIN)/pip install -e ".[test]"
+	$(BIN)/nonholo compile
 	touch $(STAMP)
 
 compare: setup
@@ -32,11 +33,11 @@ lint: setup
 	$(BIN)/ruff check .
 
 test: lint
-	$(BIN)/python -W ignore -m nonholo_envs._compile
+	$(BIN)/nonholo compile
 	$(BIN)/python -m pytest -n 2
 
 test-fast: setup
-	$(BIN)/python -W ignore -m nonholo_envs._compile
+	$(BIN)/nonholo compile
 	$(BIN)/python -m pytest -n 2 -m "not slow"
 
 bench: setup

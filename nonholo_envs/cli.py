@@ -60,6 +60,21 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compile(args: argparse.Namespace) -> int:
+    import time
+
+    from nonholo_envs._compile import main as compile_all
+
+    t0 = time.perf_counter()
+    print("compile: making, resetting and stepping every env in every action mode, single and "
+          "batched, so that numba caches their kernels (once after an install or an update: "
+          "a few minutes)", file=sys.stderr, flush=True)
+    compile_all()
+    print(f"compile: done in {time.perf_counter() - t0:.0f} s; later processes load the cached "
+          f"kernels", file=sys.stderr)
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
     import runpy
 
@@ -368,6 +383,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "30 s ch5)")
     rep.add_argument("--angle-step", type=POSITIVE, default=None,
                      help="substep rule's angle bound [rad] (None: 0.2)")
+
+    command("compile", "compile and cache every env's kernels now (the set-up command runs "
+                       "it), so that the first step of a later process does not wait", _compile)
 
     bench = command("bench", "steps/s of the envs against Gymnasium peers, single and batched",
                     _bench)

@@ -89,3 +89,23 @@ def test_compare_defaults_to_the_tasks_analytic_controllers(tmp_path, capsys):
                  str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "| thesis | delta |" in out and "| plan-lqr | delta |" in out
+
+
+def test_compile_steps_every_env_and_says_so(capsys, monkeypatch):
+    import nonholo_envs._compile as compile_module
+
+    made = []
+    real = compile_module.gym.make
+
+    def make(env_id, **kwargs):
+        made.append((env_id, kwargs["action_mode"]))
+        return real(env_id, **kwargs)
+
+    monkeypatch.setattr(compile_module.gym, "make", make)
+    assert main(["compile"]) == 0
+    import nonholo_envs
+
+    assert made == [(i, m) for i in nonholo_envs.ENV_IDS
+                    for m in nonholo_envs.env_class(i).ACTION_MODES]
+    err = capsys.readouterr().err
+    assert err.startswith("compile: making") and "compile: done in" in err
