@@ -42,10 +42,16 @@ algorithms:
     timesteps: {track: 12000000, p2p: 2000000, crane: 1000000}
     eval_freq: 500000               # learning curves; the default 20k costs a third of a run
     checkpoint_freq: 500000         # resumable; fewer files than the default 50k
-  - name: ppo                       # PPO started from a behaviour clone of lean
+  - name: ppo                       # the clone of lean alone (no RL steps): bc-lean
+    tasks: [track]                  # 6 DAgger rounds (2 before): seed 0's students succeeded
+    timesteps: 0                    # in 0%, 68%, 85%, 92%, 92% and 90% of the rounds'
+    # episodes; the clone alone 88% on tuning episodes 9000-9049 and 100% on the figure-eight
+    # (PPO from the 2-round clones: 0-26% there)
+    pretrain: &track_clone {teacher: lean, episodes: 40, dagger: 6, noise: 0.1, value_episodes: 20}
+  - name: ppo                       # PPO started from that clone
     tasks: [track]
     timesteps: {track: 3000000}
-    pretrain: {teacher: lean, episodes: 40, dagger: 2, noise: 0.1, value_episodes: 20}
+    pretrain: *track_clone
     # small steps from a good policy: on seed 0's clone, 400k steps at lr 3e-4 clipped 18-27%
     # of the samples per update (approx. KL 0.02-0.03), lr 1e-4 with target_kl 0.02 3-9%
     # (KL 0.01); both kept the clone's return, and its value fit explained 76% of the
