@@ -368,6 +368,33 @@ def test_report_statistics_are_rliables_on_a_fixed_record(tmp_path):
     assert score_matrices([])["success"] == {}
 
 
+def test_report_leaves_out_cells_the_stored_spec_defines_otherwise(tmp_path):
+    from agents.benchmark.report import current_results, read_episodes
+
+    spec = parse_spec(_spec(seeds=[0, 1]))
+    out = tmp_path / "bench"
+    for cell in spec.cells():
+        _fake_cell(out, cell.id, cell.kind, cell.policy, cell.action_mode, cell.seed,
+                   [("circle", [1, 0], 1.0)])
+        record = json.loads((out / "cells" / cell.id / "result.json").read_text())
+        stale = cell.id == "track/torque/ppo/seed1"  # finished under an older definition
+        record["definition"] = {"old": True} if stale else cell.definition(spec)
+        (out / "cells" / cell.id / "result.json").write_text(json.dumps(record))
+    _fake_cell(out, "track/torque/sac/seed0", "learned", "sac", "torque", 0,
+               [("circle", [1, 1], 1.0)])  # not in the spec
+    every = read_episodes(out)  # without spec.json: every finished cell
+    assert {r["cell"] for r in every} >= {"track/torque/ppo/seed1", "track/torque/sac/seed0"}
+    (out / "spec.json").write_text(json.dumps(spec.to_dict()))
+    kept, left_out = current_results(out)
+    assert sorted(left_out) == ["track/torque/ppo/seed1", "track/torque/sac/seed0"]
+    assert len(kept) == len(spec.cells()) - 1
+    assert {r["cell"] for r in read_episodes(out)} == {c.id for c in spec.cells()} - {
+        "track/torque/ppo/seed1"}
+    dest = report(out, reps=50)
+    assert json.loads((dest / "report.json").read_text())["left_out"] == left_out
+    assert "Left out: 2 stored cell(s)" in (dest / "report.md").read_text()
+
+
 def test_wilson_interval():
     lo, hi = wilson(50, 50)
     assert hi == 1.0 and 0.92 < lo < 0.94  # 95% Wilson bound of 50/50

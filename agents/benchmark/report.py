@@ -54,11 +54,35 @@ def seeded(seed: int):
         np.random.set_state(state)
 
 
-def read_episodes(out: str | Path) -> list[dict[str, Any]]:
-    """Every episode row of the finished cells of the benchmark folder ``out``."""
+def current_results(out: str | Path) -> tuple[list[Path], list[str]]:
+    """The ``result.json`` files of the finished cells of ``out`` that its spec
+    (``out/spec.json``, the spec last run) defines as they are, and the ids of the stored
+    cells left out: not in that spec, or finished under another definition (the next run
+    redoes them).  Without ``spec.json`` every finished cell counts."""
+    from agents.benchmark.spec import BenchmarkSpec
+
+    out = Path(out)
+    found = sorted((out / "cells").rglob("result.json"))
+    if not (out / "spec.json").is_file():
+        return found, []
+    spec = BenchmarkSpec.from_dict(json.loads((out / "spec.json").read_text()))
+    wanted = {c.id: c.definition(spec) for c in spec.cells()}
+    kept, left_out = [], []
+    for result in found:
+        rec = json.loads(result.read_text())
+        if rec.get("cell") in wanted and wanted[rec["cell"]] == rec.get("definition"):
+            kept.append(result)
+        else:
+            left_out.append(str(rec.get("cell")))
+    return kept, left_out
+
+
+def read_episodes(out: str | Path, results: list[Path] | None = None) -> list[dict[str, Any]]:
+    """Every episode row of the finished cells of the benchmark folder ``out`` (``results``:
+    their ``result.json`` files; None: :func:`current_results`'s)."""
     out = Path(out)
     rows = []
-    for result in sorted((out / "cells").rglob("result.json")):
+    for result in current_results(out)[0] if results is None else results:
         rows += [json.loads(line) for line in
                  (result.parent / "episodes.jsonl").read_text().splitlines() if line]
     if not rows:
@@ -168,14 +192,16 @@ def improvement(scores: dict[str, np.ndarray], tasks: dict[str, list[str]],
                 "tasks": pairs[k][2]} for k in pairs}
 
 
-def learning_curves(out: Path, reps: int = REPS, seed: int = 0) -> dict[str, Any]:
+def learning_curves(out: Path, reps: int = REPS, seed: int = 0,
+                    results: list[Path] | None = None) -> dict[str, Any]:
     """Per training task and agent: env steps, and the IQM over seeds (with 95% CI) of the
-    mean return of the runs' evaluations (``evaluations.npz``)."""
+    mean return of the runs' evaluations (``evaluations.npz``; ``results`` as in
+    :func:`read_episodes`)."""
     from rliable import library as rly
     from rliable import metrics
 
     runs: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
-    for result in sorted((out / "cells").rglob("result.json")):
+    for result in current_results(out)[0] if results is None else results:
         rec = json.loads(result.read_text())
         npz = result.parent / "run" / "evaluations.npz"
         if rec.get("kind") != "learned" or not npz.is_file():
@@ -227,7 +253,8 @@ def _report(out: Path, reps: int) -> Path:
     from rliable import library as rly
     from rliable import plot_utils
 
-    rows = read_episodes(out)
+    results, left_out = current_results(out)
+    rows = read_episodes(out, results)
     m = score_matrices(rows)
     dest = out / "report"
     dest.mkdir(parents=True, exist_ok=True)
@@ -239,6 +266,11 @@ def _report(out: Path, reps: int) -> Path:
              f"{len(rows)} held-out episodes from {out}. Agents: an algorithm in an action "
              f"mode, one score per training seed and evaluation task; 95% stratified-bootstrap "
              f"confidence intervals ({reps} replications, rliable).", ""]
+    if left_out:
+        lines += [f"Left out: {len(left_out)} stored cell(s) that `spec.json` does not define "
+                  f"as they ran (the next `nonholo benchmark run` redoes them): "
+                  f"{', '.join(left_out)}.", ""]
+    result["left_out"] = left_out
     figures = []
     for score in ("success", "return"):
         points, cis = interval_estimates(m[score], reps)
@@ -315,7 +347,7 @@ def _report(out: Path, reps: int) -> Path:
             lines.append(f"| {k} | {_fmt_ci(v['probability'], v['ci'])} | "
                          f"{len(v['tasks'])} |")
         lines.append("")
-    curves = learning_curves(out, reps)
+    curves = learning_curves(out, reps, results=results)
     result["learning_curves"] = curves
     for task, agents in curves.items():
         fig, ax = plt.subplots(figsize=(6, 4))

@@ -246,6 +246,18 @@ class BenchmarkSpec:
         """The spec as plain data (stored with the results)."""
         return dataclasses.asdict(self)
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> BenchmarkSpec:
+        """The spec :meth:`to_dict` stored (``DIR/spec.json``)."""
+        tasks = tuple(Task(**{**t, "action_modes": tuple(t["action_modes"]),
+                              "controllers": tuple(t["controllers"]),
+                              "evaluate": tuple(EvalSet(**e) for e in t["evaluate"])})
+                      for t in data["tasks"])
+        algos = tuple(Algorithm(**{**a, "tasks": None if a["tasks"] is None
+                                   else tuple(a["tasks"])}) for a in data["algorithms"])
+        return cls(tasks, algos, tuple(data["seeds"]), data["episodes"], data["eval_seed"],
+                   data["cpus_per_trial"], data["source"])
+
 
 def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
     """A :class:`BenchmarkSpec` from parsed YAML; ValueError naming the first problem."""
