@@ -4,5 +4,5 @@ env_kwargs:
   action_mode: torque
 gym_packages:
 - nonholo_envs
-n_timesteps: 54811
+n_timesteps: 210065
 seed: 1

@@ -4,5 +4,5 @@ env_kwargs:
   action_mode: torque
 gym_packages:
 - nonholo_envs
-n_timesteps: 54438
+n_timesteps: 209673
 seed: 2

@@ -1,0 +1,4 @@
+env_kwargs:
+  action_mode: torque
+normalize: true
+policy: MlpPolicy
