@@ -188,7 +188,7 @@ def _clone_options(cell: Cell) -> dict[str, Any]:
     return options
 
 
-def clone_definition(cell: Cell) -> dict[str, Any]:
+def _clone_definition(cell: Cell) -> dict[str, Any]:
     """Everything a pretrained cell's clone depends on: cells with the same one (``bc-lean``
     and ``ppo-bc-lean`` of one seed, say) share it, trained once."""
     return json.loads(json.dumps({
@@ -201,14 +201,14 @@ def clone_definition(cell: Cell) -> dict[str, Any]:
 def _clone_cell(spec: BenchmarkSpec, cell: Cell, clone: Path, out: Path) -> Path:
     """The behaviour clone a pretrained cell starts from (``nonholo imitate`` with the
     algorithm's ``pretrain`` options and the cell's seed, into ``clone``): a finished clone
-    is reused, a finished one of another cell with the same :func:`clone_definition`
+    is reused, a finished one of another cell with the same :func:`_clone_definition`
     copied, a partial one redone.  ``clone/definition.json`` records its definition."""
     import shutil
 
     from agents.imitation import imitate
     from agents.layout import read_run
 
-    wanted = clone_definition(cell)
+    wanted = _clone_definition(cell)
     stored = clone / "definition.json"
     if read_run(clone / "run.json").get("status") == "finished" and (
             not stored.is_file() or json.loads(stored.read_text()) == wanted):
