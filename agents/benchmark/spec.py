@@ -337,17 +337,18 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                 _fail(where, f"tasks must be a non-empty list of distinct task names among "
                              f"{', '.join(known)}; got {only!r}")
         tasks_here = [t for t in tasks if only is None or t.name in only]
+        cloned = a.get("pretrain") is not None  # timesteps 0: the clone alone
         names = [t.name for t in tasks_here]
         if isinstance(steps, dict):
             if set(steps) != set(names):
                 _fail(where, f"timesteps per task must name each task once: "
                              f"{', '.join(names)}; got {', '.join(map(str, steps))}")
-            steps = {name: _budget(where, steps[name], "pretrain" in a) for name in names}
-            if "pretrain" in a and 0 in steps.values() and any(steps.values()):
+            steps = {name: _budget(where, steps[name], cloned) for name in names}
+            if cloned and 0 in steps.values() and any(steps.values()):
                 _fail(where, f"timesteps 0 (the clone alone) must be every task's or none's, "
                              f"got {steps!r}")
         else:
-            steps = _budget(where, steps, "pretrain" in a)
+            steps = _budget(where, steps, cloned)
         hp = a.get("hyperparams") or {}
         if not isinstance(hp, dict):
             _fail(where, "hyperparams must be a mapping")
