@@ -4,5 +4,5 @@ env_kwargs:
   action_mode: torque
 gym_packages:
 - nonholo_envs
-n_timesteps: 55538
+n_timesteps: 211049
 seed: 3
