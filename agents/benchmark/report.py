@@ -59,6 +59,7 @@ def current_results(out: str | Path) -> tuple[list[Path], list[str]]:
     (``out/spec.json``, the spec last run) defines as they are, and the ids of the stored
     cells left out: not in that spec, or finished under another definition (the next run
     redoes them).  Without ``spec.json`` every finished cell counts."""
+    from agents.benchmark.run import cell_dir, is_done
     from agents.benchmark.spec import BenchmarkSpec
 
     out = Path(out)
@@ -66,14 +67,9 @@ def current_results(out: str | Path) -> tuple[list[Path], list[str]]:
     if not (out / "spec.json").is_file():
         return found, []
     spec = BenchmarkSpec.from_dict(json.loads((out / "spec.json").read_text()))
-    wanted = {c.id: c.definition(spec) for c in spec.cells()}
-    kept, left_out = [], []
-    for result in found:
-        rec = json.loads(result.read_text())
-        if rec.get("cell") in wanted and wanted[rec["cell"]] == rec.get("definition"):
-            kept.append(result)
-        else:
-            left_out.append(str(rec.get("cell")))
+    kept = sorted(cell_dir(out, c) / "result.json" for c in spec.cells() if is_done(out, c, spec))
+    current = set(kept)
+    left_out = [str(json.loads(r.read_text()).get("cell")) for r in found if r not in current]
     return kept, left_out
 
 
