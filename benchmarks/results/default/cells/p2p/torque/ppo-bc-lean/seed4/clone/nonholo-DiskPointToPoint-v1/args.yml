@@ -4,5 +4,5 @@ env_kwargs:
   action_mode: torque
 gym_packages:
 - nonholo_envs
-n_timesteps: 52133
+n_timesteps: 206547
 seed: 4
