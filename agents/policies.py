@@ -308,7 +308,7 @@ def manifest_files(agent: Path) -> list[str]:
 
 def write_manifest(agent: Path) -> Path:
     """Write ``SHA256SUMS`` (``sha256sum`` format) of the agent's :func:`manifest_files`."""
-    lines = [f"{_sha256(agent / f)}  {f}" for f in manifest_files(agent)
+    lines = [f"{sha256(agent / f)}  {f}" for f in manifest_files(agent)
              if (agent / f).exists()]
     path = agent / "SHA256SUMS"
     path.write_text("\n".join(lines) + "\n")
@@ -333,7 +333,7 @@ def verify_manifest(agent: Path) -> None:
         if not inside or ".." in Path(fname).parts:
             raise ValueError(f"shipped agent {name}: SHA256SUMS names {fname!r}, outside "
                              f"its folder")
-        if _sha256(agent / fname) != digest:
+        if sha256(agent / fname) != digest:
             raise ValueError(f"shipped agent {name}: {fname} does not match its SHA256SUMS "
                              f"checksum (changed or replaced); not loading it")
     for fname in manifest_files(agent):
@@ -342,7 +342,8 @@ def verify_manifest(agent: Path) -> None:
                              f"manifest")
 
 
-def _sha256(path: Path) -> str:
+def sha256(path: Path) -> str:
+    """The SHA-256 hex digest of the file at ``path`` (ValueError when it is missing)."""
     if not path.is_file():
         raise ValueError(f"{path} is missing")
     return hashlib.sha256(path.read_bytes()).hexdigest()

@@ -12,6 +12,12 @@ timesteps and wall time, and an evaluation table measured by :func:`evaluate_car
 seeds (default 100 episodes, seeds 1000-1099, never used in training: training envs are seeded
 from the run's seed, its evaluation envs from seed + 10000).  ``nonholo card NAME`` re-measures
 a shipped agent's card; anyone can rerun it.
+
+An agent shipped from a cell of a ``nonholo benchmark`` folder (``--benchmark DIR``, RUN_DIR
+being ``DIR/cells/TASK/MODE/LABEL/seedN/run``) also carries the benchmark's figures over every
+training seed of that cell's agent (:func:`agents.benchmark.report.agent_figures`, stored in
+``benchmark.json``): a card rests on all the seeds of its training command, not on the one
+shipped.  ``nonholo card NAME --benchmark DIR`` refreshes them (more seeds finished).
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from agents.policies import (
     agent_dir,
     check_agent_name,
     natural_modes,
+    sha256,
     shipped_agents,
     user_zoo_dir,
     write_manifest,
@@ -35,6 +42,7 @@ from agents.policies import (
 )
 
 CARD_SEED = 1000
+BENCHMARK_RECORD = "benchmark.json"
 
 
 def evaluate_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
@@ -53,13 +61,19 @@ def evaluate_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
 
 def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
                scenarios: tuple[str, ...] = ("nominal",), notes: str = "",
-               zoo_dir: str | Path | None = None) -> Path:
+               zoo_dir: str | Path | None = None,
+               benchmark: str | Path | None = None) -> Path:
     """Measure and write the agent's ``card.md`` (and ``card.json``) in its folder (found in
     :func:`agents.policies.zoo_dirs`); without ``notes`` the card keeps the Notes it has.
-    ValueError for an agent in a folder that cannot be written (the installed package)."""
+    ``benchmark``: a benchmark folder whose cell the agent was shipped from, to refresh its
+    figures over training seeds (None: the card keeps those it has).  ValueError for an agent
+    in a folder that cannot be written (the installed package), or a ``benchmark`` the
+    agent was not shipped from."""
     zoo_path(name, zoo_dir)
     where = agent_dir(name, zoo_dir)
     _check_writable(where, name)
+    if benchmark is not None:
+        write_json(where / BENCHMARK_RECORD, _refreshed_figures(name, where, Path(benchmark)))
     path = where / "card.md"
     if not notes and path.exists():
         old = path.read_text().split("\n## Notes\n", 1)
@@ -67,7 +81,9 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
     run = json.loads((where / layout.RUN_RECORD).read_text())
     results = [evaluate_card(name, episodes, seed, sc, zoo_dir) for sc in scenarios]
     how = (f"{run['algo'].upper()} policy network trained by {run['training']}"
-           if run.get("training") else run["algo"].upper())
+           if run.get("training") else
+           f"{run['algo'].upper()} started from {run['pretrained_training']}"
+           if run.get("pretrained_training") else run["algo"].upper())
     lines = [f"# {name}", "",
              f"{how} on `{run['env_id']}`, env kwargs "
              f"`{json.dumps(run['env_kwargs'])}`"
@@ -81,6 +97,9 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
     for res in results:
         lines += [f"Scenario `{res['scenario']}`, {episodes} episodes, seeds {seed}-"
                   f"{seed + episodes - 1}, deterministic actions:", "", res["table"], ""]
+    if (where / BENCHMARK_RECORD).is_file():
+        lines += _benchmark_section(json.loads((where / BENCHMARK_RECORD).read_text()),
+                                    run["seed"])
     if notes:
         lines += ["## Notes", "", notes, ""]
     write_text(path, "\n".join(lines))
@@ -91,12 +110,14 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
 
 def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_SEED,
          scenarios: tuple[str, ...] = ("nominal",), notes: str = "",
-         zoo_dir: str | Path | None = None) -> Path:
+         zoo_dir: str | Path | None = None, benchmark: str | Path | None = None) -> Path:
     """Copy a run's final model into the shipped agent ``name`` of the zoo ``zoo_dir``
     (default :func:`agents.policies.user_zoo_dir`; ``name`` is a name, never a path; a new
     name gets rl-zoo3's next folder ``ZOO/ALGO/ENV_NAME_ID``, one shipped in that zoo is
     replaced in its folder, one shipped in another zoo is refused), write its checksum
-    manifest (``SHA256SUMS``, which ``zoo:NAME`` verifies before loading) and its card."""
+    manifest (``SHA256SUMS``, which ``zoo:NAME`` verifies before loading) and its card.
+    ``benchmark``: the benchmark folder whose cell ran ``run_dir``; the card then reports
+    the benchmark's figures over all the training seeds of that cell's agent."""
     run_dir = Path(run_dir)
     check_agent_name(name)
     zoo = Path(zoo_dir) if zoo_dir is not None else user_zoo_dir()
@@ -117,9 +138,19 @@ def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_S
     stats = layout.stats_path(model)
     if run.get("normalize") and not stats.is_file():
         raise ValueError(f"{run_dir} normalised its observations but has no {stats}")
+    figures = None
+    if benchmark is not None:
+        from agents.benchmark.report import agent_figures
+
+        figures = agent_figures(benchmark, run_dir)
+        figures["model_sha256"] = sha256(model)
     dest = elsewhere or layout.next_run_dir(zoo, run["algo"], run["env_id"])
     _check_writable(zoo, name)
     layout.clear_run(dest)
+    (dest / BENCHMARK_RECORD).unlink(missing_ok=True)
+    if figures is not None:
+        dest.mkdir(parents=True, exist_ok=True)
+        write_json(dest / BENCHMARK_RECORD, figures)
     shipped = layout.final_model(dest, run["env_id"])
     layout.params_dir(dest, run["env_id"]).mkdir(parents=True, exist_ok=True)
     write_bytes(shipped, model.read_bytes())
@@ -130,6 +161,69 @@ def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_S
     layout.write_zoo_config(dest, run)
     write_manifest(dest)
     return write_card(name, episodes, seed, scenarios, notes, zoo)
+
+
+def _refreshed_figures(name: str, where: Path, benchmark: Path) -> dict[str, Any]:
+    """The figures of ``benchmark`` for the cell the agent in ``where`` was shipped from,
+    checked to hold the shipped model."""
+    from agents.benchmark.report import agent_figures
+
+    old = where / BENCHMARK_RECORD
+    if not old.is_file():
+        raise ValueError(f"agent {name!r} was not shipped from a benchmark cell: ship it "
+                         f"with `nonholo ship DIR/cells/TASK/MODE/LABEL/seedN/run {name} "
+                         f"--benchmark DIR`")
+    cell = json.loads(old.read_text())["cell"]
+    run_dir = benchmark / "cells" / cell / "run"
+    figures = agent_figures(benchmark, run_dir)
+    env_id = json.loads((where / layout.RUN_RECORD).read_text())["env_id"]
+    figures["model_sha256"] = sha256(layout.final_model(where, env_id))
+    if sha256(layout.final_model(run_dir, env_id)) != figures["model_sha256"]:
+        raise ValueError(f"agent {name!r}: the model of cell {cell} in {benchmark} is not the "
+                         f"shipped one (the cell ran again): ship it anew with `nonholo ship "
+                         f"{run_dir} {name} --benchmark {benchmark}`")
+    return figures
+
+
+def _benchmark_section(fig: dict[str, Any], shipped_seed: int) -> list[str]:
+    """The card's lines of the benchmark figures ``fig`` (:func:`agent_figures`)."""
+    seeds = fig["seeds"]
+    ep = fig["episode_seeds"]
+    steps = sorted({v for v in fig["timesteps"].values() if v})
+    lines = ["## Benchmark over training seeds", "",
+             f"The same training command run with {len(seeds)} training seed(s) "
+             f"({', '.join(map(str, seeds))}; this agent is seed {shipped_seed}), each "
+             f"evaluated on the held-out episode seeds {ep[0]}-{ep[-1]} ({len(ep)} per "
+             f"seed, never used in training or tuning): agent `{fig['agent']}`, cell "
+             f"`{fig['cell']}` of `nonholo benchmark report {fig['benchmark']}`"
+             + (f", {', '.join(f'{s:,}' for s in steps)} env steps each" if steps else "")
+             + ". The IQM and its 95% stratified-bootstrap CI are over training seeds "
+               "(rliable); an analytic controller's interval is Wilson's over episodes.", ""]
+    if fig.get("spec_seeds") and len(seeds) < len(fig["spec_seeds"]):
+        lines += [f"Only {len(seeds)} of the benchmark's {len(fig['spec_seeds'])} training "
+                  f"seeds have finished.", ""]
+    lines += [f"| evaluation | policy | success | per seed ({', '.join(map(str, seeds))}) | "
+              f"ended early | final error (median) |", "|---|---|---|---|---|---|"]
+
+    def err(v):
+        return "-" if v is None else f"{v:.3g}"
+
+    for name, e in fig["evaluations"].items():
+        iqm = (f"IQM {e['iqm']:.2f} [{e['ci'][0]:.2f}, {e['ci'][1]:.2f}]" if "iqm" in e
+               else "-")
+        ended = ", ".join(f"{k} x{v}" for k, v in sorted(e["ended"].items())) or "none"
+        lines.append(f"| {name} | this agent's command | {iqm} | "
+                     f"{', '.join(f'{v:.2f}' for v in e['per_seed'])} | "
+                     f"{ended} of {e['episodes']} | {err(e['final_error_median'])} |")
+        for ctrl, a in e["analytic"].items():
+            lo, hi = a["success_ci"]
+            lines.append(f"| {name} | {ctrl} ({a['action_mode']}, analytic) | "
+                         f"{a['success']:.2f} [{lo:.2f}, {hi:.2f}] | - | - | "
+                         f"{err(a['final_error_median'])} |")
+    if fig.get("commands"):
+        lines += ["", f"The benchmark trained seed {shipped_seed} as these commands do:", ""]
+        lines += [f"    {c}" for c in fig["commands"]]
+    return lines + [""]
 
 
 def _check_writable(folder: Path, name: str) -> None:

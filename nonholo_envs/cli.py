@@ -156,7 +156,8 @@ def _ship(args: argparse.Namespace) -> int:
 
     _check_scenarios(args.scenarios)
     path = ship(args.run, args.name, episodes=args.episodes, seed=args.seed,
-                scenarios=tuple(args.scenarios), notes=args.notes, zoo_dir=args.zoo_dir)
+                scenarios=tuple(args.scenarios), notes=args.notes, zoo_dir=args.zoo_dir,
+                benchmark=args.benchmark)
     print(path.read_text())
     return 0
 
@@ -166,7 +167,8 @@ def _card(args: argparse.Namespace) -> int:
 
     _check_scenarios(args.scenarios)
     path = write_card(args.name, episodes=args.episodes, seed=args.seed,
-                      scenarios=tuple(args.scenarios), zoo_dir=args.zoo_dir)
+                      scenarios=tuple(args.scenarios), zoo_dir=args.zoo_dir,
+                      benchmark=args.benchmark)
     print(path.read_text())
     return 0
 
@@ -515,6 +517,11 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--scenarios", action=_ListAction, default=_Items(["nominal"]),
                        metavar="SCENARIO,...",
                        help=f"evaluation scenarios: {', '.join(SCENARIOS)}")
+        p.add_argument("--benchmark", default=None, metavar="DIR", help=(
+            "benchmark folder whose cell RUN is (DIR/cells/TASK/MODE/LABEL/seedN/run): the "
+            "card reports the benchmark's figures over all that cell's training seeds"
+            if name == "ship" else "benchmark folder the agent was shipped from: refresh "
+            "the card's figures over training seeds (None: keep those it has)"))
         if name == "ship":
             p.add_argument("--notes", default="", help="text for the card's Notes section")
             p.add_argument("--zoo-dir", default=None, help="zoo written (None: "

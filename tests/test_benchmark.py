@@ -17,7 +17,7 @@ import yaml
 
 from agents.benchmark import parse_spec
 from agents.benchmark.report import REPS, _aggregate, report, score_matrices, wilson
-from agents.benchmark.run import cell_dir, resumable_model
+from agents.benchmark.run import cell_dir, resumable_model, schedule
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
@@ -92,6 +92,8 @@ def test_cells_of_a_spec():
     assert ids == [f"track/torque/{a}/seed{s}" for a in ("ppo", "ppo+lean") for s in (0, 1, 2)
                    ] + ["track/torque/random", "track/torque/lean"]
     assert spec.episode_seeds() == [7000, 7001]
+    # a run starts the cheap reference cells first, then the learned ones in the spec's order
+    assert [c.id for c in schedule(spec.cells())] == ids[-2:] + ids[:-2]
 
 
 def test_a_pretrained_algorithm_is_its_own_cells_and_leaves_the_others_definitions():
@@ -546,3 +548,108 @@ def test_the_recipe_file_is_part_of_a_cells_definition(tmp_path, monkeypatch):
         assert adopt_recorded_recipes(out, spec.cells(), spec) == ([cell.id] if kept else [])
         assert is_done(out, cell, spec) is kept
         assert (json.loads((here / "definition.json").read_text()) == current) is kept
+
+
+def test_a_cells_commands_train_what_the_benchmark_trains(tmp_path, monkeypatch):
+    """`cell_commands` run through the command line call imitate and train with the
+    arguments the benchmark itself passes them for that cell."""
+    import inspect
+    import shlex
+
+    import agents.imitation
+    import agents.train
+    from agents.benchmark.run import _train_cell, cell_commands
+    from nonholo_envs.cli import main
+
+    calls: list[tuple[str, dict]] = []
+
+    def fake(kind, func):
+        defaults = {k: p.default for k, p in inspect.signature(func).parameters.items()
+                    if p.default is not inspect.Parameter.empty}
+
+        def record(env, *args, **kwargs):
+            out = Path(kwargs.pop("out", None) or args[-1])
+            names = list(inspect.signature(func).parameters)[1:1 + len(args)]
+            calls.append((kind, {**defaults, **dict(zip(names, args)), **kwargs, "env": env}))
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "run.json").write_text(json.dumps({"status": "finished", "timesteps": 1,
+                                                      "target_timesteps": 1}))
+            return out
+        return record
+
+    monkeypatch.setattr(agents.train, "train", fake("train", agents.train.train))
+    monkeypatch.setattr(agents.imitation, "imitate", fake("imitate", agents.imitation.imitate))
+    spec = parse_spec(_spec(algorithms=[{
+        "name": "ppo", "timesteps": 300, "hyperparams": {**TINY_PPO, "learning_rate": 5e-05},
+        "eval_freq": 100, "checkpoint_freq": 100,
+        "pretrain": {"teacher": "lean", "episodes": 3, "dagger": 2, "noise": 0.1}}]))
+    cell = spec.cells()[0]
+    _train_cell(spec, cell, cell_dir(tmp_path, cell) / "run", tmp_path)
+    bench, calls[:] = list(calls), []
+    commands = cell_commands(cell, str(tmp_path / "runs"))
+    assert [c.split()[1] for c in commands] == ["imitate", "train"]
+    monkeypatch.chdir(tmp_path)
+    for command in commands:
+        assert main(shlex.split(command)[1:]) == 0
+    assert [k for k, _ in calls] == [k for k, _ in bench] == ["imitate", "train"]
+    ignore = {"out", "pretrained", "overwrite", "command", "progress_bar", "resume", "folder"}
+    for (_, ours), (_, cli) in zip(bench, calls):
+        differ = {k: (ours.get(k), cli.get(k)) for k in set(ours) | set(cli) - ignore
+                  if k not in ignore and ours.get(k) != cli.get(k)}
+        assert not differ, differ
+    assert calls[1][1]["pretrained"] == str(tmp_path / "runs" / "track-torque-ppo-bc-lean-seed0"
+                                            "-clone")
+    assert "--env-kwargs episode_seconds:1.0" in commands[0]
+
+
+def test_an_agent_shipped_from_a_benchmark_cell_reports_every_training_seed(tmp_path):
+    from rliable import metrics
+
+    from agents.benchmark.report import agent_figures
+    from agents.benchmark.run import run_cell
+    from agents.zoo import ship, write_card
+
+    spec = parse_spec(_spec(seeds=[0, 1], algorithms=[{
+        "name": "ppo", "timesteps": 128, "hyperparams": TINY_PPO, "eval_freq": 128,
+        "eval_episodes": 1, "checkpoint_freq": 128}]))
+    out = tmp_path / "bench"
+    (out).mkdir()
+    (out / "spec.json").write_text(json.dumps(spec.to_dict()))
+    for cell in spec.cells():
+        if cell.id != "track/torque/random":
+            run_cell(spec, cell, out)
+    run0 = cell_dir(out, spec.cells()[0]) / "run"
+    rates = {s: {e: np.mean([r["success"] for r in map(json.loads, (
+        cell_dir(out, spec.cells()[s]) / "episodes.jsonl").read_text().splitlines())
+        if r["eval"] == e]) for e in ("circle", "line")} for s in (0, 1)}
+    figures = agent_figures(out, run0, reps=200)
+    assert figures["seeds"] == [0, 1] and figures["agent"] == "ppo/torque"
+    for e in ("circle", "line"):
+        got = figures["evaluations"][e]
+        assert got["per_seed"] == [rates[0][e], rates[1][e]]
+        col = np.array([[rates[0][e]], [rates[1][e]]])
+        assert got["iqm"] == pytest.approx(metrics.aggregate_iqm(col))
+        assert got["ci"][0] <= got["iqm"] <= got["ci"][1]
+        assert got["episodes"] == 4 and set(got["analytic"]) == {"lean"}
+    zoo = tmp_path / "zoo"
+    card = ship(run0, "bench-agent", episodes=1, zoo_dir=zoo, benchmark=out).read_text()
+    assert "## Benchmark over training seeds" in card and "per seed (0, 1)" in card
+    assert "held-out episode seeds 7000-7001" in card and "this agent is seed 0" in card
+    assert "    nonholo train nonholo/DiskTrack-v0 --algo ppo --action-mode torque --seed 0" in card
+    assert "| lean (torque, analytic) |" in card.replace("| circle ", "| ").replace(
+        "| line ", "| ")
+    # a re-measured card keeps the figures; --benchmark refreshes them from the same cell
+    assert "## Benchmark over training seeds" in write_card("bench-agent", episodes=1,
+                                                           zoo_dir=zoo).read_text()
+    assert "per seed (0, 1)" in write_card("bench-agent", episodes=1, zoo_dir=zoo,
+                                           benchmark=out).read_text()
+    # refused: a run that is no cell of the benchmark; a cell that ran again since
+    import shutil
+
+    shutil.copytree(run0, tmp_path / "elsewhere")
+    with pytest.raises(ValueError, match="is not the run of a finished learned cell"):
+        ship(tmp_path / "elsewhere", "other", episodes=1, zoo_dir=zoo, benchmark=out)
+    model = run0 / "nonholo-DiskTrack-v0.zip"
+    model.write_bytes(model.read_bytes() + b"\0")
+    with pytest.raises(ValueError, match="is not the shipped one .the cell ran again."):
+        write_card("bench-agent", episodes=1, zoo_dir=zoo, benchmark=out)

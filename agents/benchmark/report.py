@@ -87,6 +87,85 @@ def read_episodes(out: str | Path, results: list[Path] | None = None) -> list[di
     return rows
 
 
+def agent_figures(out: str | Path, run_dir: str | Path, reps: int = REPS) -> dict[str, Any]:
+    """The benchmark figures of the learned agent that ``run_dir`` trained: ``run_dir`` is
+    the ``run`` folder of a finished cell of the benchmark folder ``out``, and the agent is
+    its algorithm label in its action mode on its task, over every training seed that
+    finished (:func:`current_results`).  Per evaluation set: the success rate per seed,
+    their IQM with a 95% stratified-bootstrap CI, the episodes that ended early (by
+    termination), the median final error over all episodes, and the task's analytic
+    controllers (success with a Wilson 95% interval); ``commands``: the cell's
+    :func:`agents.benchmark.run.cell_commands`.  ValueError when ``run_dir`` is no
+    such run."""
+    import warnings
+
+    require("benchmark", "a card's benchmark figures")
+    with warnings.catch_warnings():  # arch 7 warns that rliable passes a RandomState
+        warnings.simplefilter("ignore", FutureWarning)
+        return _agent_figures(Path(out), Path(run_dir).resolve(), reps)
+
+
+def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
+    from agents.benchmark.run import cell_commands
+    from agents.benchmark.spec import BenchmarkSpec
+
+    results, _ = current_results(out)
+    records = {p: json.loads(p.read_text()) for p in results}
+    mine = next((r for p, r in records.items()
+                 if r.get("kind") == "learned" and (p.parent / "run").resolve() == run_dir),
+                None)
+    if mine is None:
+        raise ValueError(f"{run_dir} is not the run of a finished learned cell of the "
+                         f"benchmark {out} (cells/TASK/MODE/LABEL/seedN/run)")
+    same = [p for p, r in records.items() if r["task"] == mine["task"] and (
+        r["kind"] == "analytic" or (r["kind"] == "learned" and r["policy"] == mine["policy"]
+                                    and r["action_mode"] == mine["action_mode"]))]
+    rows = read_episodes(out, same)
+    agent = f"{mine['policy']}/{mine['action_mode']}"
+    m = score_matrices(rows)
+    spec = json.loads((out / "spec.json").read_text()) if (out / "spec.json").is_file() else {}
+    cell = next((c for c in BenchmarkSpec.from_dict(spec).cells() if c.id == mine["cell"]),
+                None) if spec else None
+    figures: dict[str, Any] = {
+        "benchmark": str(out), "cell": mine["cell"], "task": mine["task"],
+        "env_id": mine["env"], "agent": agent, "seeds": m["seeds"][agent],
+        "episode_seeds": sorted({r["episode_seed"] for r in rows}),
+        "timesteps": {str(r["train_seed"]): r.get("timesteps") for r in records.values()
+                      if r["task"] == mine["task"] and r["kind"] == "learned"
+                      and r["policy"] == mine["policy"]
+                      and r["action_mode"] == mine["action_mode"]},
+        "spec_seeds": spec.get("seeds"),
+        "commands": cell_commands(cell) if cell is not None else [], "evaluations": {}}
+    for j, etask in enumerate(m["tasks"][agent]):
+        name = etask.split("/", 1)[1]
+        col = m["success"][agent][:, [j]]
+        point, ci = interval_estimates({agent: col}, reps)
+        eps = [r for r in rows if r["kind"] == "learned" and r["eval"] == name]
+        ended: dict[str, int] = defaultdict(int)
+        for r in eps:
+            if r["termination"]:
+                ended[r["termination"]] += 1
+        entry: dict[str, Any] = {
+            "per_seed": col[:, 0].tolist(), "episodes": len(eps), "ended": dict(ended),
+            "final_error_median": _median(eps, "final_error"), "analytic": {}}
+        if agent in point:
+            entry["iqm"] = float(point[agent][1])
+            entry["ci"] = [float(ci[agent][0][1]), float(ci[agent][1][1])]
+        for ctrl, a in sorted(m["analytic"].get(etask, {}).items()):
+            eps_c = [r for r in rows if r["kind"] == "analytic" and r["policy"] == ctrl
+                     and r["eval"] == name]
+            entry["analytic"][ctrl] = {"action_mode": a["action_mode"], "success": a["success"],
+                                       "success_ci": list(a["success_ci"]),
+                                       "final_error_median": _median(eps_c, "final_error")}
+        figures["evaluations"][name] = entry
+    return figures
+
+
+def _median(rows: list[dict[str, Any]], key: str) -> float | None:
+    values = [r[key] for r in rows if r.get(key) is not None and math.isfinite(r[key])]
+    return float(np.median(values)) if values else None
+
+
 def _aggregate(x: np.ndarray) -> np.ndarray:
     from rliable import metrics
 

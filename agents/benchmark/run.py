@@ -198,6 +198,39 @@ def _clone_definition(cell: Cell) -> dict[str, Any]:
         sort_keys=True))
 
 
+def cell_commands(cell: Cell, out: str = "runs") -> list[str]:
+    """The ``nonholo imitate`` and ``nonholo train`` command lines that train what the
+    learned ``cell`` trains (the benchmark calls the same functions with the same
+    arguments), writing under ``out``: a card's or a user's way to repeat one cell."""
+    algo = cell.algorithm
+    name = f"{out}/{cell.task.name}-{cell.action_mode}-{algo.label}-seed{cell.seed}"
+    common = [f"--action-mode {cell.action_mode}", f"--seed {cell.seed}"]
+    if cell.task.env_kwargs:
+        common.append(f"--env-kwargs {_key_values(cell.task.env_kwargs)}")
+    commands = []
+    if algo.pretrain:
+        flags = [f"--teacher {algo.teacher(cell.task.name)}", *common] + [
+            f"--{k.replace('_', '-')} {v}" for k, v in _clone_options(cell).items()]
+        commands.append(" ".join(["nonholo imitate", cell.task.env, *flags,
+                                  f"--out {name}-clone"]))
+    if not algo.clone_only:
+        hp = dict(algo.hyperparams)
+        n_envs = hp.pop("n_envs", None)
+        flags = [f"--algo {algo.name}", *common, f"--timesteps {algo.budget(cell.task.name)}"]
+        flags += [f"--n-envs {n_envs}"] if n_envs else []
+        flags += [f"--hyperparams {_key_values(hp)}"] if hp else []
+        flags += [f"--residual {algo.residual}"] if algo.residual else []
+        flags += [f"--pretrained {name}-clone"] if algo.pretrain else []
+        flags += [f"--{k.replace('_', '-')} {v}" for k, v in algo.schedule.items()]
+        commands.append(" ".join(["nonholo train", cell.task.env, *flags, f"--out {name}"]))
+    return commands
+
+
+def _key_values(values: dict[str, Any]) -> str:
+    """``KEY:VALUE,...`` as the command line's ``--hyperparams`` and ``--env-kwargs`` read."""
+    return ",".join(f"{k}:{v}" for k, v in values.items())
+
+
 def _clone_cell(spec: BenchmarkSpec, cell: Cell, clone: Path, out: Path) -> Path:
     """The behaviour clone a pretrained cell starts from (``nonholo imitate`` with the
     algorithm's ``pretrain`` options and the cell's seed, into ``clone``): a finished clone
@@ -300,13 +333,21 @@ def _format_eta(seconds: float) -> str:
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
+def schedule(cells: list[Cell]) -> list[Cell]:
+    """The order cells are started in: the reference cells (random, analytic) first, as they
+    take minutes and every report normalises returns by them (an interrupted benchmark's
+    report has them); then the learned cells in the spec's order."""
+    return sorted(cells, key=lambda c: c.kind == "learned")
+
+
 def run(spec_path: str | Path, out: str | Path, address: str | None = None,
         max_concurrent: int | None = None, stream=sys.stderr) -> dict[str, Any]:
     """Run every cell of the spec at ``spec_path`` not yet done in ``out`` on Ray.
 
     ``address``: None or "local" starts a Ray in this process (CPUs: this machine's);
     "auto" or ``ray://HOST:PORT`` joins a running cluster.  ``max_concurrent``: cells in
-    flight at most (default: as many as the CPUs allow, ``cpus_per_trial`` each).  Prints
+    flight at most (default: as many as the CPUs allow, ``cpus_per_trial`` each), started in
+    :func:`schedule`'s order.  Prints
     progress to ``stream``.  Returns {"done": [...], "failed": {cell: error}, "skipped": n}.
     """
     require("benchmark", "nonholo benchmark run")
@@ -322,7 +363,7 @@ def run(spec_path: str | Path, out: str | Path, address: str | None = None,
     if adopted:
         print(f"benchmark: {len(adopted)} cell(s) stored before their definition held the "
               f"recipe ran the current one (run.json): kept", file=stream, flush=True)
-    todo = [c for c in cells if not is_done(out, c, spec)]
+    todo = schedule([c for c in cells if not is_done(out, c, spec)])
     skipped = len(cells) - len(todo)
     stale = [c.id for c in todo if (cell_dir(out, c) / "result.json").is_file()]
     if stale:
