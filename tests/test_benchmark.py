@@ -314,15 +314,16 @@ def _fake_cell(out: Path, cell: str, kind: str, policy: str, mode: str, seed, sc
     """A finished cell whose episodes have the given (eval set, success list, return)."""
     here = out / "cells" / cell
     here.mkdir(parents=True)
+    task = cell.split("/")[0]
     rows = []
     for evalset, successes, ret in scores:
         for k, s in enumerate(successes):
-            rows.append({"cell": cell, "kind": kind, "task": "t", "env": "nonholo/DiskTrack-v0",
+            rows.append({"cell": cell, "kind": kind, "task": task, "env": "nonholo/DiskTrack-v0",
                          "eval": evalset, "action_mode": mode, "policy": policy,
                          "train_seed": seed, "episode_seed": 7000 + k, "success": bool(s),
                          "return": float(ret), "steps": 10, "termination": None})
     (here / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
-    (here / "result.json").write_text(json.dumps({"cell": cell, "kind": kind, "task": "t",
+    (here / "result.json").write_text(json.dumps({"cell": cell, "kind": kind, "task": task,
                                                   "policy": policy, "action_mode": mode}))
 
 
@@ -395,6 +396,12 @@ def test_report_leaves_out_cells_the_stored_spec_defines_otherwise(tmp_path):
     dest = report(out, reps=50)
     assert json.loads((dest / "report.json").read_text())["left_out"] == left_out
     assert "Left out: 2 stored cell(s)" in (dest / "report.md").read_text()
+    # the headline: the first evaluation set of each task, every agent and controller
+    headline = (dest / "headline.md").read_text().splitlines()
+    assert headline[2:] == [
+        "| track/circle | ppo (torque) | 1 | IQM 0.50 [0.50, 0.50] | 0.50 |",
+        "| track/circle | lean (torque, analytic) | - | 0.50 [0.09, 0.91] | - |"]
+    assert "\n".join(headline) in (dest / "report.md").read_text()
 
 
 def test_wilson_interval():

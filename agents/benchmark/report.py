@@ -305,6 +305,30 @@ def learning_curves(out: Path, reps: int = REPS, seed: int = 0,
     return curves
 
 
+def headline_table(out: Path, per_task: dict[str, Any],
+                   analytic: dict[str, dict[str, Any]]) -> list[str]:
+    """The report's summary (``report/headline.md``, the README's table): on each task's
+    first evaluation set (the spec's), every agent's success IQM over training seeds [95% CI]
+    with its per-seed rates, and the analytic controllers' success [Wilson 95%]."""
+    spec = json.loads((out / "spec.json").read_text()) if (out / "spec.json").is_file() else {}
+    first = [f"{t['name']}/{t['evaluate'][0]['name'] if t.get('evaluate') else 'nominal'}"
+             for t in spec.get("tasks", [])] or sorted(set(per_task) | set(analytic))
+    episodes = spec.get("episodes")
+    lines = [f"| task, evaluation set | policy (action mode) | training seeds | success "
+             f"({episodes or 'all'} held-out episodes per seed) | per seed |",
+             "|---|---|---|---|---|"]
+    for t in first:
+        for agent, e in sorted(per_task.get(t, {}).items()):
+            policy, mode = agent.split("/", 1)
+            lines.append(f"| {t} | {policy} ({mode}) | {len(e['per_seed'])} | IQM "
+                         f"{_fmt_ci(e['iqm'], e['ci'])} | "
+                         f"{', '.join(f'{v:.2f}' for v in e['per_seed'])} |")
+        for ctrl, a in sorted(analytic.get(t, {}).items()):
+            lines.append(f"| {t} | {ctrl} ({a['action_mode']}, analytic) | - | "
+                         f"{_fmt_ci(a['success'], a['success_ci'])} | - |")
+    return lines
+
+
 def _fmt_ci(point: float, ci) -> str:
     return f"{point:.2f} [{ci[0]:.2f}, {ci[1]:.2f}]"
 
@@ -401,6 +425,10 @@ def _report(out: Path, reps: int) -> Path:
                          f"{_fmt_ci(a['success'], a['success_ci'])} | - |")
     result["per_task"] = per_task
     lines.append("")
+    headline = headline_table(out, per_task, m["analytic"])
+    write_text(dest / "headline.md", "\n".join(headline) + "\n")
+    lines[lines.index("## Success rate"):lines.index("## Success rate")] = [
+        "## Headline", "", *headline, ""]
     # performance profiles of the success rate, over the agents with complete matrices
     full = {k: v for k, v in m["success"].items() if v.size and np.all(np.isfinite(v))}
     if full:
