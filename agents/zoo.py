@@ -196,7 +196,8 @@ def _benchmark_section(fig: dict[str, Any], shipped_seed: int) -> list[str]:
              f"evaluated on the held-out episode seeds {ep[0]}-{ep[-1]} ({len(ep)} per "
              f"seed, never used in training or tuning): agent `{fig['agent']}`, cell "
              f"`{fig['cell']}` of `nonholo benchmark report {fig['benchmark']}`"
-             + (f", {', '.join(f'{s:,}' for s in steps)} env steps each" if steps else "")
+             + (f", {steps[0]:,}" + (f"-{steps[-1]:,}" if len(steps) > 1 else "")
+                + " env steps each" if steps else "")
              + ". The IQM and its 95% stratified-bootstrap CI are over training seeds "
                "(rliable); an analytic controller's interval is Wilson's over episodes.", ""]
     if fig.get("spec_seeds") and len(seeds) < len(fig["spec_seeds"]):

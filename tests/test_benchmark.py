@@ -660,3 +660,18 @@ def test_an_agent_shipped_from_a_benchmark_cell_reports_every_training_seed(tmp_
     model.write_bytes(model.read_bytes() + b"\0")
     with pytest.raises(ValueError, match="is not the shipped one .the cell ran again."):
         write_card("bench-agent", episodes=1, zoo_dir=zoo, benchmark=out)
+
+
+def test_a_task_reports_the_seeds_that_ran_on_it(tmp_path):
+    """An agent (algorithm, mode) with seeds 0-1 on one task and seed 0 on another: each
+    task's IQM is over its own seeds, neither left out as incomplete."""
+    out = tmp_path / "bench"
+    for task, seeds in (("a", (0, 1)), ("b", (0,))):
+        for seed in seeds:
+            _fake_cell(out, f"{task}/torque/ppo/seed{seed}", "learned", "ppo", "torque", seed,
+                       [("nominal", [1, seed], 1.0)])
+    per_task = json.loads((report(out, reps=50) / "report.json").read_text())["per_task"]
+    assert per_task["a/nominal"]["ppo/torque"]["per_seed"] == [0.5, 1.0]
+    assert per_task["a/nominal"]["ppo/torque"]["seeds"] == [0, 1]
+    assert per_task["b/nominal"]["ppo/torque"] == {"iqm": 0.5, "ci": [0.5, 0.5],
+                                                   "per_seed": [0.5], "seeds": [0]}

@@ -413,11 +413,14 @@ def _report(out: Path, reps: int) -> Path:
             if t not in tasks:
                 continue
             col = m["success"][agent][:, [tasks.index(t)]]
+            ran = np.isfinite(col[:, 0])  # an agent's seeds on other tasks may not run here
+            col = col[ran]
             point, ci = interval_estimates({agent: col}, reps)
             if agent in point:
                 p, lo, hi = float(point[agent][1]), float(ci[agent][0][1]), float(ci[agent][1][1])
-                per_task.setdefault(t, {})[agent] = {"iqm": p, "ci": [lo, hi],
-                                                     "per_seed": col[:, 0].tolist()}
+                per_task.setdefault(t, {})[agent] = {
+                    "iqm": p, "ci": [lo, hi], "per_seed": col[:, 0].tolist(),
+                    "seeds": [s for s, r in zip(m["seeds"][agent], ran) if r]}
                 lines.append(f"| {t} | {agent} | {_fmt_ci(p, (lo, hi))} | "
                              f"{', '.join(f'{v:.2f}' for v in col[:, 0])} |")
         for ctrl, a in sorted(m["analytic"].get(t, {}).items()):
