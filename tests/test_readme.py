@@ -88,3 +88,14 @@ def test_license_citation_and_typing_markers_ship():
     data = meta["tool"]["setuptools"]["package-data"]
     for package in ("nonholo_envs", "baselines", "agents"):
         assert (root / package / "py.typed").is_file() and "py.typed" in data[package]
+
+
+def test_readme_headline_is_the_committed_benchmark_report():
+    """The README's results table is the committed report's headline, copied verbatim (it
+    cannot drift from `nonholo benchmark report benchmarks/results/default`)."""
+    text = README.read_text()
+    marker = "<!-- benchmark-headline: benchmarks/results/default/report/headline.md -->\n"
+    assert marker in text and "<!-- /benchmark-headline -->" in text
+    table = text.split(marker, 1)[1].split("<!-- /benchmark-headline -->", 1)[0]
+    headline = ROOT / "benchmarks" / "results" / "default" / "report" / "headline.md"
+    assert table == headline.read_text()
