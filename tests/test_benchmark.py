@@ -616,7 +616,9 @@ def test_an_agent_shipped_from_a_benchmark_cell_reports_every_training_seed(tmp_
     from agents.benchmark.run import run_cell
     from agents.zoo import ship, write_card
 
-    spec = parse_spec(_spec(seeds=[0, 1], algorithms=[{
+    task = _spec()["tasks"][0]
+    task["evaluate"] = task["evaluate"][::-1]  # line, then circle: the card keeps this order
+    spec = parse_spec(_spec(seeds=[0, 1], tasks=[task], algorithms=[{
         "name": "ppo", "timesteps": 128, "hyperparams": TINY_PPO, "eval_freq": 128,
         "eval_episodes": 1, "checkpoint_freq": 128}]))
     out = tmp_path / "bench"
@@ -631,6 +633,7 @@ def test_an_agent_shipped_from_a_benchmark_cell_reports_every_training_seed(tmp_
         if r["eval"] == e]) for e in ("circle", "line")} for s in (0, 1)}
     figures = agent_figures(out, run0, reps=200)
     assert figures["seeds"] == [0, 1] and figures["agent"] == "ppo/torque"
+    assert list(figures["evaluations"]) == ["line", "circle"]
     for e in ("circle", "line"):
         got = figures["evaluations"][e]
         assert got["per_seed"] == [rates[0][e], rates[1][e]]

@@ -136,7 +136,10 @@ def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
                       and r["action_mode"] == mine["action_mode"]},
         "spec_seeds": spec.get("seeds"),
         "commands": cell_commands(cell) if cell is not None else [], "evaluations": {}}
-    for j, etask in enumerate(m["tasks"][agent]):
+    order = [e.name for e in cell.task.evaluate] if cell is not None else []
+    for j, etask in sorted(enumerate(m["tasks"][agent]), key=lambda je: (
+            order.index(je[1].split("/", 1)[1]) if je[1].split("/", 1)[1] in order
+            else len(order), je[1])):  # the spec's order of the evaluation sets
         name = etask.split("/", 1)[1]
         col = m["success"][agent][:, [j]]
         point, ci = interval_estimates({agent: col}, reps)
