@@ -441,6 +441,17 @@ def test_resumable_model_skips_a_torn_checkpoint(tmp_path):
         z.writestr("data", "ok")
     (run / "rl_model_256_steps.zip").write_bytes(b"PK\x03\x04 torn")
     assert resumable_model(run) == run / "rl_model_128_steps.zip"
+    # a normalising run: a complete model whose statistics were torn mid-write is skipped
+    import pickle
+
+    (run / "run.json").write_text(json.dumps({"env_id": "nonholo/DiskTrack-v0",
+                                              "normalize": True, "timesteps": 0}))
+    with zipfile.ZipFile(run / "rl_model_384_steps.zip", "w") as z:
+        z.writestr("data", "ok")
+    (run / "rl_model_vecnormalize_384_steps.pkl").write_bytes(pickle.dumps({"obs": 1})[:5])
+    assert resumable_model(run) is None  # the 128-step model has no statistics at all
+    (run / "rl_model_vecnormalize_128_steps.pkl").write_bytes(pickle.dumps({"obs": 1}))
+    assert resumable_model(run) == run / "rl_model_128_steps.zip"
     assert cell_dir(tmp_path, parse_spec(_spec()).cells()[0]) == (
         tmp_path / "cells" / "track" / "torque" / "ppo" / "seed0")
 

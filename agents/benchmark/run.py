@@ -128,8 +128,10 @@ def _episode_rows(cell: Cell, evalset: EvalSet, records) -> list[dict[str, Any]]
 
 def resumable_model(run: Path) -> Path | None:
     """The newest model of the partial run in ``run`` that a resume can load: a complete zip
-    (a worker killed while saving leaves a torn one) with its statistics where the run
-    normalises observations.  None when there is none (the run starts again)."""
+    (a worker killed while saving leaves a torn one) with complete statistics where the run
+    normalises observations (a worker killed while saving them leaves a torn pickle).  None
+    when there is none (the run starts again)."""
+    import pickle
     import zipfile
 
     from agents.layout import BEST_MODEL, model_steps, read_run, stats_path
@@ -143,8 +145,12 @@ def resumable_model(run: Path) -> Path | None:
                     continue
         except (zipfile.BadZipFile, OSError):
             continue
-        if record.get("normalize") and not stats_path(model).is_file():
-            continue
+        if record.get("normalize"):
+            try:  # the run's own statistics, written by this benchmark's worker
+                with open(stats_path(model), "rb") as f:
+                    pickle.load(f)
+            except Exception:  # noqa: BLE001 - missing, or torn mid-write
+                continue
         return model
     return None
 
