@@ -54,19 +54,26 @@ def seeded(seed: int):
         np.random.set_state(state)
 
 
+def stored_spec(out: Path):
+    """The spec the benchmark folder ``out`` last ran (``out/spec.json``; None without)."""
+    from agents.benchmark.spec import BenchmarkSpec
+
+    path = Path(out) / "spec.json"
+    return BenchmarkSpec.from_dict(json.loads(path.read_text())) if path.is_file() else None
+
+
 def current_results(out: str | Path) -> tuple[list[Path], list[str]]:
     """The ``result.json`` files of the finished cells of ``out`` that its spec
     (``out/spec.json``, the spec last run) defines as they are, and the ids of the stored
     cells left out: not in that spec, or finished under another definition (the next run
     redoes them).  Without ``spec.json`` every finished cell counts."""
     from agents.benchmark.run import cell_dir, is_done
-    from agents.benchmark.spec import BenchmarkSpec
 
     out = Path(out)
     found = sorted((out / "cells").rglob("result.json"))
-    if not (out / "spec.json").is_file():
+    spec = stored_spec(out)
+    if spec is None:
         return found, []
-    spec = BenchmarkSpec.from_dict(json.loads((out / "spec.json").read_text()))
     kept = sorted(cell_dir(out, c) / "result.json" for c in spec.cells() if is_done(out, c, spec))
     current = set(kept)
     left_out = [str(json.loads(r.read_text()).get("cell")) for r in found if r not in current]
@@ -107,7 +114,6 @@ def agent_figures(out: str | Path, run_dir: str | Path, reps: int = REPS) -> dic
 
 def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
     from agents.benchmark.run import cell_commands
-    from agents.benchmark.spec import BenchmarkSpec
 
     results, _ = current_results(out)
     records = {p: json.loads(p.read_text()) for p in results}
@@ -123,26 +129,26 @@ def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
     rows = read_episodes(out, same)
     agent = f"{mine['policy']}/{mine['action_mode']}"
     m = score_matrices(rows)
-    spec = json.loads((out / "spec.json").read_text()) if (out / "spec.json").is_file() else {}
-    cell = next((c for c in BenchmarkSpec.from_dict(spec).cells() if c.id == mine["cell"]),
-                None) if spec else None
+    spec = stored_spec(out)
+    cell = next((c for c in spec.cells() if c.id == mine["cell"]), None) if spec else None
     figures: dict[str, Any] = {
         "benchmark": str(out), "cell": mine["cell"], "task": mine["task"],
         "env_id": mine["env"], "agent": agent, "seeds": m["seeds"][agent],
         "episode_seeds": sorted({r["episode_seed"] for r in rows}),
-        "timesteps": {str(r["train_seed"]): r.get("timesteps") for r in records.values()
-                      if r["task"] == mine["task"] and r["kind"] == "learned"
-                      and r["policy"] == mine["policy"]
-                      and r["action_mode"] == mine["action_mode"]},
-        "spec_seeds": spec.get("seeds"),
+        "timesteps": {str(records[p]["train_seed"]): records[p].get("timesteps")
+                      for p in same if records[p]["kind"] == "learned"},
+        "spec_seeds": list(spec.seeds) if spec else None,
         "commands": cell_commands(cell) if cell is not None else [], "evaluations": {}}
     order = [e.name for e in cell.task.evaluate] if cell is not None else []
-    for j, etask in sorted(enumerate(m["tasks"][agent]), key=lambda je: (
-            order.index(je[1].split("/", 1)[1]) if je[1].split("/", 1)[1] in order
-            else len(order), je[1])):  # the spec's order of the evaluation sets
-        name = etask.split("/", 1)[1]
+
+    def spec_order(name: str) -> tuple[int, str]:  # the spec's order of the evaluation sets
+        return (order.index(name) if name in order else len(order), name)
+
+    names = [t.split("/", 1)[1] for t in m["tasks"][agent]]
+    for j, name in sorted(enumerate(names), key=lambda jn: spec_order(jn[1])):
+        etask = m["tasks"][agent][j]
         col = m["success"][agent][:, [j]]
-        point, ci = interval_estimates({agent: col}, reps)
+        iqm = _iqm(col, reps)
         eps = [r for r in rows if r["kind"] == "learned" and r["eval"] == name]
         ended: dict[str, int] = defaultdict(int)
         for r in eps:
@@ -151,9 +157,8 @@ def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
         entry: dict[str, Any] = {
             "per_seed": col[:, 0].tolist(), "episodes": len(eps), "ended": dict(ended),
             "final_error_median": _median(eps, "final_error"), "analytic": {}}
-        if agent in point:
-            entry["iqm"] = float(point[agent][1])
-            entry["ci"] = [float(ci[agent][0][1]), float(ci[agent][1][1])]
+        if iqm is not None:
+            entry["iqm"], entry["ci"] = iqm[0], [iqm[1], iqm[2]]
         for ctrl, a in sorted(m["analytic"].get(etask, {}).items()):
             eps_c = [r for r in rows if r["kind"] == "analytic" and r["policy"] == ctrl
                      and r["eval"] == name]
@@ -162,6 +167,15 @@ def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
                                        "final_error_median": _median(eps_c, "final_error")}
         figures["evaluations"][name] = entry
     return figures
+
+
+def _iqm(col: np.ndarray, reps: int) -> tuple[float, float, float] | None:
+    """(IQM, 95% CI low, high) over the rows (training seeds) of the one-column score matrix
+    ``col`` (:func:`interval_estimates`; None when incomplete)."""
+    point, ci = interval_estimates({"x": col}, reps)
+    if "x" not in point:
+        return None
+    return float(point["x"][1]), float(ci["x"][0][1]), float(ci["x"][1][1])
 
 
 def _median(rows: list[dict[str, Any]], key: str) -> float | None:
@@ -313,10 +327,10 @@ def headline_table(out: Path, per_task: dict[str, Any],
     """The report's summary (``report/headline.md``, the README's table): on each task's
     first evaluation set (the spec's), every agent's success IQM over training seeds [95% CI]
     with its per-seed rates, and the analytic controllers' success [Wilson 95%]."""
-    spec = json.loads((out / "spec.json").read_text()) if (out / "spec.json").is_file() else {}
-    first = [f"{t['name']}/{t['evaluate'][0]['name'] if t.get('evaluate') else 'nominal'}"
-             for t in spec.get("tasks", [])] or sorted(set(per_task) | set(analytic))
-    episodes = spec.get("episodes")
+    spec = stored_spec(out)
+    first = [f"{t.name}/{t.evaluate[0].name if t.evaluate else 'nominal'}"
+             for t in (spec.tasks if spec else ())] or sorted(set(per_task) | set(analytic))
+    episodes = spec.episodes if spec else None
     lines = [f"| task, evaluation set | policy (action mode) | training seeds | success "
              f"({episodes or 'all'} held-out episodes per seed) | per seed |",
              "|---|---|---|---|---|"]
@@ -418,9 +432,9 @@ def _report(out: Path, reps: int) -> Path:
             col = m["success"][agent][:, [tasks.index(t)]]
             ran = np.isfinite(col[:, 0])  # an agent's seeds on other tasks may not run here
             col = col[ran]
-            point, ci = interval_estimates({agent: col}, reps)
-            if agent in point:
-                p, lo, hi = float(point[agent][1]), float(ci[agent][0][1]), float(ci[agent][1][1])
+            iqm = _iqm(col, reps)
+            if iqm is not None:
+                p, lo, hi = iqm
                 per_task.setdefault(t, {})[agent] = {
                     "iqm": p, "ci": [lo, hi], "per_seed": col[:, 0].tolist(),
                     "seeds": [s for s, r in zip(m["seeds"][agent], ran) if r]}
