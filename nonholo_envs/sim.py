@@ -9,33 +9,37 @@ The slender-bar rotors make M(q) of (2.60) depend on alpha1 and alpha2: entries 
 twice the rotor rates.  A fixed step therefore has to shrink as the rotors spin up.  Over a
 control interval of length ``dt`` the number of RK4 substeps is
 
-    n = ceil(dt / h),   h = min(h_max, angle_step / omega_max),
+    n = ceil(dt / h),   h = min(h_max, angle(omega_max) / omega_max),
+    angle(w) = angle_step min(1, (omega_ref / w)^taper),
 
 where ``omega_max`` is the largest angular rate of the state at the start of the interval
 (for the disk: |theta_dot|, |phi_dot|, |psi1_dot|, |alpha1_dot|, |alpha2_dot|; for the crane:
-|theta_dot|, |alpha_dot|).
+|theta_dot|, |alpha_dot|; :class:`SubstepRule`).
 
-The disk's rule :data:`DISK_SUBSTEP` (h_max = 2 ms, angle_step = 0.15 rad) is chosen from
+The disk's rule :data:`DISK_SUBSTEP` (h_max = 2 ms, angle_step = 0.3 rad up to omega_ref =
+400 rad/s, the default rotor-speed bound, then tapered with exponent 0.22) is chosen from
 measured error, against scipy's DOP853 at rtol 1e-13, mixed norm max_i |y_i - y_ref_i| /
-max(1, |y_ref_i|).  Over 10 s of scripted torques with both rotors at a constant rate, by
-angle step (rad):
+max(1, |y_ref_i|).  Over 10 s of scripted torques held 10 ms (``tests/test_sim.py``'s
+scenario), by angle step (rad):
 
-=====================  =======  =======  =======  =======  =======
-rotor rate [rad/s]     0.05     0.10     0.20     0.30     0.50
-=====================  =======  =======  =======  =======  =======
-300                    2.5e-9   8.8e-8   2.3e-6   1.5e-5   1.4e-4
-1,000                  1.2e-8   3.2e-7   9.3e-6   6.9e-5   7.4e-4
-3,000                  1.4e-8   4.2e-7   1.3e-5   9.8e-5   1.2e-3
-10,000                 4.1e-8   1.1e-6   3.6e-5   2.7e-4   3.4e-3
-=====================  =======  =======  =======  =======  =======
+=========================  =======  =======  =======  =======  =========================
+rotor rates [rad/s]        0.15     0.20     0.25     0.30     the rule (its angle step)
+=========================  =======  =======  =======  =======  =========================
+400, 400                   9.0e-7   3.3e-6   9.3e-6   2.4e-5   2.4e-5 (0.300)
+1,000, 1,000               2.4e-6   9.3e-6   2.7e-5   6.9e-5   2.6e-5 (0.245)
+3,000, 0                   6.0e-6   2.5e-5   7.5e-5   1.8e-4   2.1e-5 (0.193)
+10,000, 0                  2.0e-5   8.4e-5   2.6e-4   6.3e-4   1.9e-5 (0.148)
+=========================  =======  =======  =======  =======  =========================
 
-The error grows as angle_step^5 and only weakly with the rate, so one angle step serves every
-rate: 0.15 rad gives 2e-5 over 10 s with one rotor at 10,000 rad/s (``tests/test_sim.py``
-bounds 0-10,000 rad/s at 5e-5), inside the integration contract of the environments (an
-episode's state within 1e-4 of DOP853 in every regime: ``tests/test_envs.py``), where RL
-episodes (random full-range torques, rotors at 250-400 rad/s) measured 1e-8 to 1e-7.  It
-takes a third of the substeps of the former 0.05 rad (1 ms): at 300 rad/s 40 substeps per 20
-ms step instead of 120.
+The error grows as angle_step^4.5 and as the rate^0.8 (rotor 1; rotor 2's inertia is
+smaller), so the angle step shrinks as (400 / w)^0.22 above 400 rad/s: every row stays near
+2.5e-5, half of what ``tests/test_sim.py`` allows (5e-5, 0-10,000 rad/s) and a quarter of the
+environments' integration contract (an episode's state within 1e-4 of DOP853 in every
+regime: ``tests/test_envs.py``).  RL episodes there (uniform random full-range actions in
+every mode, the rotor bound lifted: rotors at 260-20,000 rad/s; ``lean``'s actions) measured
+5.8e-7 (torque), 3.5e-6 (nu), 2.0e-6 (u) and 5.6e-8 (lean).  Up to the rotor bound the rule
+takes half the substeps of the former fixed 0.15 rad (27 instead of 54 per 20 ms step at 400
+rad/s; h_max governs below 150 rad/s).
 
 One integrator
 --------------
@@ -61,51 +65,90 @@ from nonholo_envs.plants import _kernels as kernels
 
 @dataclass(frozen=True)
 class SubstepRule:
-    """h = min(h_max, angle_step / omega_max); n = ceil(dt / h) substeps per interval.
+    """h = min(h_max, angle(omega_max) / omega_max); n = ceil(dt / h) substeps per interval,
+    with the angle step tapered above ``omega_ref``: angle(w) = angle_step min(1,
+    (omega_ref / w)^taper).
 
     Parameters
     ----------
     h_max : float
         Largest substep in seconds.
     angle_step : float
-        Largest angle (rad) the fastest coordinate may turn in one substep.
+        Largest angle (rad) the fastest coordinate may turn in one substep, up to ``omega_ref``.
+    omega_ref : float, optional
+        Rate (rad/s) above which the angle step shrinks (default inf: never).
+    taper : float, optional
+        Exponent of that shrinking (default 0).
     """
 
     h_max: float
     angle_step: float
+    omega_ref: float = math.inf
+    taper: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("h_max", "angle_step"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"SubstepRule.{name} must be finite and > 0, got {v!r}")
+        if not self.omega_ref > 0:
+            raise ValueError(f"SubstepRule.omega_ref must be > 0 (inf: no taper), got "
+                             f"{self.omega_ref!r}")
+        if not (math.isfinite(self.taper) and self.taper >= 0):
+            raise ValueError(f"SubstepRule.taper must be finite and >= 0, got {self.taper!r}")
+
+    @property
+    def fields(self) -> tuple[float, float, float, float]:
+        """(h_max, angle_step, omega_ref, taper): the arguments :func:`substep_count` takes
+        after (dt, omega_max)."""
+        return (float(self.h_max), float(self.angle_step), float(self.omega_ref),
+                float(self.taper))
+
+    def angle(self, omega: float) -> float:
+        """The largest angle (rad) one substep may turn at rate ``omega`` (rad/s)."""
+        if omega > self.omega_ref:
+            return self.angle_step * (self.omega_ref / omega) ** self.taper
+        return self.angle_step
 
     def substeps(self, dt: float, omega_max: float) -> int:
         """Number of RK4 substeps for an interval ``dt`` starting at angular rate ``omega_max``."""
-        return substep_count(dt, omega_max, self.h_max, self.angle_step)
+        return substep_count(dt, omega_max, *self.fields)
+
+    def max_rate(self, dt: float, n: int) -> float:
+        """The largest rate (rad/s) that ``n`` substeps of an interval ``dt`` integrate under
+        this rule (the inverse of :meth:`substeps` where the angle step governs)."""
+        w = self.angle_step * n / dt
+        if w <= self.omega_ref:
+            return w
+        k = self.taper
+        return (self.angle_step * self.omega_ref**k * n / dt) ** (1.0 / (1.0 + k))
 
 
 #: Default rule for the disk-rod-rotors system: chosen from measured error (module doc).
-DISK_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.15)
+DISK_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.3, omega_ref=400.0, taper=0.22)
 #: Default rule for the crane (its rates are small; h_max governs).
 CRANE_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.02)
 
 
 #: The most RK4 substeps one control interval of an environment may take: the bound on the
 #: work of one ``step()``.  With :data:`DISK_SUBSTEP` at dt = 20 ms it admits rates up to
-#: 187,500 rad/s (the default rotor bound is 400 rad/s); an env whose state needs more ends its
+#: 109,000 rad/s (the default rotor bound is 400 rad/s); an env whose state needs more ends its
 #: episode with ``info["termination"] = "substep_limit"``, and a reset into such a state is
 #: refused.  :func:`rollout` is not bounded (its caller chose the horizon).
 MAX_SUBSTEPS = 25_000
 
 
 @njit(cache=True)
-def substep_count(dt, omega_max, h_max, angle_step):
-    """n = ceil(dt / h) with h = min(h_max, angle_step / omega_max): the substep rule
-    (capped at 2**62 so that absurd rates still give a defined integer)."""
+def substep_count(dt, omega_max, h_max, angle_step, omega_ref=math.inf, taper=0.0):
+    """n = ceil(dt / h) with h = min(h_max, angle / omega_max), angle = angle_step
+    min(1, (omega_ref / omega_max)^taper): the substep rule (:class:`SubstepRule`; capped at
+    2**62 so that absurd rates still give a defined integer)."""
     h = h_max
-    if omega_max * h > angle_step:
-        h = angle_step / omega_max
+    angle = angle_step
+    if omega_max > omega_ref:
+        angle = angle_step * (omega_ref / omega_max) ** taper
+    if omega_max * h > angle:
+        h = angle / omega_max
     q = min(math.ceil(dt / h - 1e-9), 4.0e18)
     return max(int(q), 1)
 
@@ -237,17 +280,17 @@ def crane_rk4(y, u, p, model, h, n):
 
 
 @njit(cache=True)
-def disk_step(y, tau, p, model, dt, h_max, angle_step):
+def disk_step(y, tau, p, model, dt, h_max, angle_step, omega_ref, taper):
     """One control interval of the disk with the substep rule; returns (y, ok, n_substeps)."""
-    n = substep_count(dt, disk_omega_max(y), h_max, angle_step)
+    n = substep_count(dt, disk_omega_max(y), h_max, angle_step, omega_ref, taper)
     y2, ok = disk_rk4(y, tau, p, model, dt / n, n)
     return y2, ok, n
 
 
 @njit(cache=True)
-def crane_step(y, u, p, model, dt, h_max, angle_step):
+def crane_step(y, u, p, model, dt, h_max, angle_step, omega_ref, taper):
     """One control interval of the crane with the substep rule; returns (y, ok, n_substeps)."""
-    n = substep_count(dt, crane_omega_max(y), h_max, angle_step)
+    n = substep_count(dt, crane_omega_max(y), h_max, angle_step, omega_ref, taper)
     y2, ok = crane_rk4(y, u, p, model, dt / n, n)
     return y2, ok, n
 
@@ -314,8 +357,7 @@ def rollout(plant, state0, inputs, dt: float, n_steps: int | None = None,
         u = table[i] if table is not None else np.asarray(inputs(i * dt, y.copy()), float)
         if u.shape != (n_in,) or not np.all(np.isfinite(u)):
             raise ValueError(f"input at step {i} must be a finite array of shape ({n_in},)")
-        y, ok, n = step(y, u, plant.kernel_params, plant.kernel_model, dt, rule.h_max,
-                        rule.angle_step)
+        y, ok, n = step(y, u, plant.kernel_params, plant.kernel_model, dt, *rule.fields)
         if not ok:
             raise FloatingPointError(f"integration failed at step {i} (t = {i * dt:g} s)")
         states[i + 1] = y

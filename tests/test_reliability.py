@@ -78,7 +78,7 @@ def test_a_state_too_fast_to_integrate_is_refused_at_reset():
 def test_a_step_never_takes_more_than_the_substep_bound():
     """Rotor 1 spun up past the bound's rate ends the episode ("substep_limit"), single and
     batched, instead of a step that never returns."""
-    w_limit = DISK_SUBSTEP.angle_step * MAX_SUBSTEPS / 0.02
+    w_limit = DISK_SUBSTEP.max_rate(0.02, MAX_SUBSTEPS)
     y = np.zeros(13)
     y[0], y[7], y[8] = math.pi / 2, 4.0, w_limit - 400.0  # ~ 15 steps of +5 N m below it
     action = np.array([0.0, 1.0, 0.0], dtype=np.float32)

@@ -12,6 +12,8 @@ rotor spins at 1,000-10,000 rad/s (its rotor angle reaches 1e5 rad), so it canno
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -58,10 +60,11 @@ def test_disk_rk4_matches_dop853_over_10s(rotor_rates):
     # the scenario is what it claims: the rotors keep their rates and the disk stays up
     assert np.max(np.abs(states[:, 8:10])) >= 0.99 * max(abs(r) for r in rotor_rates)
     assert np.all(np.abs(states[:, 0] - np.pi / 2) < 0.5)
-    # and the rule took the substeps it promises: |alpha_dot| h <= angle_step
+    # and the rule took the substeps it promises: |alpha_dot| h <= its angle at that rate
     omega = np.max(np.abs(states[:-1, 5:10]), axis=1)
     h = DT / subs
-    assert np.all(omega * h <= DISK_SUBSTEP.angle_step * (1 + 1e-12))
+    angle = np.array([DISK_SUBSTEP.angle(w) for w in omega])
+    assert np.all(omega * h <= angle * (1 + 1e-12))
     assert np.all(h <= DISK_SUBSTEP.h_max * (1 + 1e-12))
 
 
@@ -90,6 +93,27 @@ def test_substep_rule():
         SubstepRule(h_max=1e-3, angle_step=0.0)
     with pytest.raises(ValueError, match="h_max"):
         SubstepRule(h_max=float("nan"), angle_step=0.02)
+    with pytest.raises(ValueError, match="omega_ref must be > 0"):
+        SubstepRule(h_max=1e-3, angle_step=0.02, omega_ref=0.0)
+    with pytest.raises(ValueError, match="taper must be finite and >= 0"):
+        SubstepRule(h_max=1e-3, angle_step=0.02, omega_ref=1.0, taper=-1.0)
+
+
+def test_tapered_substep_rule():
+    """Above omega_ref the angle step shrinks as (omega_ref / w)^taper; max_rate inverts the
+    count; the compiled count and the rule agree."""
+    rule = SubstepRule(h_max=2e-3, angle_step=0.3, omega_ref=400.0, taper=0.22)
+    assert rule.angle(400.0) == 0.3 and rule.angle(100.0) == 0.3
+    assert rule.angle(10000.0) == pytest.approx(0.3 * 0.04**0.22)
+    assert rule.substeps(0.02, 400.0) == 27  # 400 * 0.02 / 0.3 = 26.7
+    w = 10000.0
+    assert rule.substeps(0.02, w) == math.ceil(0.02 * w / rule.angle(w))  # 1,353, not 667
+    for n in (27, 1000, 25_000):
+        w = rule.max_rate(0.02, n)
+        assert rule.substeps(0.02, w * (1 - 1e-9)) <= n < rule.substeps(0.02, w * 1.001)
+    untapered = SubstepRule(h_max=2e-3, angle_step=0.3)
+    assert untapered.substeps(0.02, 1e4) == 667
+    assert untapered.max_rate(0.02, 667) == pytest.approx(10005.0)
 
 
 def test_make_rhs_equals_plant_rhs(rng):

@@ -24,7 +24,7 @@ from numba import njit, prange
 
 import nonholo_envs  # noqa: F401
 from nonholo_envs.envs import _lanes as lanes
-from nonholo_envs.envs._stepping import DiskActuation
+from nonholo_envs.envs._stepping import DiskActuation, control_interval
 from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
 
 
@@ -88,7 +88,7 @@ def compiled_limit(envs, seconds: float) -> float:
         plant, rule, dist = lanes.CRANE, CRANE_SUBSTEP, np.zeros((n, 0))
         C = np.array([*act.u_max, *act.beta])
     order, counts = lanes.order_by_substeps(plant, base._Y, np.ones(n, dtype=bool), base.dt,
-                                            rule.h_max, rule.angle_step)
+                                            control_interval(base.dt, rule))
     n_blocks = (n + lanes.LANES - 1) // lanes.LANES
     Bs = np.zeros((n_blocks, lanes._ROWS * lanes.LANES))
     n_max = np.array([lanes.fill_block(Bs[b], base._Y, phys, base._P, base._PN, dist, order,

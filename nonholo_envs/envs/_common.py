@@ -18,7 +18,7 @@ def check_substeps(y: np.ndarray, dt: float, rule, omega_max) -> np.ndarray:
     bounded step cannot integrate)."""
     w = float(omega_max(y))
     if rule.substeps(dt, w) > MAX_SUBSTEPS:
-        w_ok = rule.angle_step * MAX_SUBSTEPS / dt
+        w_ok = rule.max_rate(dt, MAX_SUBSTEPS)
         raise ValueError(f"the initial state turns at {w:.3g} rad/s: a step of {dt} s would "
                          f"need more than {MAX_SUBSTEPS} substeps; rates up to {w_ok:.3g} "
                          f"rad/s are allowed (check initial_state and the plant's size)")
@@ -42,11 +42,15 @@ def raise_reset_needed(why: str) -> None:
 
 
 def check_action(action, n: int) -> np.ndarray:
-    """Return the action as float64 clipped to [-1, 1]; ValueError on wrong shape or NaN/inf."""
-    a = np.asarray(action, dtype=np.float64)
+    """Return the action as a new float64 array clipped to [-1, 1]; ValueError on wrong shape
+    or NaN/inf."""
+    a = np.array(action, dtype=np.float64)
     if a.shape != (n,):
         raise ValueError(f"action must have shape ({n},) with entries in [-1, 1]; got shape "
                          f"{a.shape}")
+    # the common case in plain Python: numpy's reductions cost a few us each on 2-3 entries
+    if all(-1.0 <= x <= 1.0 for x in a.tolist()):  # False for NaN
+        return a
     if not np.isfinite(a).all():
         raise ValueError(f"action must be finite; got {a.tolist()}")
     return np.minimum(np.maximum(a, -1.0), 1.0)

@@ -364,14 +364,15 @@ def _block(B, n_max, plant, mode, C):
 
 
 @njit(cache=True)
-def order_by_substeps(plant, Y, active, dt, h_max, angle_step):
+def order_by_substeps(plant, Y, active, dt, interval):
     """The active envs sorted by their substep count (the substep rule of
     :mod:`nonholo_envs.sim`), and those counts: (order, counts)."""
     idx = np.nonzero(active)[0]
     counts = np.empty(idx.shape[0], dtype=np.int64)
     for j in range(idx.shape[0]):
         w = disk_omega_max(Y[idx[j]]) if plant == DISK else crane_omega_max(Y[idx[j]])
-        counts[j] = substep_count(dt, w, h_max, angle_step)
+        counts[j] = substep_count(dt, w, interval.h_max, interval.angle_step,
+                                  interval.omega_ref, interval.taper)
     perm = np.argsort(counts, kind="mergesort")
     return idx[perm], counts[perm]
 
@@ -409,7 +410,7 @@ def _step_lanes(plant, Y, ACT, DIST, plants, mode, C, interval, active, out, han
     dt = interval.dt
     # the outputs bound by attribute before the prange loop (see _stepping.DiskScratch)
     state, status, torque, substeps = out.state, out.status, out.torque, out.substeps
-    order, counts = order_by_substeps(plant, Y, active, dt, interval.h_max, interval.angle_step)
+    order, counts = order_by_substeps(plant, Y, active, dt, interval)
     m = order.shape[0]
     while m > 0 and counts[m - 1] > MAX_SUBSTEPS:  # sorted: the envs over the bound are last
         m -= 1

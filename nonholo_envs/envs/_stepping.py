@@ -83,17 +83,19 @@ class CraneActuation(NamedTuple):
 
 class Interval(NamedTuple):
     """A control interval's length ``dt`` (s) and the substep rule that cuts it
-    (:class:`~nonholo_envs.sim.SubstepRule`'s ``h_max`` and ``angle_step``)."""
+    (:class:`~nonholo_envs.sim.SubstepRule`'s fields)."""
 
     dt: float
     h_max: float
     angle_step: float
+    omega_ref: float
+    taper: float
 
 
 def control_interval(dt: float, rule) -> Interval:
     """:class:`Interval` of length ``dt`` under the :class:`~nonholo_envs.sim.SubstepRule`
     ``rule``."""
-    return Interval(float(dt), float(rule.h_max), float(rule.angle_step))
+    return Interval(float(dt), *rule.fields)
 
 
 class DiskScratch(NamedTuple):
@@ -272,7 +274,8 @@ def disk_env_step_into(y0, act, dist, plants, actuation, interval, scratch):
     state lands in ``scratch.y``, the last torque in ``scratch.tau_last``; returns
     (status, n)."""
     dt = interval.dt
-    n = substep_count(dt, disk_omega_max(y0), interval.h_max, interval.angle_step)
+    n = substep_count(dt, disk_omega_max(y0), interval.h_max, interval.angle_step,
+                      interval.omega_ref, interval.taper)
     if n > MAX_SUBSTEPS:
         return SUBSTEP_LIMIT, n
     y = scratch.y  # arrays bound before writing: see the note on numba at DiskScratch
@@ -377,7 +380,8 @@ def crane_env_step_into(y0, act, plants, actuation, interval, scratch):
     state lands in ``scratch.y``, the last torques in ``scratch.u_last``; returns
     (status, n)."""
     dt = interval.dt
-    n = substep_count(dt, crane_omega_max(y0), interval.h_max, interval.angle_step)
+    n = substep_count(dt, crane_omega_max(y0), interval.h_max, interval.angle_step,
+                      interval.omega_ref, interval.taper)
     if n > MAX_SUBSTEPS:
         return SUBSTEP_LIMIT, n
     y = scratch.y  # see the note at DiskScratch

@@ -286,8 +286,8 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         self._v_held = np.zeros(2)
         self._violations = 0
         self._trace = [(0.0, y[0], y[2])]
-        self._args = self.task_args()
         # plain tuples: numba types them faster than NamedTuples (see disk_env_step)
+        self._args = tuple(self.task_args())
         self._stepping = tuple(tuple(bundle) for bundle in (
             stepping.plant_pair(self.plant, self.nominal), self.actuation,
             stepping.control_interval(self.dt, CRANE_SUBSTEP)))

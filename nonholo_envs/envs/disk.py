@@ -198,8 +198,8 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         self._needs_reset = None
         self._torque = np.zeros(3)
         self._trace = [self._y[10:12].copy()]
-        self._args = self.task_args()
         # plain tuples: numba types them faster than NamedTuples (see disk_env_step)
+        self._args = tuple(self.task_args())
         self._stepping = tuple(tuple(bundle) for bundle in (
             stepping.plant_pair(self.plant, self.nominal), self.actuation,
             stepping.control_interval(self.dt, DISK_SUBSTEP)))

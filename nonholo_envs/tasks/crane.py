@@ -63,7 +63,8 @@ def in_terminal_set(dx, xd, thd, eps1, eps2, eps4):
 @njit(cache=True)
 def observe(y, v_held, t, x_f, task, obs):
     """The observation (the table of :class:`~nonholo_envs.envs.CraneTransportEnv`) with the
-    episode's goal ``x_f``."""
+    episode's goal ``x_f`` (``task``: as in :func:`outcome`)."""
+    task = CraneArgs(*task)
     v1, v2 = (y[6], y[7]) if task.delta_mode else (v_held[0], v_held[1])
     obs[0] = bounded((y[0] - x_f) / task.x_scale)
     obs[1] = bounded(y[3] / 2.0)
@@ -84,7 +85,10 @@ def outcome(y, status, t, v_held, x_f, theta_range, violations, task, obs, terms
 
     Reward ``dt/t_f max(0, 1 - |x - x_f| / x_f)`` (x 0.1 while (6.24) is violated), at t_f
     plus ``10 [in A_f] + 5 exp(-(|x - x_f| / 0.5)^2)``; terminated out of the plant's theta
-    range; success at t_f: in A_f with no violating step."""
+    range; success at t_f: in A_f with no violating step.  ``task``: the :class:`CraneArgs`
+    or the plain tuple of their fields (what the single env passes: numba's dispatcher types
+    a plain tuple in C, a NamedTuple in Python)."""
+    task = CraneArgs(*task)
     code = NONE
     if status == SINGULAR_LAYER:
         code = SINGULAR

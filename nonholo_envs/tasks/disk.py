@@ -243,7 +243,10 @@ def track_outcome(model, y, torque, p, status, action, ref, task, lean_cache, wo
     (:data:`TRACK_TERMS`); returns (reward, termination code, success).
 
     Reward ``(0.7 r_track + 0.3 r_lean) (1 - 0.1 mean(a^2))`` minus the rotor penalty if
-    set; success: not terminated and tracking error < 0.25 m."""
+    set; success: not terminated and tracking error < 0.25 m.  ``task``: the
+    :class:`TrackArgs`, or the plain tuple of their fields (what the single env passes:
+    numba's dispatcher types a plain tuple in C, a NamedTuple in Python)."""
+    task = TrackArgs(*task)
     track_observe(model, y, torque, p, ref, task.omega_scale, work, kin, obs)
     code = termination(status, y, task.nu_mode, task.psi_min, task.lean_limit)
     err = math.hypot(kin[0, 0] - ref[0, 0], kin[0, 1] - ref[0, 1])
@@ -288,7 +291,8 @@ def track_outcome_batch(model, Y, TORQUE, P, STATUS, A, REF, task, LEAN_CACHE, a
 @njit(cache=True)
 def p2p_observe(model, y, torque, p, t, t_f, target, task, work, kin, obs):
     """DiskPointToPoint's observation of state ``y`` at time ``t`` with the episode's horizon
-    ``t_f`` and target P2 ``target``."""
+    ``t_f`` and target P2 ``target`` (``task``: as in :func:`p2p_outcome`)."""
+    task = PointToPointArgs(*task)
     contact_kinematics(model, y, torque, p, work, kin)
     physical_observation(y, task.omega_scale, obs)
     obs[13] = bounded(target[0] - kin[0, 0])
@@ -308,7 +312,9 @@ def p2p_outcome(model, y, torque, p, status, t, t_f, action, target, start, task
 
     Per step ``0.5 dt/t_f [exp(-|P2 - r_c| / |P2 - P1|) + exp(-((theta - pi/2)/0.2)^2)]
     (1 - 0.1 mean(a^2))``, at t_f plus ``10 exp(-(|e_p|/0.5)^2) + 5 exp(-(|e_v|/0.5)^2)``;
-    success at t_f: final position error < 0.2 m and velocity error < 0.3 m/s."""
+    success at t_f: final position error < 0.2 m and velocity error < 0.3 m/s.  ``task``: the
+    :class:`PointToPointArgs` or the plain tuple of their fields (see :func:`track_outcome`)."""
+    task = PointToPointArgs(*task)
     p2p_observe(model, y, torque, p, t, t_f, target, task, work, kin, obs)
     code = termination(status, y, task.nu_mode, task.psi_min, task.lean_limit)
     dist = math.hypot(target[0] - kin[0, 0], target[1] - kin[0, 1])
