@@ -106,9 +106,8 @@ class SubstepRule:
 
     def angle(self, omega: float) -> float:
         """The largest angle (rad) one substep may turn at rate ``omega`` (rad/s)."""
-        if omega > self.omega_ref:
-            return self.angle_step * (self.omega_ref / omega) ** self.taper
-        return self.angle_step
+        return float(substep_angle(float(omega), float(self.angle_step),
+                                   float(self.omega_ref), float(self.taper)))
 
     def substeps(self, dt: float, omega_max: float) -> int:
         """Number of RK4 substeps for an interval ``dt`` starting at angular rate ``omega_max``."""
@@ -139,14 +138,21 @@ MAX_SUBSTEPS = 25_000
 
 
 @njit(cache=True)
+def substep_angle(omega, angle_step, omega_ref=math.inf, taper=0.0):
+    """angle_step min(1, (omega_ref / omega)^taper): the largest angle (rad) one substep may
+    turn at rate ``omega`` under the substep rule (:class:`SubstepRule`)."""
+    if omega > omega_ref:
+        return angle_step * (omega_ref / omega) ** taper
+    return angle_step
+
+
+@njit(cache=True)
 def substep_count(dt, omega_max, h_max, angle_step, omega_ref=math.inf, taper=0.0):
     """n = ceil(dt / h) with h = min(h_max, angle / omega_max), angle = angle_step
     min(1, (omega_ref / omega_max)^taper): the substep rule (:class:`SubstepRule`; capped at
     2**62 so that absurd rates still give a defined integer)."""
     h = h_max
-    angle = angle_step
-    if omega_max > omega_ref:
-        angle = angle_step * (omega_ref / omega_max) ** taper
+    angle = substep_angle(omega_max, angle_step, omega_ref, taper)
     if omega_max * h > angle:
         h = angle / omega_max
     q = min(math.ceil(dt / h - 1e-9), 4.0e18)

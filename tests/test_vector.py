@@ -74,13 +74,19 @@ def test_batched_env_reproduces_single_envs_through_autoresets(env_id, kwargs, m
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
-def test_crane_autoreset_is_batched_and_equals_the_templates_reset(mode):
-    """The crane's autoreset draws each env's start from its own np_random without calling
-    the template's reset, and gives what SyncVectorEnv's resets give (params included)."""
-    n, kwargs = 4, {"action_mode": "torque", "t_f": 0.5}
-    batched = gym.make_vec("nonholo/CraneTransport-v0", num_envs=n, autoreset_mode=mode,
+@pytest.mark.parametrize("env_id,extra", [
+    ("nonholo/CraneTransport-v0", {}),
+    ("nonholo/CraneTransport-v0", {"randomize": {"m": 0.2, "L": 0.1}}),
+    ("nonholo/CraneTransport-v1", {}),  # the load, the goal and the swing drawn per episode
+])
+def test_crane_autoreset_is_batched_and_equals_the_templates_reset(mode, env_id, extra):
+    """The crane's autoreset draws each env's plant, start and goal from its own np_random
+    without calling the template's reset, and gives what SyncVectorEnv's resets give (params
+    included)."""
+    n, kwargs = 4, {"action_mode": "torque", "t_f": 0.5, **extra}
+    batched = gym.make_vec(env_id, num_envs=n, autoreset_mode=mode,
                            vectorization_mode="vector_entry_point", **kwargs)
-    sync = gym.make_vec("nonholo/CraneTransport-v0", num_envs=n, vectorization_mode="sync",
+    sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync",
                         vector_kwargs={"autoreset_mode": mode}, **kwargs)
     np.testing.assert_array_equal(batched.reset(seed=3)[0], sync.reset(seed=3)[0])
 

@@ -177,15 +177,23 @@ def randomized_params(base, spread: dict[str, float], rng: np.random.Generator):
     """
     if not spread:
         return base
-    values = dataclasses.asdict(base)
-    derived = _derived_fields(type(base))
-    plain = type(base)(**{k: v for k, v in values.items() if k not in derived})
-    for name in derived:  # inertias the user did not override follow the randomised sizes
-        if name not in spread and values[name] == getattr(plain, name):
+    values = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+    for name in _sized_by_default(base):  # inertias the user did not override follow the sizes
+        if name not in spread:
             values[name] = None
     for name, r in spread.items():
         values[name] = values[name] * float(rng.uniform(1.0 - r, 1.0 + r))
     return type(base)(**values)
+
+
+@functools.lru_cache(maxsize=256)
+def _sized_by_default(base) -> tuple[str, ...]:
+    """The derived fields of ``base`` (those whose default is None: inertias) that hold the
+    value their defaults derive from ``base``'s other fields."""
+    derived = _derived_fields(type(base))
+    plain = type(base)(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)
+                          if f.name not in derived})
+    return tuple(name for name in derived if getattr(base, name) == getattr(plain, name))
 
 
 def _derived_fields(cls) -> tuple[str, ...]:

@@ -42,6 +42,7 @@ from nonholo_envs.envs._common import (
     check_randomize,
     check_vector,
     raise_reset_needed,
+    randomized_params,
 )
 from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
 from nonholo_envs.envs._threads import ThreadChooser
@@ -522,6 +523,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         self._x_f = np.zeros(self.num_envs)  # each env's goal this episode
         self._violations = np.zeros(self.num_envs, dtype=np.int64)
         self._theta_range = np.zeros((self.num_envs, 2))
+        self._params: list = [None] * self.num_envs  # the CraneParams of each row of _P
 
     def _load(self, i: int) -> None:
         super()._load(i)
@@ -533,21 +535,36 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
 
     def _new_plant(self, i: int) -> None:
         params = self.envs[i].plant.params
+        self._params[i] = params
         self._theta_range[i] = (params.theta_s, params.theta_o)
 
     def _reset_ended(self, idx: np.ndarray, infos: dict[str, Any]) -> dict[str, Any]:
-        """Autoreset, batched where a template's ``reset()`` would only draw the
-        "near_thesis" start: each env's two normals from its own ``np_random`` (the same
-        stream and values as the template's reset), then state, observation and infos for all
-        of them at once (the templates, which the batch never steps, are left as they are).
-        Templates that randomise their plant reset themselves."""
+        """Autoreset, batched where a template's ``reset()`` would draw a "near_thesis"
+        start: each env draws from its own ``np_random`` what the template's reset draws, in
+        its order (the randomised plant, the start's two normals, the goal x_f), then state,
+        plant rows, observation and infos are set for all of them at once (the templates,
+        which the batch never steps, are left as they are).  Other templates reset
+        themselves."""
         fast = [i for i in idx if self._resets_near_thesis(i)]
         if len(fast) < len(idx):
             infos = super()._reset_ended(np.setdiff1d(idx, fast), infos)
         if not fast:
             return infos
         rows = np.array(fast)
-        z = np.array([self.envs[i].np_random.standard_normal(2) for i in fast])
+        z = np.empty((len(fast), 2))
+        params = []
+        for k, i in enumerate(fast):
+            env = self.envs[i]
+            p = randomized_params(env.base_params, env.randomize, env.np_random)
+            z[k] = env.np_random.standard_normal(2)
+            if env.x_f_range is not None:
+                self._x_f[i] = env.np_random.uniform(*env.x_f_range)
+            if p is not self._params[i]:  # a new plant: its row of the kernels' parameters
+                self._params[i] = p
+                self._plants[i] = None  # (so that a template's reset reloads its own)
+                self._P[i] = p.as_array()
+                self._theta_range[i] = (p.theta_s, p.theta_o)
+            params.append(p)
         self._Y[rows] = 0.0
         self._Y[rows, 1], self._Y[rows, 2] = near_thesis_start(z, self.envs[0].start_std)
         self._t[rows] = 0.0
@@ -559,14 +576,13 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
                                  self._task_args, rows, self._obs)
         self._add_info_column(infos, "time", rows, np.zeros(len(fast)))
         self._add_info_column(infos, "torque", rows, np.zeros((len(fast), 2)))
-        self._add_info_column(infos, "params", rows, [self.envs[i].plant.params for i in fast])
+        self._add_info_column(infos, "params", rows, params)
         return infos
 
     def _resets_near_thesis(self, i: int) -> bool:
         env = self.envs[i]
-        return (type(env) is CraneTransportEnv and not env.randomize
-                and env.x_f_range is None and env.start_std == self.envs[0].start_std
-                and env.plant is self._plants[i] and env.plant.params is env.base_params)
+        return (type(env) is CraneTransportEnv and env.start_std == self.envs[0].start_std
+                and env.model == self.envs[0].model)
 
     def _advance(self, active, a):
         n = self.num_envs

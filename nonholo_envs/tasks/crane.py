@@ -128,9 +128,11 @@ def outcome_batch(Y, STATUS, T, V_HELD, X_F, THETA_RANGE, VIOLATIONS, task, acti
                                       THETA_RANGE[i], VIOLATIONS[i], task, OBS[i], TERMS[i])
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def observe_batch(Y, V_HELD, T, X_F, task, rows, OBS):
-    """:func:`observe` of the batch rows ``rows``."""
-    for j in prange(rows.shape[0]):
+    """:func:`observe` of the batch rows ``rows`` (the envs an autoreset restarts: a serial
+    loop, since a parallel region outside the step's thread choice waits for descheduled
+    threads when other processes hold the cores)."""
+    for j in range(rows.shape[0]):
         i = rows[j]
         observe(Y[i], V_HELD[i], T[i], X_F[i], task, OBS[i])
