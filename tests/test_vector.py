@@ -198,12 +198,14 @@ def test_sb3_vec_env_matches_dummy_vec_env_and_trains():
     assert model.num_timesteps >= 256
 
 
+@pytest.mark.parametrize("plants", ["randomised", "nominal", "mixed"])
 @pytest.mark.parametrize("mode", [0, 1, 2])  # torque, u, nu
-def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
+def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode, plants):
     """The SIMD lane kernel (envs/_lanes.py) against the scalar batch kernel it replaces:
     identical states, statuses, torques and substep counts, over three blocks with mixed
-    substep counts, randomised plants, disturbances, idle envs, and lanes that must be handed
-    back (singular layer, a NaN action)."""
+    substep counts, randomised plants (every env, none: the layer's M, h reused for the
+    plant, or some), disturbances, idle envs, and lanes that must be handed back (singular
+    layer, a NaN action)."""
     from nonholo_envs.envs import _lanes
     from nonholo_envs.envs._stepping import (
         BatchOutputs,
@@ -228,6 +230,10 @@ def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
     act = rng.standard_normal((n, 3)) * (3.0 if mode == 0 else 20.0)
     P = p * rng.uniform(0.9, 1.1, (n, 14))
     PN = np.tile(p, (n, 1))
+    if plants != "randomised":
+        nominal = np.ones(n, bool) if plants == "nominal" else rng.random(n) < 0.8
+        nominal[3:6] = True  # the lanes handed back too
+        P[nominal] = PN[nominal]
     dist = np.where(rng.random((n, 1)) < 0.3, rng.standard_normal((n, 3)), 0.0)
     active = rng.random(n) > 0.05
     Y[3, 7] = 0.01  # psi1' below psi_min: nu-mode layer singular

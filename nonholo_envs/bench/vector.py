@@ -57,15 +57,16 @@ def vector_rate(envs, seconds: float) -> float:
 
 
 @njit(cache=True, parallel=True)
-def _lane_rhs_only(Bs, n_max, plant, mode, C):
+def _lane_rhs_only(Bs, n_max, plant, mode, C, n_params):
     """4 right-hand sides per substep of every block, nothing else (no RK4 bookkeeping)."""
     for blk in prange(Bs.shape[0]):
         B = Bs[blk]
+        nominal = lanes.block_is_nominal(B, n_params)
         for _ in range(4 * n_max[blk]):
             for ln in range(lanes.LANES):  # a new state each time: nothing can be hoisted
                 B[(lanes._YT + 5) * lanes.LANES + ln] += 1e-12
             if plant == lanes.DISK:
-                lanes._disk_stage(B, mode, 0, C)
+                lanes._disk_stage(B, mode, 0, C, nominal)
             else:
                 lanes._crane_stage(B, mode, 0, C)
 
@@ -97,7 +98,8 @@ def compiled_limit(envs, seconds: float) -> float:
                       for b in range(n_blocks)])
 
     def call():
-        _lane_rhs_only(Bs, n_max, plant, act.mode, C)
+        _lane_rhs_only(Bs, n_max, plant, act.mode, C,
+                       base._P.shape[1] if base._model == base._nominal_model else 0)
 
     call()
     reps, t0 = 0, time.perf_counter()

@@ -110,11 +110,13 @@ def _disk_terms(B, ln, prow, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_
 
 
 @njit(cache=True, inline="always")
-def _disk_rhs_lane(B, ln, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
+def _disk_rhs_lane(B, ln, mode, nominal, sub, tm0, tm1, tm2, om1, om2, psi_min):
     """:func:`~nonholo_envs.envs._stepping.disk_env_rhs` of lane ``ln``: the stage state's
     derivative to ``_KD``, the torque to ``_TAU``; flags the lane where the scalar kernel
     would leave its fast path.  ``sub`` is the substep index (lanes past
-    their count are idle and never flagged)."""
+    their count are idle and never flagged).  ``nominal`` (a constant): every lane's plant
+    is its nominal model, so the layer's M, h are the plant's, bit for bit (as in the
+    scalar kernel)."""
     th_d = B[(_YT + 5) * LANES + ln]
     ph_d = B[(_YT + 6) * LANES + ln]
     ps_d = B[(_YT + 7) * LANES + ln]
@@ -160,8 +162,11 @@ def _disk_rhs_lane(B, ln, mode, sub, tm0, tm1, tm2, om1, om2, psi_min):
     t0 = stepping.clip_torque(t0, tm0)
     t1 = stepping.rotor_speed_cut(stepping.clip_torque(t1, tm1), a1_d, om1)
     t2 = stepping.rotor_speed_cut(stepping.clip_torque(t2, tm2), a2_d, om2)
-    m = _disk_terms(B, ln, _P, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d,
-                    a2_d)
+    if nominal and mode != stepping.DISK_TORQUE:
+        m = n
+    else:
+        m = _disk_terms(B, ln, _P, s_th, c_th, s_a1, c_a1, s_a2, c_a2, th_d, ph_d, ps_d, a1_d,
+                        a2_d)
     b2 = (t0 + B[_DIST * LANES + ln]) - m[disk_gen.H2]
     b3 = (t1 + B[(_DIST + 1) * LANES + ln]) - m[disk_gen.H3]
     b4 = (t2 + B[(_DIST + 2) * LANES + ln]) - m[disk_gen.H4]
@@ -195,21 +200,32 @@ def _flag(B, ln, sub, bad):
 
 
 @njit(cache=True, error_model="numpy")
-def _disk_stage(B, mode, sub, C):
+def _disk_stage(B, mode, sub, C, nominal=False):
     """The disk's right-hand side at every lane's stage state: trig, then the vectorised
-    arithmetic (a loop per action mode, so that the mode is a constant in each).  ``C``:
-    (tau_max (3), omega_max (2), psi_min)."""
+    arithmetic (a loop per action mode and, in the layer's modes, per ``nominal``: see
+    :func:`block_is_nominal`; so that both are constants in each loop).  ``C``: (tau_max (3),
+    omega_max (2), psi_min)."""
     tm0, tm1, tm2, om1, om2, psi_min = C[0], C[1], C[2], C[3], C[4], C[5]
     _disk_trig(B)
     if mode == stepping.DISK_TORQUE:
         for ln in range(LANES):
-            _disk_rhs_lane(B, ln, stepping.DISK_TORQUE, sub, tm0, tm1, tm2, om1, om2, psi_min)
+            _disk_rhs_lane(B, ln, stepping.DISK_TORQUE, False, sub, tm0, tm1, tm2, om1, om2,
+                           psi_min)
+    elif mode == stepping.DISK_U and nominal:
+        for ln in range(LANES):
+            _disk_rhs_lane(B, ln, stepping.DISK_U, True, sub, tm0, tm1, tm2, om1, om2, psi_min)
     elif mode == stepping.DISK_U:
         for ln in range(LANES):
-            _disk_rhs_lane(B, ln, stepping.DISK_U, sub, tm0, tm1, tm2, om1, om2, psi_min)
+            _disk_rhs_lane(B, ln, stepping.DISK_U, False, sub, tm0, tm1, tm2, om1, om2,
+                           psi_min)
+    elif nominal:
+        for ln in range(LANES):
+            _disk_rhs_lane(B, ln, stepping.DISK_NU, True, sub, tm0, tm1, tm2, om1, om2,
+                           psi_min)
     else:
         for ln in range(LANES):
-            _disk_rhs_lane(B, ln, stepping.DISK_NU, sub, tm0, tm1, tm2, om1, om2, psi_min)
+            _disk_rhs_lane(B, ln, stepping.DISK_NU, False, sub, tm0, tm1, tm2, om1, om2,
+                           psi_min)
 
 
 @njit(cache=True, inline="always")
@@ -352,12 +368,23 @@ def _after_stage(B, stage, sub):
 
 
 @njit(cache=True)
-def _block(B, n_max, plant, mode, C):
+def block_is_nominal(B, n_params):
+    """Whether every lane's plant parameters (the first ``n_params`` rows from ``_P``) equal
+    its nominal model's: then the layer's M, h serve the plant too."""
+    for c in range(n_params):
+        for ln in range(LANES):
+            if B[(_P + c) * LANES + ln] != B[(_PN + c) * LANES + ln]:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _block(B, n_max, plant, mode, C, nominal):
     """The control interval of one block's lanes (RK4, ``n_max`` substeps at most)."""
     for sub in range(n_max):
         for stage in range(4):
             if plant == DISK:
-                _disk_stage(B, mode, sub, C)
+                _disk_stage(B, mode, sub, C, nominal)
             else:
                 _crane_stage(B, mode, sub, C)
             _after_stage(B, stage, sub)
@@ -423,7 +450,9 @@ def _step_lanes(plant, Y, ACT, DIST, plants, mode, C, interval, active, out, han
         hi = min(m, lo + LANES)
         n_max = fill_block(B, Y, ACT, plants.params, plants.nominal_params, DIST, order, counts,
                            lo, hi, dt)
-        _block(B, n_max, plant, mode, C)
+        nominal = (plants.model == plants.nominal_model
+                   and block_is_nominal(B, plants.params.shape[1]))
+        _block(B, n_max, plant, mode, C, nominal)
         for ln in range(hi - lo):
             i = order[lo + ln]
             if B[_BAD * LANES + ln] != 0.0:
