@@ -244,15 +244,29 @@ def reference_batch(refs: list) -> tuple[Callable[[np.ndarray], np.ndarray], obj
     if all(type(r) is RandomSmooth for r in refs):
         return (lambda ts: random_smooth_batch(refs, ts)), None
     if all(type(r) is RandomTurns for r in refs):
-        params = np.stack([r.params() for r in refs])  # once: the references stay the same
-
-        def turns(ts: np.ndarray) -> np.ndarray:
-            out = np.empty((params.shape[0], 4, 2))
-            _turns_batch(params, np.asarray(ts, dtype=np.float64), out)
-            return out
-
-        return turns, None
+        return _TurnsBatch(refs), None
     return (lambda ts: np.stack([r(float(t)) for r, t in zip(refs, ts)])), None
+
+
+class _TurnsBatch:
+    """:class:`RandomTurns` references evaluated in one compiled call (their parameter rows
+    stacked once); :meth:`replace` puts a reset env's new curve in its row."""
+
+    def __init__(self, refs: list[RandomTurns]) -> None:
+        self.params = np.concatenate([r._row for r in refs])
+
+    def __call__(self, ts: np.ndarray) -> np.ndarray:
+        out = np.empty((self.params.shape[0], 4, 2))
+        _turns_batch(self.params, np.asarray(ts, dtype=np.float64), out)
+        return out
+
+    def replace(self, i: int, ref) -> bool:
+        """Env ``i`` now follows ``ref``: True if this batch evaluates it from now on (a
+        RandomTurns), False if the batch must be rebuilt."""
+        if type(ref) is not RandomTurns:
+            return False
+        self.params[i] = ref._row[0]
+        return True
 
 
 class _Checked:

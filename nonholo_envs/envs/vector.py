@@ -432,9 +432,14 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
 
     def _load(self, i: int) -> None:
         super()._load(i)
-        if self._shared_reference is None or not self._shared_reference.same_as(
-                self.envs[i].reference):
-            self._reference_batch = None  # the references are no longer all the same
+        batch, ref = self._reference_batch, self.envs[i].reference
+        if batch is None:
+            return
+        if self._shared_reference is not None:
+            if not self._shared_reference.same_as(ref):
+                self._reference_batch = None  # the references are no longer all the same
+        elif not (hasattr(batch, "replace") and batch.replace(i, ref)):
+            self._reference_batch = None  # rebuilt for the new references at the next step
 
     def templates_changed(self) -> None:
         super().templates_changed()
