@@ -43,6 +43,25 @@ def numba_cache_dir(package_dir: Path | None = None) -> str | None:
     return path
 
 
+def _openmp_wait_policy() -> str:
+    """Let numba's OpenMP threads sleep, not spin, between the batched envs' parallel regions.
+
+    GNU OpenMP's default keeps a thread that finished its share spinning for up to ~300,000
+    iterations, waiting for the next region.  When another process holds the other core (a
+    second training, Ray's concurrent trials) the spinning thread takes the time slice that
+    the working thread or that process needs: two threads then ran 10-15x slower than one
+    (DiskTrack-v1, 64 envs: 2.5k against 25-40k env-steps/s beside three busy processes).
+    Passive waiting removes the collapse (two threads 30-58k against 25-43k under the same
+    load).  Sets ``OMP_WAIT_POLICY=PASSIVE`` unless the user set it (or ``GOMP_SPINCOUNT``);
+    it must be set before numba loads its OpenMP layer (at its first parallel call), hence
+    at import.  Returns the policy in effect.
+    """
+    if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
+        os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    spin = os.environ.get("GOMP_SPINCOUNT")
+    return os.environ.get("OMP_WAIT_POLICY", f"(GOMP_SPINCOUNT={spin})")
+
+
 def _lock_numba_cache() -> None:
     """Serialise numba's cache index reads and writes of this project's kernels across
     processes (:mod:`nonholo_envs._numba_cache`)."""
@@ -59,6 +78,7 @@ def _lock_numba_cache() -> None:
 
 
 numba_cache_dir()
+_openmp_wait_policy()
 _lock_numba_cache()
 
 #: Registered ids with their entry points, batched vector entry points, default episode

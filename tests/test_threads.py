@@ -70,3 +70,44 @@ def test_steps_do_not_depend_on_the_thread_count(env_id):
         runs.append((obs, rew))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
+
+
+_SHOW_WAIT_POLICY = r'''
+import ctypes, numpy as np, nonholo_envs, numba
+from numba import njit, prange
+
+@njit(parallel=True)
+def f(a):
+    for i in prange(a.shape[0]):
+        a[i] += 1
+
+f(np.zeros(100))
+print(numba.threading_layer())
+if numba.threading_layer() == "omp":
+    path = next(line.split()[-1] for line in open("/proc/self/maps") if "libgomp" in line)
+    ctypes.CDLL(path).omp_display_env(1)  # the runtime's ICVs (verbose), to stderr
+'''
+
+
+@pytest.mark.parametrize("user", [None, "ACTIVE"])
+def test_numbas_openmp_threads_wait_passively_unless_the_user_chose(user):
+    """Spinning OpenMP threads collapse two-thread steps under load (see
+    ``nonholo_envs._openmp_wait_policy``): the package makes numba's runtime wait passively,
+    and keeps a user's own choice."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    if user:
+        env["OMP_WAIT_POLICY"] = user
+    out = subprocess.run([sys.executable, "-c", _SHOW_WAIT_POLICY], capture_output=True,
+                         text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    if out.stdout.split()[0] != "omp":
+        pytest.skip("numba's threading layer is not OpenMP")
+    # libgomp shows an unset policy as PASSIVE too: its spin count tells them apart (300,000
+    # by default, 0 when passive, 30 billion when active)
+    assert f"OMP_WAIT_POLICY = '{user or 'PASSIVE'}'" in out.stderr, out.stderr
+    spin = out.stderr.split("GOMP_SPINCOUNT = '")[1].split("'")[0]
+    assert (int(spin) == 0) if user is None else (int(spin) > 300_000), out.stderr

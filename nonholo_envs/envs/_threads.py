@@ -1,11 +1,13 @@
 """The batched envs' thread count, chosen by measurement so that it is never slower than one.
 
 A numba parallel region with two threads waits for both: when another process (a second
-training, Ray's other trials, torch's own threads) holds a core, a step can take 10-100 times
-as long as on one thread (measured here: 5.6k against 120k env-steps/s).  Which count is
-faster depends on the load of the moment, so each batched env times its steps under each count
-and uses the faster, probing the other now and then (the worse it was, the more rarely: the
-probes cost at most ``1 / PROBE_EVERY`` of the time).
+training, Ray's other trials, torch's own threads) holds a core, a step took 10-100 times as
+long as on one thread (measured here: 5.6k against 120k env-steps/s).  The main cause was
+OpenMP's spin-waiting, which the package turns off at import (``nonholo_envs.
+_openmp_wait_policy``: under load two threads are then about as fast as one or faster).
+Which count is faster still depends on the load of the moment, so each batched env times its
+steps under each count and uses the faster, probing the other now and then (the worse it
+was, the more rarely: the probes cost at most ``1 / PROBE_EVERY`` of the time).
 """
 
 from __future__ import annotations
