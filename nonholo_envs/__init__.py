@@ -50,7 +50,7 @@ def _openmp_wait_policy() -> str:
     iterations, waiting for the next region.  When another process holds the other core (a
     second training, Ray's concurrent trials) the spinning thread takes the time slice that
     the working thread or that process needs: two threads then ran 10-15x slower than one
-    (DiskTrack-v1, 64 envs: 2.5k against 25-40k env-steps/s beside three busy processes).
+    (DiskTrack-v1, 64 envs: 2.5k against 22-42k env-steps/s beside three busy processes).
     Passive waiting removes the collapse (two threads 30-58k against 25-43k under the same
     load).  Sets ``OMP_WAIT_POLICY=PASSIVE`` unless the user set it (or ``GOMP_SPINCOUNT``);
     it must be set before numba loads its OpenMP layer (at its first parallel call), hence
