@@ -3,6 +3,7 @@ inputs of their SB3-style ``predict``."""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -34,3 +35,27 @@ def predict_batch(observation, state, episode_start, size: int, env_id: str):
     starts = np.ones(n, bool) if state is None else np.asarray(
         episode_start if episode_start is not None else np.zeros(n), bool).reshape(n)
     return obs, single, starts
+
+
+_BLAS: list = []  # the threadpoolctl controller, made at the first call (once SciPy's BLAS
+# is loaded)
+
+
+def one_blas_thread(predict: Callable) -> Callable:
+    """``predict`` with NumPy's and SciPy's BLAS on one thread while it runs.
+
+    The controllers' linear algebra is small (the steady-turn LQR's Riccati solve and matrix
+    exponential, the crane planner's solves): OpenBLAS's threads do not speed it up, and when
+    other processes hold the cores they wait on each other, so that under load the lean
+    controller's predict over 64 envs took 320-420 ms instead of 30-40 ms."""
+
+    @functools.wraps(predict)
+    def wrapper(*args, **kwargs):
+        if not _BLAS:
+            from threadpoolctl import ThreadpoolController
+
+            _BLAS.append(ThreadpoolController())
+        with _BLAS[0].limit(limits=1, user_api="blas"):
+            return predict(*args, **kwargs)
+
+    return wrapper

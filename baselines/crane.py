@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from baselines._env_access import env_attribute_getter, predict_batch
+from baselines._env_access import env_attribute_getter, one_blas_thread, predict_batch
 from nonholo_envs.codes import OK
 from nonholo_envs.envs.crane import CraneTask
 from nonholo_envs.plants import SECTION_6_7_THETA, CraneParams
@@ -548,6 +548,7 @@ class FeasibleCranePolicy:
         self._plans[i] = plan
         return plan
 
+    @one_blas_thread
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: planned actions for one observation (9,) or a batch (N, 9)."""
         obs, single, starts = predict_batch(observation, state, episode_start, 9,

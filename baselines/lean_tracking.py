@@ -25,7 +25,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
-from baselines._env_access import predict_batch
+from baselines._env_access import one_blas_thread, predict_batch
 from baselines.point_to_point import (
     Horizon,
     gramian_plan,
@@ -282,6 +282,7 @@ class LeanAwareTrackingController:
         nu = layers.contact_jerk(self.nominal.params.a, q[1], qd[1], qd[2], u3, v[2], v[1])
         return np.array([v[0], nu[0], nu[1]])
 
+    @one_blas_thread
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions in [-1, 1] for one observation (25,) or a batch (N, 25)."""
         obs, single, _ = predict_batch(observation, state, episode_start, 25, "DiskTrack-v0")
@@ -353,6 +354,7 @@ class LeanAwarePointToPointController:
                    spec["omega_scale"], None if limits is None else limits.torque,
                    t_f_range=spec["t_f_range"], **kwargs)
 
+    @one_blas_thread
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
         obs, single, starts = point_to_point_batch(observation, state, episode_start)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from baselines._env_access import predict_batch
+from baselines._env_access import one_blas_thread, predict_batch
 from baselines.tracking import (
     TrackingGains,
     _simulate,
@@ -216,6 +216,7 @@ class PointToPointController:
                    spec["final_acceleration"], spec["t_f"], action_mode=spec["action_mode"],
                    omega_scale=spec["omega_scale"], t_f_range=spec["t_f_range"], **kwargs)
 
+    @one_blas_thread
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
         obs, single, starts = point_to_point_batch(observation, state, episode_start)

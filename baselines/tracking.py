@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from baselines._env_access import env_attribute_getter, predict_batch
+from baselines._env_access import env_attribute_getter, one_blas_thread, predict_batch
 from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.codes import FAILED, OK
 from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3_3_state
@@ -366,6 +366,7 @@ class TrackingController:
         return cls(spec.dt, spec.action_scale, spec.action_mode, rotor_rate_scale(spec),
                    **kwargs)
 
+    @one_blas_thread
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions in [-1, 1] for one observation (25,) or a batch (N, 25)."""
         obs, single, _ = predict_batch(observation, state, episode_start, 25, "DiskTrack-v0")

@@ -194,3 +194,26 @@ def test_feasible_crane_controller_validation():
     torque_env = gym.make("nonholo/CraneTransport-v0", action_mode="torque")
     with pytest.raises(ValueError, match="'delta' and 'v' modes"):
         FeasibleCranePolicy.for_env(torque_env, feedback=PlanTrackingWeights())
+
+
+def test_controllers_predict_with_one_blas_thread():
+    """The controllers' small linear algebra runs on one BLAS thread (OpenBLAS's threads
+    waiting on each other under load made lean's predict 10x slower), restored after."""
+    import scipy.linalg  # noqa: F401 - SciPy's own OpenBLAS loaded, as in the controllers
+    from threadpoolctl import threadpool_info
+
+    from baselines import crane, lean_tracking, point_to_point, tracking
+    from baselines._env_access import one_blas_thread
+
+    def blas_threads():
+        return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+
+    before = blas_threads()
+    inside = one_blas_thread(blas_threads)()
+    assert inside and all(n == 1 for n in inside)
+    assert blas_threads() == before
+    for cls in (lean_tracking.LeanAwareTrackingController,
+                lean_tracking.LeanAwarePointToPointController,
+                point_to_point.PointToPointController, tracking.TrackingController,
+                crane.FeasibleCranePolicy):
+        assert hasattr(cls.predict, "__wrapped__"), cls.__name__
