@@ -335,3 +335,20 @@ def test_batched_info_merge_equals_gymnasiums_add_info():
             assert list(a.ravel()) == list(b.ravel())
 
     same(got, ref)
+
+
+@pytest.mark.parametrize("n_blocks,n_threads", [(1, 2), (2, 2), (7, 2), (32, 2), (33, 3)])
+def test_blocks_are_spread_over_the_threads_shares(n_blocks, n_threads):
+    """The lane kernel's blocks come sorted by cost; each thread's contiguous share of the
+    parallel loop gets every n_threads-th of them, so that the shares cost about the same."""
+    from nonholo_envs.envs._lanes import spread_blocks
+
+    order = spread_blocks(n_blocks, n_threads)
+    assert sorted(order) == list(range(n_blocks))
+    cost = np.sort(np.random.default_rng(n_blocks).uniform(1.0, 5.0, n_blocks))  # substeps
+    bounds = np.linspace(0, n_blocks, n_threads + 1).round().astype(int)
+    shares = [cost[order[lo:hi]].sum() for lo, hi in zip(bounds[:-1], bounds[1:])]
+    assert max(shares) - min(shares) <= cost.max() + 1e-12
+    sorted_shares = [cost[lo:hi].sum() for lo, hi in zip(bounds[:-1], bounds[1:])]
+    if n_blocks >= 7:  # in sorted order the last share would be the dearest by far
+        assert max(shares) - min(shares) < 0.5 * (max(sorted_shares) - min(sorted_shares))

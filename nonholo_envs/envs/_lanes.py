@@ -429,11 +429,28 @@ def fill_block(B, Y, ACT, P, PN, DIST, order, counts, lo, hi, dt):
     return n_max
 
 
+@njit(cache=True)
+def spread_blocks(n_blocks, n_threads):
+    """The blocks in the order the parallel loop takes them: every ``n_threads``-th block from
+    0, then from 1, ...  numba hands each thread a contiguous share of the loop, and the blocks
+    are sorted by substep count (their cost), so that in sorted order the last thread would
+    get all the dear blocks (under random actions two threads were then hardly faster than
+    one); strided, every thread's share spans the whole range of costs."""
+    out = np.empty(n_blocks, dtype=np.int64)
+    j = 0
+    for k in range(n_threads):
+        for blk in range(k, n_blocks, n_threads):
+            out[j] = blk
+            j += 1
+    return out
+
+
 @njit(cache=True, parallel=True)
-def _step_lanes(plant, Y, ACT, DIST, plants, mode, C, interval, active, out, handed):
-    """Blocks of ``LANES`` envs in parallel (``C``: the constants of the block kernels); the
-    envs a lane hands back are marked in ``handed`` (their outputs are left to the scalar
-    kernel)."""
+def _step_lanes(plant, Y, ACT, DIST, plants, mode, C, interval, active, out, handed,
+                n_threads):
+    """Blocks of ``LANES`` envs in parallel (``C``: the constants of the block kernels; the
+    loop runs on ``n_threads`` threads, see :func:`spread_blocks`); the envs a lane hands
+    back are marked in ``handed`` (their outputs are left to the scalar kernel)."""
     dt = interval.dt
     # the outputs bound by attribute before the prange loop (see _stepping.DiskScratch)
     state, status, torque, substeps = out.state, out.status, out.torque, out.substeps
@@ -444,7 +461,9 @@ def _step_lanes(plant, Y, ACT, DIST, plants, mode, C, interval, active, out, han
         status[order[m]] = stepping.SUBSTEP_LIMIT
         substeps[order[m]] = counts[m]
     n_blocks = (m + LANES - 1) // LANES
-    for blk in prange(n_blocks):
+    order_blocks = spread_blocks(n_blocks, n_threads)
+    for j in prange(n_blocks):
+        blk = order_blocks[j]
         B = np.zeros(_ROWS * LANES)
         lo = blk * LANES
         hi = min(m, lo + LANES)
@@ -476,16 +495,18 @@ def _store(out, i, y_new, s, last, n):
 
 
 @njit(cache=True)
-def disk_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out):
+def disk_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out, n_threads=1):
     """Drop-in for the disk's scalar batch kernel of :mod:`nonholo_envs.envs.vector` (same
-    arguments and outputs) for exact plant and nominal models.  Returns how many envs were
+    arguments and outputs; ``n_threads``: numba's thread count for the call, whose shares of
+    the blocks it balances) for exact plant and nominal models.  Returns how many envs were
     handed to the scalar kernel (rare: a singular layer, a solve off the fast path, a
     non-finite state), which then decides them exactly as a single env does."""
     tm = actuation.tau_max
     om = actuation.omega_max
     C = np.array([tm[0], tm[1], tm[2], om[0], om[1], actuation.psi_min])
     handed = np.zeros(Y.shape[0], dtype=np.bool_)
-    _step_lanes(DISK, Y, ACT, DIST, plants, actuation.mode, C, interval, active, out, handed)
+    _step_lanes(DISK, Y, ACT, DIST, plants, actuation.mode, C, interval, active, out, handed,
+                n_threads)
     back = np.nonzero(handed)[0]
     for i in back:
         y_new, s, last, n = stepping.disk_env_step(Y[i], ACT[i], DIST[i],
@@ -496,11 +517,12 @@ def disk_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out):
 
 
 @njit(cache=True)
-def crane_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out):
+def crane_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out, n_threads=1):
     """Drop-in for the crane's scalar batch kernel (see :func:`disk_step_lanes`)."""
     C = np.array([actuation.u_max[0], actuation.u_max[1], actuation.beta[0], actuation.beta[1]])
     handed = np.zeros(Y.shape[0], dtype=np.bool_)
-    _step_lanes(CRANE, Y, ACT, DIST, plants, actuation.mode, C, interval, active, out, handed)
+    _step_lanes(CRANE, Y, ACT, DIST, plants, actuation.mode, C, interval, active, out, handed,
+                n_threads)
     back = np.nonzero(handed)[0]
     for i in back:
         y_new, s, last, n = stepping.crane_env_step(Y[i], ACT[i], stepping.plant_row(plants, i),

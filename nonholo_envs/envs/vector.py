@@ -28,6 +28,7 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import numba
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
@@ -227,8 +228,12 @@ class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
         out = stepping.BatchOutputs(self._Y.copy(), np.zeros(n, dtype=np.int64),
                                     self._torque.copy(), np.zeros(n, dtype=np.int64))
         plants = stepping.PlantPair(self._P, self._model, self._PN, self._nominal_model)
-        kernel(self._Y, phys, dist, plants, e0.actuation, stepping.control_interval(e0.dt, rule),
-               active, out)
+        args = (self._Y, phys, dist, plants, e0.actuation, stepping.control_interval(e0.dt, rule),
+                active, out)
+        if kernel in (disk_step_lanes, crane_step_lanes):  # they balance the threads' shares
+            kernel(*args, numba.get_num_threads())
+        else:
+            kernel(*args)
         ok = active & (out.status == stepping.OK)
         self._Y[ok] = out.state[ok]
         self._torque[ok] = out.torque[ok]
