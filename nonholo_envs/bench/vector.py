@@ -57,11 +57,12 @@ def vector_rate(envs, seconds: float) -> float:
 
 
 @njit(cache=True, parallel=True)
-def _lane_rhs_only(Bs, n_max, plant, mode, C, n_params):
-    """4 right-hand sides per substep of every block, nothing else (no RK4 bookkeeping)."""
+def _lane_rhs_only(Bs, n_max, plant, mode, C, same_model, n_params):
+    """4 right-hand sides per substep of every block, nothing else (no RK4 bookkeeping);
+    the layer's M, h serve the plant where the step kernel reuses them."""
     for blk in prange(Bs.shape[0]):
         B = Bs[blk]
-        nominal = lanes.block_is_nominal(B, n_params)
+        nominal = same_model and lanes.block_is_nominal(B, n_params)
         for _ in range(4 * n_max[blk]):
             for ln in range(lanes.LANES):  # a new state each time: nothing can be hoisted
                 B[(lanes._YT + 5) * lanes.LANES + ln] += 1e-12
@@ -98,8 +99,8 @@ def compiled_limit(envs, seconds: float) -> float:
                       for b in range(n_blocks)])
 
     def call():
-        _lane_rhs_only(Bs, n_max, plant, act.mode, C,
-                       base._P.shape[1] if base._model == base._nominal_model else 0)
+        _lane_rhs_only(Bs, n_max, plant, act.mode, C, base._model == base._nominal_model,
+                       base._P.shape[1])
 
     call()
     reps, t0 = 0, time.perf_counter()
