@@ -110,6 +110,7 @@ def test_crane_autoreset_is_batched_and_equals_the_templates_reset(mode, env_id,
         if mode == AutoresetMode.SAME_STEP and "final_obs" in is_:
             np.testing.assert_array_equal(ib["_final_obs"], is_["_final_obs"])
             _compare_infos(ib["final_info"], is_["final_info"])
+        assert [e.x_f for e in batched.unwrapped.envs] == list(sync.get_attr("x_f"))
         ended += int(np.sum(ts | trs))
     assert ended >= 2 * n  # every env reset at least twice
 

@@ -567,8 +567,8 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
             env = self.envs[i]
             p = randomized_params(env.base_params, env.randomize, env.np_random)
             z[k] = env.np_random.standard_normal(2)
-            if env.x_f_range is not None:
-                self._x_f[i] = env.np_random.uniform(*env.x_f_range)
+            if env.x_f_range is not None:  # (the template's x_f follows: get_attr reads it)
+                self._x_f[i] = env.x_f = float(env.np_random.uniform(*env.x_f_range))
             if p is not self._params[i]:  # a new plant: its row of the kernels' parameters
                 self._params[i] = p
                 self._plants[i] = None  # (so that a template's reset reloads its own)
