@@ -32,7 +32,7 @@ def _env() -> dict[str, str]:
 def test_core_dependencies_are_what_the_envs_need():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     core = {d.split(">")[0].split("=")[0].split("<")[0] for d in project["dependencies"]}
-    assert core == {"numpy", "scipy", "numba", "matplotlib", "gymnasium"}
+    assert core == {"numpy", "scipy", "numba", "matplotlib", "gymnasium", "threadpoolctl"}
     extras = project["optional-dependencies"]
     assert {"torch>=2.2", "stable-baselines3>=2.3"} <= set(extras["train"])
     assert any(d.startswith("moviepy") for d in extras["video"])
