@@ -544,7 +544,10 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         self._x_f[i] = state["x_f"]
 
     def _new_plant(self, i: int) -> None:
-        params = self.envs[i].plant.params
+        self._row_params(i, self.envs[i].plant.params)
+
+    def _row_params(self, i: int, params) -> None:
+        """Row i's plant is now ``params``: what the batch derives from them per env."""
         self._params[i] = params
         self._theta_range[i] = (params.theta_s, params.theta_o)
 
@@ -570,10 +573,9 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
             if env.x_f_range is not None:  # (the template's x_f follows: get_attr reads it)
                 self._x_f[i] = env.x_f = float(env.np_random.uniform(*env.x_f_range))
             if p is not self._params[i]:  # a new plant: its row of the kernels' parameters
-                self._params[i] = p
                 self._plants[i] = None  # (so that a template's reset reloads its own)
                 self._P[i] = p.as_array()
-                self._theta_range[i] = (p.theta_s, p.theta_o)
+                self._row_params(i, p)
             params.append(p)
         self._Y[rows] = 0.0
         self._Y[rows, 1], self._Y[rows, 2] = near_thesis_start(z, self.envs[0].start_std)
