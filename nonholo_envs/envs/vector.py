@@ -63,10 +63,12 @@ from nonholo_envs.tasks import disk as disk_task
 
 
 @njit(cache=True, parallel=True)
-def _disk_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out):
+def _disk_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out, n_threads=1):
     """:func:`~nonholo_envs.envs._stepping.disk_env_step` of every active env (rows of ``Y``,
     ``ACT``, ``DIST`` and of ``plants``' parameters) into ``out``
-    (:class:`~nonholo_envs.envs._stepping.BatchOutputs`)."""
+    (:class:`~nonholo_envs.envs._stepping.BatchOutputs`).  The signature is the lane
+    kernels' (:func:`~nonholo_envs.envs._lanes.disk_step_lanes`); ``n_threads`` is unused
+    here: the rows go to numba's threads in :data:`CHUNKS` fixed chunks."""
     state, status, torque, substeps = out.state, out.status, out.torque, out.substeps  # (1)
     for c in prange(CHUNKS):
         scratch = stepping.disk_step_scratch()
@@ -83,7 +85,7 @@ def _disk_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out):
 
 
 @njit(cache=True, parallel=True)
-def _crane_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out):
+def _crane_step_batch(Y, ACT, DIST, plants, actuation, interval, active, out, n_threads=1):
     """As :func:`_disk_step_batch` for the crane (``DIST`` is unused: no disturbance)."""
     state, status, torque, substeps = out.state, out.status, out.torque, out.substeps  # (1)
     for c in prange(CHUNKS):
@@ -220,7 +222,9 @@ class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
     def _integrate(self, kernel, active: np.ndarray, phys: np.ndarray, dist: np.ndarray,
                    rule) -> tuple[np.ndarray, np.ndarray]:
         """One control interval of every active env with the batch ``kernel`` (``kernel(Y,
-        actions, disturbances, plants, actuation, interval, active, outputs)``) under the
+        actions, disturbances, plants, actuation, interval, active, outputs, n_threads)``,
+        ``n_threads``: numba's thread count, over which the lane kernels balance the
+        threads' shares) under the
         :class:`~nonholo_envs.sim.SubstepRule` ``rule``; the envs whose step succeeded take
         the new state, torque and time.  Returns (status, substeps)."""
         n = self.num_envs
@@ -228,12 +232,8 @@ class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
         out = stepping.BatchOutputs(self._Y.copy(), np.zeros(n, dtype=np.int64),
                                     self._torque.copy(), np.zeros(n, dtype=np.int64))
         plants = stepping.PlantPair(self._P, self._model, self._PN, self._nominal_model)
-        args = (self._Y, phys, dist, plants, e0.actuation, stepping.control_interval(e0.dt, rule),
-                active, out)
-        if kernel in (disk_step_lanes, crane_step_lanes):  # they balance the threads' shares
-            kernel(*args, numba.get_num_threads())
-        else:
-            kernel(*args)
+        kernel(self._Y, phys, dist, plants, e0.actuation, stepping.control_interval(e0.dt, rule),
+               active, out, numba.get_num_threads())
         ok = active & (out.status == stepping.OK)
         self._Y[ok] = out.state[ok]
         self._torque[ok] = out.torque[ok]
