@@ -74,6 +74,24 @@ VALUE_SWEEPS = 4
 VALUE_STEPS = 1000
 
 
+def _action_mean(pol, Xn):
+    """An SB3 actor-critic policy's action mean for the normalised observations ``Xn``
+    (a float32 tensor, one row each)."""
+    return pol.action_net(pol.mlp_extractor.forward_actor(pol.extract_features(
+        Xn, pol.pi_features_extractor)))
+
+
+def deterministic_action(pol, obs: np.ndarray) -> np.ndarray:
+    """What ``model.predict(obs, deterministic=True)`` returns for one normalised observation
+    of a Box-action PPO ``model`` with policy ``pol`` (its mean, clipped to [-1, 1]), without
+    SB3's per-call checks and conversions: DAgger asks the student at every step."""
+    import torch
+
+    x = torch.as_tensor(np.asarray(obs, dtype=np.float32)[None])
+    with torch.no_grad():
+        return np.clip(_action_mean(pol, x).numpy()[0], -1.0, 1.0)
+
+
 def _minibatch_pass(opt, perm, loss_of, sched=None) -> float:
     """One pass of Adam steps over the rows ``perm`` in minibatches of 256 (``loss_of(idx)``
     the batch's mean loss; ``sched`` stepped after each); returns the summed loss x rows."""
@@ -206,6 +224,9 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     def normalized(x):
         return np.clip((x - venv.obs_rms.mean) / np.sqrt(venv.obs_rms.var + 1e-8), -10, 10)
 
+    def action_mean(Xn: torch.Tensor) -> torch.Tensor:
+        return _action_mean(pol, Xn)
+
     def fit(X, Y, what: str = "imitate: fit") -> float:
         """``epochs`` epochs of mean squared error of the action mean on (X, Y)."""
         Xn = torch.as_tensor(normalized(X), dtype=torch.float32)
@@ -216,17 +237,14 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         sched = (torch.optim.lr_scheduler.CosineAnnealingLR(
             opt, epochs * ((n + 255) // 256), eta_min=1e-5) if lr_schedule == "cosine" else None)
         def loss_of(idx):
-            mean = pol.action_net(pol.mlp_extractor.forward_actor(pol.extract_features(
-                Xn[idx], pol.pi_features_extractor)))
-            return torch.mean((mean - Yt[idx]) ** 2)
+            return torch.mean((action_mean(Xn[idx]) - Yt[idx]) ** 2)
 
         for _ in progress(range(epochs), epochs, what, unit="epochs"):
             total = _minibatch_pass(opt, torch.randperm(n), loss_of, sched)
         return total / n
 
     def student(obs):
-        action, _ = model.predict(normalized(obs).astype(np.float32), deterministic=True)
-        return action
+        return deterministic_action(pol, normalized(obs))
 
     final_mse = fit(X, Y)
     rounds = []

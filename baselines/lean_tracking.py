@@ -114,26 +114,35 @@ class SteadyTurnDesign:
     B: np.ndarray
 
 
-def _error_rates(plant: DiskRodRotors, mode: str, x, v, turn):
+def _error_rates(plant: DiskRodRotors, mode: str, X: np.ndarray, V: np.ndarray, turn):
     """(dx/dt, tau) in the frame moving along the steady turn ``turn`` = (theta*, Omega,
-    psi1_dot*, V, tau*), for the mode's input deviation ``v`` held by the layer."""
+    psi1_dot*, V, tau*) for the error states ``X`` (m, n) under the mode's input deviations
+    ``V`` (m, 3) held by the layer, one row each: rates (m, n) and torques (m, 3).  Every
+    row is computed as it would be alone (the plant's kernels run row by row; the kinematic
+    rows use ``math``), so a batch of perturbations gives the columns of a one-at-a-time
+    finite difference exactly."""
     theta, turn_rate, spin_rate, speed, tau0 = turn
-    q = np.array([theta + x[0], 0.0, 0.0, 0.0, 0.0])
-    qd = np.array([x[1], turn_rate + x[3], spin_rate + x[4], x[5], x[6]])
+    m = X.shape[0]
+    Q = np.zeros((m, 5))
+    Q[:, 0] = theta + X[:, 0]
+    QD = np.stack([X[:, 1], turn_rate + X[:, 3], spin_rate + X[:, 4], X[:, 5], X[:, 6]], 1)
     if mode == "torque":
-        tau = tau0 + v
+        tau = tau0 + V
     else:  # (3.1) with u = (u1, u2, u3); in nu mode u3 is the state x[9], v[2] = du3/dt
-        u = np.array([v[0], v[1], x[9] if mode == "nu" else v[2]])
-        tau = layers.disk_torques_from_u(plant, q, qd, u)
-    qdd = plant.accelerations(q, qd, tau)
+        U = np.stack([V[:, 0], V[:, 1], X[:, 9] if mode == "nu" else V[:, 2]], 1)
+        tau = layers.disk_torques_from_u(plant, Q, QD, U)
+    qdd = plant.accelerations(Q, QD, tau)
     a = plant.params.a
-    along, cross, heading = x[7], x[8], x[2]
-    rates = [x[1], qdd[0], x[3], qdd[1], qdd[2], qdd[3], qdd[4],
-             a * qd[2] * math.cos(heading) - speed + turn_rate * cross,
-             a * qd[2] * math.sin(heading) - turn_rate * along]
+    rates = np.empty_like(X)
+    for r in range(m):
+        x, spin = X[r], QD[r, 2]
+        along, cross, heading = x[7], x[8], x[2]
+        rates[r, :_N_Z] = (x[1], qdd[r, 0], x[3], qdd[r, 1], qdd[r, 2], qdd[r, 3], qdd[r, 4],
+                           a * spin * math.cos(heading) - speed + turn_rate * cross,
+                           a * spin * math.sin(heading) - turn_rate * along)
     if mode == "nu":
-        rates.append(v[2])
-    return np.array(rates), tau
+        rates[:, _N_Z] = V[:, 2]
+    return rates, tau
 
 
 def design_steady_turn(plant: DiskRodRotors, curvature: float, speed: float, dt: float,
@@ -160,22 +169,18 @@ def design_steady_turn(plant: DiskRodRotors, curvature: float, speed: float, dt:
     h = plant.bias(np.array([theta, 0, 0, 0, 0.0]), np.array([0, turn_rate, spin_rate, 0, 0.0]))
     turn = (theta, turn_rate, spin_rate, speed, h[2:5].copy())
     n = _N_Z + (mode == "nu")
-    x0, v0 = np.zeros(n), np.zeros(3)  # in the u and nu modes u = 0 gives tau* too
-    _, tau_star = _error_rates(plant, mode, x0, v0, turn)
-    A, C = np.empty((n, n)), np.empty((3, n))
-    B, D = np.empty((n, 3)), np.empty((3, 3))
-    for i in range(n):
-        e = np.zeros(n)
-        e[i] = 1e-6
-        (fp, tp), (fm, tm) = (_error_rates(plant, mode, x0 + e, v0, turn),
-                              _error_rates(plant, mode, x0 - e, v0, turn))
-        A[:, i], C[:, i] = (fp - fm) / 2e-6, (tp - tm) / 2e-6
-    for i in range(3):
-        e = np.zeros(3)
-        e[i] = 1e-6
-        (fp, tp), (fm, tm) = (_error_rates(plant, mode, x0, v0 + e, turn),
-                              _error_rates(plant, mode, x0, v0 - e, turn))
-        B[:, i], D[:, i] = (fp - fm) / 2e-6, (tp - tm) / 2e-6
+    # central differences of step 1e-6 in each coordinate of (x, v), all in one batch (0.0 -
+    # keeps the other entries +0.0, as x0 - e did):
+    # rows +e_i then -e_i, and a last row at (0, 0) (in the u and nu modes u = 0 gives
+    # tau* too)
+    k = n + 3
+    steps = np.vstack([np.eye(k) * 1e-6, 0.0 - np.eye(k) * 1e-6, np.zeros((1, k))])
+    rates, tau = _error_rates(plant, mode, steps[:, :n], steps[:, n:], turn)
+    tau_star = tau[-1]
+    jac_rates = ((rates[:k] - rates[k:2 * k]) / 2e-6).T  # column j: d/d(x, v)_j
+    jac_tau = ((tau[:k] - tau[k:2 * k]) / 2e-6).T
+    A, B = jac_rates[:, :n].copy(), jac_rates[:, n:].copy()
+    C, D = jac_tau[:, :n].copy(), jac_tau[:, n:].copy()
     big = np.zeros((n + 3, n + 3))
     big[:n, :n], big[:n, n:] = A, B
     Phi = expm(big * dt)

@@ -355,6 +355,27 @@ def test_remeasured_card_keeps_its_notes(tmp_path, monkeypatch):
     assert card.rstrip().endswith("## Notes\n\nnew notes") and notes not in card
 
 
+def test_the_students_fast_action_is_what_sb3_predicts():
+    """DAgger's student skips SB3's predict; its action must stay the one predict returns,
+    clipping included (the head's bias pushes some means outside [-1, 1])."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.imitation import deterministic_action
+
+    env = gym.make("nonholo/DiskTrack-v0", action_mode="torque")
+    model = PPO("MlpPolicy", env, seed=3, device="cpu")
+    with torch.no_grad():
+        model.policy.action_net.weight.mul_(20.0)
+        model.policy.action_net.bias.copy_(torch.tensor([1.2, 0.0, -0.95]))
+    obs = np.random.default_rng(0).normal(0.0, 2.0, (64, 25)).astype(np.float32)
+    expected = np.array([model.predict(o, deterministic=True)[0] for o in obs])  # one by one,
+    got = np.array([deterministic_action(model.policy, o) for o in obs])  # as DAgger asks
+    assert got.dtype == expected.dtype == np.float32
+    assert np.array_equal(got, expected)
+    assert np.any(np.abs(expected) == 1.0) and np.any(np.abs(expected) < 1.0)
+
+
 def test_imitate_command_line_rejects_bad_layer_sizes(capsys):
     from nonholo_envs.cli import main
 

@@ -84,6 +84,34 @@ def test_design_stabilises_the_linearised_turn(mode):
     assert np.max(np.abs(d.torque)) < 1e-3  # the steady turn needs (almost) no torque
 
 
+@pytest.mark.parametrize("mode", ["torque", "u", "nu"])
+def test_the_batched_linearisation_is_the_one_at_a_time_difference(mode):
+    """design_steady_turn differentiates all coordinates in one batch; each column must be
+    the central difference taken alone (one row per call), bit for bit."""
+    from baselines.lean_tracking import _error_rates
+
+    plant = DiskRodRotors()
+    d = design_steady_turn(plant, -0.3, 1.2, 0.02, mode=mode)
+    h = plant.bias(np.array([d.theta, 0, 0, 0, 0.0]),
+                   np.array([0, d.turn_rate, d.spin_rate, 0, 0.0]))
+    turn = (d.theta, d.turn_rate, d.spin_rate, d.speed, h[2:5].copy())
+    n = d.A.shape[0]
+    x0, v0 = np.zeros(n), np.zeros(3)
+
+    def alone(x, v):
+        rates, tau = _error_rates(plant, mode, x[None], v[None], turn)
+        return rates[0], tau[0]
+
+    A, B = np.empty((n, n)), np.empty((n, 3))
+    for i in range(n + 3):
+        e = np.zeros(n + 3)
+        e[i] = 1e-6
+        (fp, _), (fm, _) = alone(x0 + e[:n], v0 + e[n:]), alone(x0 - e[:n], v0 - e[n:])
+        (A if i < n else B)[:, i if i < n else i - n] = (fp - fm) / 2e-6
+    assert np.array_equal(d.A, A) and np.array_equal(d.B, B)
+    assert np.array_equal(d.torque, alone(x0, v0)[1])
+
+
 def _episode(env, policy, seed):
     obs, _ = env.reset(seed=seed)
     state, start, peak = None, np.array([True]), 0.0
