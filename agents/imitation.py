@@ -224,9 +224,6 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     def normalized(x):
         return np.clip((x - venv.obs_rms.mean) / np.sqrt(venv.obs_rms.var + 1e-8), -10, 10)
 
-    def action_mean(Xn: torch.Tensor) -> torch.Tensor:
-        return _action_mean(pol, Xn)
-
     def fit(X, Y, what: str = "imitate: fit") -> float:
         """``epochs`` epochs of mean squared error of the action mean on (X, Y)."""
         Xn = torch.as_tensor(normalized(X), dtype=torch.float32)
@@ -237,7 +234,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         sched = (torch.optim.lr_scheduler.CosineAnnealingLR(
             opt, epochs * ((n + 255) // 256), eta_min=1e-5) if lr_schedule == "cosine" else None)
         def loss_of(idx):
-            return torch.mean((action_mean(Xn[idx]) - Yt[idx]) ** 2)
+            return torch.mean((_action_mean(pol, Xn[idx]) - Yt[idx]) ** 2)
 
         for _ in progress(range(epochs), epochs, what, unit="epochs"):
             total = _minibatch_pass(opt, torch.randperm(n), loss_of, sched)

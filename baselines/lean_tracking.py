@@ -169,10 +169,9 @@ def design_steady_turn(plant: DiskRodRotors, curvature: float, speed: float, dt:
     h = plant.bias(np.array([theta, 0, 0, 0, 0.0]), np.array([0, turn_rate, spin_rate, 0, 0.0]))
     turn = (theta, turn_rate, spin_rate, speed, h[2:5].copy())
     n = _N_Z + (mode == "nu")
-    # central differences of step 1e-6 in each coordinate of (x, v), all in one batch (0.0 -
-    # keeps the other entries +0.0, as x0 - e did):
-    # rows +e_i then -e_i, and a last row at (0, 0) (in the u and nu modes u = 0 gives
-    # tau* too)
+    # central differences of step 1e-6 in each of the k coordinates of (x, v), in one batch:
+    # rows +e_i, then -e_i (0.0 - keeps the other entries +0.0), then (0, 0), where the
+    # torque is tau* (in the u and nu modes u = 0 gives tau* too)
     k = n + 3
     steps = np.vstack([np.eye(k) * 1e-6, 0.0 - np.eye(k) * 1e-6, np.zeros((1, k))])
     rates, tau = _error_rates(plant, mode, steps[:, :n], steps[:, n:], turn)
