@@ -153,7 +153,8 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
             noise: float = 0.1, epochs: int = 40, dagger: int = 0,
             value_episodes: int = 20, gamma: float | None = None,
             net_arch: list[int] | None = None, lr_schedule: str = "constant",
-            env_kwargs: dict[str, Any] | None = None, command: str | None = None,
+            env_kwargs: dict[str, Any] | None = None,
+            hyperparams: dict[str, Any] | None = None, command: str | None = None,
             overwrite: bool = False) -> Path:
     """Clone ``teacher`` into an SB3 PPO policy (then ``dagger`` DAgger rounds of
     ``episodes`` student episodes each); write the run folder ``out`` (None: rl-zoo3's next
@@ -161,6 +162,9 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     ``value_episodes`` student episodes (0: leave it untrained; see the module doc) with the
     discount ``gamma`` (None: the hyperparameter file's; give the PPO run's if it differs).
 
+    ``hyperparams`` overrides entries of the PPO hyperparameter file's (as ``nonholo train
+    --hyperparams`` does), e.g. ``policy_kwargs`` for the clone's action noise
+    (``log_std_init``), which the value fit and a PPO run started from the clone keep;
     ``net_arch`` (hidden layer sizes of the policy and value networks) overrides the
     hyperparameter file's; ``lr_schedule`` is "constant" (Adam at 1e-3) or "cosine"
     (annealed to 1e-5 over each fit).  A directory that already holds a run is refused as
@@ -175,7 +179,13 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     import nonholo_envs  # noqa: F401
     from agents._io import write_json
     from agents.policies import analytic_policy
-    from agents.train import algo_kwargs, load_hyperparams, prepare_run_dir, run_versions
+    from agents.train import (
+        _jsonable,
+        algo_kwargs,
+        load_hyperparams,
+        prepare_run_dir,
+        run_versions,
+    )
 
     if episodes <= 0 or epochs <= 0 or not (noise >= 0) or dagger < 0 or value_episodes < 0:
         raise ValueError("episodes and epochs must be > 0, noise >= 0, dagger >= 0 and "
@@ -186,7 +196,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         raise ValueError(f"unknown lr_schedule {lr_schedule!r}; allowed: 'constant', 'cosine'")
     if net_arch is not None and (not net_arch or not all(int(n) > 0 for n in net_arch)):
         raise ValueError(f"net_arch must be a list of layer sizes > 0, got {net_arch!r}")
-    hp = load_hyperparams("ppo", env_id)
+    hp = {**load_hyperparams("ppo", env_id), **(hyperparams or {})}
     train_kwargs = {**(hp.get("env_kwargs") or {}), **(env_kwargs or {})}
     if action_mode is not None:
         train_kwargs["action_mode"] = action_mode
@@ -321,8 +331,8 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         "residual": None, "resumed_from": None, "normalize": True,
         "teacher": teacher, "teacher_success_rate": float(np.mean(successes)),
         "episodes": episodes, "noise": noise, "epochs": epochs, "dagger_rounds": rounds,
-        "value_fit": value_fit,
-        "net_arch": net_arch, "lr_schedule": lr_schedule,
+        "value_fit": value_fit, "net_arch": net_arch, "lr_schedule": lr_schedule,
+        "hyperparams": _jsonable(hyperparams or {}),
         "final_mse": final_mse, "versions": run_versions(),
     }
     write_json(out / layout.RUN_RECORD, record)

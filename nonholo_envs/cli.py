@@ -145,7 +145,9 @@ def _imitate(args: argparse.Namespace) -> int:
                    value_episodes=args.value_episodes, gamma=args.gamma,
                    lr_schedule=args.lr_schedule,
                    net_arch=args.net_arch,
-                   env_kwargs=parse_key_values(args.env_kwargs), overwrite=args.overwrite,
+                   env_kwargs=parse_key_values(args.env_kwargs),
+                   hyperparams=parse_key_values(args.hyperparams) if args.hyperparams else None,
+                   overwrite=args.overwrite,
                    command="nonholo " + shlex.join(sys.argv[1:]) if argv_is_cli() else None)
     print(f"wrote {final_model(path, args.env)} and {path / 'run.json'}")
     return 0
@@ -483,6 +485,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="hidden layer sizes (None: the hyperparameter file's)")
     im.add_argument("--lr-schedule", choices=["constant", "cosine"], default="constant",
                     help="learning rate: constant 1e-3, or cosine-annealed to 1e-5 per fit")
+    im.add_argument("--hyperparams", action=_ListAction, default=None, metavar="KEY:VALUE,...",
+                    help="override entries of agents/hyperparams/ppo.yml, e.g. policy_kwargs "
+                         "(the clone's log_std_init: its action noise)")
     env_kwargs(im)
     run_folder(im, "ppo")
 

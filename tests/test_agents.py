@@ -355,6 +355,24 @@ def test_remeasured_card_keeps_its_notes(tmp_path, monkeypatch):
     assert card.rstrip().endswith("## Notes\n\nnew notes") and notes not in card
 
 
+def test_imitate_takes_the_recipes_overrides_through_the_command_line(tmp_path):
+    """`nonholo imitate --hyperparams` overrides ppo.yml's entries as `nonholo train`'s does:
+    here the clone's action noise, which a PPO run started from it keeps."""
+    from stable_baselines3 import PPO
+
+    from nonholo_envs.cli import main
+
+    kwargs = ("policy_kwargs:dict(log_std_init=-3.0, ortho_init=False, activation_fn=nn.Tanh, "
+              "net_arch=dict(pi=[64, 64], vf=[64, 64]))")
+    assert main(["imitate", "nonholo/DiskTrack-v0", "--action-mode", "torque", "--episodes", "1",
+                 "--epochs", "1", "--value-episodes", "0", "--env-kwargs", "episode_seconds:0.5",
+                 "--hyperparams", kwargs, "--out", str(tmp_path)]) == 0
+    log_std = PPO.load(str(tmp_path / TRACK), device="cpu").policy.log_std.detach().numpy()
+    assert np.allclose(log_std, -3.0)  # the recipe's is -2
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert record["hyperparams"]["policy_kwargs"].startswith("dict(log_std_init=-3.0")
+
+
 def test_the_students_fast_action_is_what_sb3_predicts():
     """DAgger's student skips SB3's predict; its action must stay the one predict returns,
     clipping included (the head's bias pushes some means outside [-1, 1])."""
