@@ -31,6 +31,12 @@ def write_text(path: str | Path, text: str) -> Path:
     return write_bytes(path, text.encode())
 
 
+def jsonable(obj: Any) -> Any:
+    """``obj`` as JSON data (what JSON lacks, e.g. parameter objects, by its ``repr``): what
+    a record stores of env kwargs and hyperparameters."""
+    return json.loads(json.dumps(obj, default=repr))
+
+
 def write_json(path: str | Path, obj: Any) -> Path:
     """:func:`write_text` of ``obj`` as indented JSON (values JSON lacks as their ``str``)."""
     return write_text(path, json.dumps(obj, indent=2, default=str) + "\n")

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import nonholo_envs
-from agents._io import policy_color, save_figure, write_json, write_text
+from agents._io import jsonable, policy_color, save_figure, write_json, write_text
 from nonholo_envs._progress import progress
 from nonholo_envs.envs.references import Circle
 
@@ -357,7 +357,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
         row["wall_time_s"] = round(time.time() - t0, 1)
         rows.append(row)
         all_records[spec] = recs
-        used[spec] = _jsonable(kwargs)
+        used[spec] = jsonable(kwargs)
         env.close()
     reference = next((p for p in policies if p in ANALYTIC_POLICIES), policies[0])
     metric = PAIRED_METRIC[nonholo_envs.task_name(env_id)]
@@ -375,7 +375,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
                  f"Wilson 95% interval; metrics: medians over episodes with bootstrap 95% "
                  f"intervals; errors over the full episode (an episode that ends early counts "
                  f"its remaining steps at the lost bound).", "",
-                 f"Env kwargs (every policy): `{json.dumps(_jsonable(base), sort_keys=True)}`"]
+                 f"Env kwargs (every policy): `{json.dumps(jsonable(base), sort_keys=True)}`"]
         if nonholo_envs.task_name(env_id) == "DiskTrack":
             refs = sorted({str(k.get("reference", "circle")) for k in used.values()})
             lines.append(f"Reference: {', '.join(refs)}")
@@ -396,16 +396,11 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
         write_text(out / "report.md", "\n".join(lines) + "\n")
         write_json(out / "report.json",
                    {"env_id": env_id, "scenario": scenario, "seeds": seeds,
-                    "env_kwargs": _jsonable(base), "policy_env_kwargs": used,
+                    "env_kwargs": jsonable(base), "policy_env_kwargs": used,
                     "notices": notices, "reference_policy": reference, "pairing": pairing,
                     "rows": rows,
                     "episodes": {k: [_scalars(r) for r in v] for k, v in all_records.items()}})
     return rows, table
-
-
-def _jsonable(obj):
-    """Env kwargs as JSON data (parameter objects by their repr)."""
-    return json.loads(json.dumps(obj, default=repr))
 
 
 def _scalars(rec: EpisodeRecord) -> dict[str, Any]:

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from agents import layout
+from agents._io import jsonable, write_json
 from agents.layout import stats_path
 from nonholo_envs._extras import require
 from nonholo_envs._progress import progress
@@ -177,15 +178,8 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     import nonholo_envs  # noqa: F401
-    from agents._io import write_json
     from agents.policies import analytic_policy
-    from agents.train import (
-        _jsonable,
-        algo_kwargs,
-        load_hyperparams,
-        prepare_run_dir,
-        run_versions,
-    )
+    from agents.train import algo_kwargs, load_hyperparams, prepare_run_dir, run_versions
 
     if episodes <= 0 or epochs <= 0 or not (noise >= 0) or dagger < 0 or value_episodes < 0:
         raise ValueError("episodes and epochs must be > 0, noise >= 0, dagger >= 0 and "
@@ -332,7 +326,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         "teacher": teacher, "teacher_success_rate": float(np.mean(successes)),
         "episodes": episodes, "noise": noise, "epochs": epochs, "dagger_rounds": rounds,
         "value_fit": value_fit, "net_arch": net_arch, "lr_schedule": lr_schedule,
-        "hyperparams": _jsonable(hyperparams or {}),
+        "hyperparams": jsonable(hyperparams or {}),
         "final_mse": final_mse, "versions": run_versions(),
     }
     write_json(out / layout.RUN_RECORD, record)

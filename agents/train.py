@@ -14,7 +14,6 @@ seed, timesteps, wall time, status).  SIGTERM, Ctrl-C and exceptions save the ru
 from __future__ import annotations
 
 import ast
-import json
 import platform
 import shlex
 import signal
@@ -27,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from agents import layout
-from agents._io import write_json
+from agents._io import jsonable, write_json
 from agents.layout import latest_model, model_steps, read_run, stats_path
 from agents.policies import checked_stats_path
 from nonholo_envs._extras import require
@@ -478,7 +477,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
     start_steps = int(model.num_timesteps)
     record = {
         "command": command or " ".join(shlex.quote(a) for a in sys.argv),
-        "env_id": env_id, "algo": algo, "env_kwargs": _jsonable(kwargs), "seed": seed,
+        "env_id": env_id, "algo": algo, "env_kwargs": jsonable(kwargs), "seed": seed,
         "n_envs": n_envs, "vec_env": "dummy" if wrapper_kwargs else vec_env,
         "status": "running", "timesteps": start_steps, "target_timesteps": timesteps,
         "timesteps_this_run": 0, "wall_time_s": 0.0, "interrupted": False,
@@ -487,7 +486,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
                        else prev.get("pretrained") if continuing else None),
         "pretrained_training": (start_record.get("training") if start_from is not None
                                 else prev.get("pretrained_training") if continuing else None),
-        "normalize": bool(normalize), "hyperparams": _jsonable(hp), **schedule,
+        "normalize": bool(normalize), "hyperparams": jsonable(hp), **schedule,
         "versions": run_versions(),
     }
     if prev.get("resumed_from") and continuing:
@@ -609,7 +608,3 @@ def _write_record(out: Path, record: dict[str, Any]) -> None:
 
 def _as_list(value) -> list:
     return value if isinstance(value, list) else [value]
-
-
-def _jsonable(obj):
-    return json.loads(json.dumps(obj, default=repr))
