@@ -47,6 +47,42 @@ def test_the_faster_count_is_kept_and_a_change_of_load_is_followed():
     assert chooser.current == most
 
 
+@pytest.mark.skipif(not TWO, reason="one numba thread")
+@pytest.mark.parametrize("drift", [1.02, 1 / 1.02])
+def test_the_choice_follows_the_cost_per_substep_while_the_work_drifts(drift):
+    """Envs reset together spin their rotors up together, so a step's substeps drift over
+    an episode: a probe of the other count then meets dearer (or cheaper) steps than the
+    current count's running cost was taken on.  Per step, the slower count would look
+    faster after each probe (work rising) or the probes would come ever more rarely (work
+    falling); per substep neither."""
+    chooser = ThreadChooser()
+    most = chooser.options[-1]
+    per_substep = {1: 1.0, most: 0.7}
+    work, used = 100.0, {1: 0, most: 0}
+    for _ in range(600):
+        k = chooser.choose()
+        used[k] += 1
+        chooser.record(k, per_substep[k] * work, work)
+        work *= drift
+    assert chooser.current == most
+    assert used[1] <= WARMUP + 600 / PROBE_EVERY
+    if drift > 1:  # per step, on the same steps: each probe of one thread looks cheaper
+        chooser, work, wrong = ThreadChooser(), 100.0, 0
+        for _ in range(600):
+            k = chooser.choose()
+            wrong += k == 1
+            chooser.record(k, per_substep[k] * work)
+            work *= drift
+        assert wrong > 2 * used[1]
+
+
+def test_a_step_without_work_is_not_counted():
+    chooser = ThreadChooser(1)
+    chooser.record(1, 0.5, work=4.0)
+    chooser.record(1, 9.0, work=0.0)  # every env was resetting: nothing integrated
+    assert chooser.cost[1] == 0.125 and chooser.samples[1] == 1
+
+
 def test_a_fixed_count_and_bad_counts():
     assert ThreadChooser(1).choose() == 1
     with pytest.raises(ValueError, match="num_threads must be an integer in 1.."):

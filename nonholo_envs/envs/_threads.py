@@ -7,13 +7,18 @@ OpenMP's spin-waiting, which the package turns off at import (``nonholo_envs.
 _openmp_wait_policy``: under load two threads are then about as fast as one or faster).
 Which count is faster still depends on the load of the moment, so each batched env times its
 steps under each count and uses the faster, probing the other now and then (the worse it
-was, the more rarely: the probes cost at most ``1 / PROBE_EVERY`` of the time).
+was, the more rarely: the probes cost at most ``1 / PROBE_EVERY`` of the time).  A step's time
+is taken per unit of its work (the substeps it integrated): the work of a step changes with
+the state (the rotors' rates set the disk's substeps, and envs reset together drift
+together), and a probe compared per step would set one count's latest step against the
+other's older, cheaper or dearer ones.
 """
 
 from __future__ import annotations
 
 import time
 from contextlib import contextmanager
+from dataclasses import dataclass
 
 import numba
 
@@ -69,23 +74,37 @@ class ThreadChooser:
             return other
         return best
 
-    def record(self, threads: int, seconds: float) -> None:
-        """Fold the duration of a step run with ``threads`` into that count's running cost."""
+    def record(self, threads: int, seconds: float, work: float = 1.0) -> None:
+        """Fold the duration of a step run with ``threads`` into that count's running cost
+        per unit of ``work`` (the step's substeps; a step without work is not counted)."""
+        if not work > 0:
+            return
+        rate = seconds / work
         old = self.cost[threads]
-        self.cost[threads] = seconds if old is None else (1 - ALPHA) * old + ALPHA * seconds
+        self.cost[threads] = rate if old is None else (1 - ALPHA) * old + ALPHA * rate
         self.samples[threads] += 1
         if all(self.samples[k] >= WARMUP for k in self.options):
             self.current = min(self.options, key=lambda k: self.cost[k])
 
     @contextmanager
     def run(self):
-        """Run the block (one batched step's compiled work) under the chosen count, timed."""
-        k = self.choose()
+        """Run the block (one batched step's compiled work) under the chosen count, timed;
+        the block sets the :class:`StepTiming`'s ``work`` it yields (default 1)."""
+        timing = StepTiming(self.choose())
         before = numba.get_num_threads()
-        numba.set_num_threads(k)
+        numba.set_num_threads(timing.threads)
         t0 = time.perf_counter()
         try:
-            yield k
+            yield timing
         finally:
-            self.record(k, time.perf_counter() - t0)
+            self.record(timing.threads, time.perf_counter() - t0, timing.work)
             numba.set_num_threads(before)
+
+
+@dataclass
+class StepTiming:
+    """What :meth:`ThreadChooser.run` times: the thread count it runs the step with, and the
+    step's work (its substeps), which the step sets."""
+
+    threads: int
+    work: float = 1.0

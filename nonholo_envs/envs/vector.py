@@ -286,8 +286,9 @@ class _BatchedVectorEnv(FirstUseNotice, gym.vector.VectorEnv):
             else np.zeros(n, dtype=bool)
         active = ~resetting
         if np.any(active):
-            with self.threads.run():
+            with self.threads.run() as timing:
                 out = self._advance(active, a)
+                timing.work = float(out["info"]["substeps"][0][active].sum())
             rewards[active] = out["reward"][active]
             terms[active] = out["terminated"][active]
             self._elapsed[active] += 1
