@@ -79,7 +79,7 @@ def test_the_choice_follows_the_cost_per_substep_while_the_work_drifts(drift):
 def test_a_step_without_work_is_not_counted():
     chooser = ThreadChooser(1)
     chooser.record(1, 0.5, work=4.0)
-    chooser.record(1, 9.0, work=0.0)  # every env was resetting: nothing integrated
+    chooser.record(1, 9.0, work=0.0)  # no substep integrated (every active env failed at once)
     assert chooser.cost[1] == 0.125 and chooser.samples[1] == 1
 
 
