@@ -168,7 +168,9 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
     (``log_std_init``), which the value fit and a PPO run started from the clone keep;
     ``net_arch`` (hidden layer sizes of the policy and value networks) overrides the
     hyperparameter file's; ``lr_schedule`` is "constant" (Adam at 1e-3) or "cosine"
-    (annealed to 1e-5 over each fit).  A directory that already holds a run is refused as
+    (annealed to 1e-5 over each fit).  The run record's ``hyperparams`` (and rl-zoo3's
+    ``config.yml``) hold the recipe the model was built with: the file's entries, the overrides,
+    ``net_arch`` and the one-env batch.  A directory that already holds a run is refused as
     ``out`` unless ``overwrite``."""
     import gymnasium as gym
 
@@ -179,7 +181,13 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
 
     import nonholo_envs  # noqa: F401
     from agents.policies import analytic_policy
-    from agents.train import algo_kwargs, load_hyperparams, prepare_run_dir, run_versions
+    from agents.train import (
+        algo_kwargs,
+        expression,
+        load_hyperparams,
+        prepare_run_dir,
+        run_versions,
+    )
 
     if episodes <= 0 or epochs <= 0 or not (noise >= 0) or dagger < 0 or value_episodes < 0:
         raise ValueError("episodes and epochs must be > 0, noise >= 0, dagger >= 0 and "
@@ -222,6 +230,11 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         arch = [int(n) for n in net_arch]
         ppo_kwargs["policy_kwargs"]["net_arch"] = {"pi": arch, "vf": list(arch)}
     model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", **ppo_kwargs)
+    # the recipe the model was built with: the one-env batch and `net_arch` change it after
+    # the merge (the record's "hyperparams", as `nonholo train` records its merged recipe)
+    built = {**hp, "n_envs": 1, "batch_size": ppo_kwargs["batch_size"]}
+    if ppo_kwargs["policy_kwargs"]:
+        built["policy_kwargs"] = expression(ppo_kwargs["policy_kwargs"], "policy_kwargs")
     pol = model.policy
     opt = torch.optim.Adam(pol.parameters(), lr=1e-3)
 
@@ -326,7 +339,7 @@ def imitate(env_id: str, teacher: str = "lean", out: str | Path | None = None, *
         "teacher": teacher, "teacher_success_rate": float(np.mean(successes)),
         "episodes": episodes, "noise": noise, "epochs": epochs, "dagger_rounds": rounds,
         "value_fit": value_fit, "net_arch": net_arch, "lr_schedule": lr_schedule,
-        "hyperparams": jsonable(hyperparams or {}),
+        "hyperparams": jsonable(built),
         "final_mse": final_mse, "versions": run_versions(),
     }
     write_json(out / layout.RUN_RECORD, record)

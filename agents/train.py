@@ -99,6 +99,31 @@ def safe_eval(text: str, key: str) -> Any:
     return eval(compile(tree, key, "eval"), scope)  # noqa: S307 - checked above
 
 
+def expression(value: Any, key: str) -> str:
+    """The inverse of :func:`safe_eval`: ``value`` (literals, dicts, lists, tuples and torch
+    classes such as ``nn.Tanh``) as the expression rl-zoo3 writes in its YAML, e.g.
+    ``"dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"``."""
+    import torch
+    from torch import nn
+
+    if isinstance(value, dict):
+        if not all(isinstance(k, str) and k.isidentifier() for k in value):
+            raise ValueError(f"hyperparameter {key}: dict keys must be names, got {value!r}")
+        return "dict(" + ", ".join(f"{k}={expression(v, key)}" for k, v in value.items()) + ")"
+    if isinstance(value, (list, tuple)):
+        items = ", ".join(expression(v, key) for v in value)
+        if isinstance(value, list):
+            return f"[{items}]"
+        return f"({items},)" if len(value) == 1 else f"({items})"
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return repr(value)
+    for prefix, module in (("nn", nn), ("th.optim", torch.optim)):
+        if isinstance(value, type) and getattr(module, value.__name__, None) is value:
+            return f"{prefix}.{value.__name__}"
+    raise ValueError(f"hyperparameter {key}: {value!r} cannot be written as an expression; "
+                     f"allowed: literals, dict, list, tuple, torch.nn and torch.optim classes")
+
+
 def linear_schedule(start: float):
     """rl-zoo3's ``lin_X``: X times the progress remaining, never below 0 (the last rollout
     of a run overshoots the requested total, where SB3's progress goes negative)."""

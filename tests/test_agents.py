@@ -373,6 +373,41 @@ def test_imitate_takes_the_recipes_overrides_through_the_command_line(tmp_path):
     assert record["hyperparams"]["policy_kwargs"].startswith("dict(log_std_init=-3.0")
 
 
+def test_a_clones_record_holds_the_recipe_its_model_was_built_with(tmp_path):
+    """The run record and rl-zoo3's config.yml list the whole recipe (as `nonholo train`'s
+    do), with what changes the model after the merge: `--net-arch` and the one-env batch."""
+    import yaml
+    from stable_baselines3 import PPO
+
+    from agents.layout import params_dir
+    from agents.train import algo_kwargs, expression, load_hyperparams, safe_eval
+    from nonholo_envs.cli import main
+
+    assert main(["imitate", "nonholo/DiskTrack-v0", "--action-mode", "torque", "--episodes", "1",
+                 "--epochs", "1", "--value-episodes", "0", "--env-kwargs", "episode_seconds:0.5",
+                 "--net-arch", "16,8", "--hyperparams", "gamma:0.97", "--out",
+                 str(tmp_path)]) == 0
+    model = PPO.load(str(tmp_path / TRACK), device="cpu")
+    config = yaml.safe_load((params_dir(tmp_path, "nonholo/DiskTrack-v0") / "config.yml")
+                            .read_text())
+    recipe = load_hyperparams("ppo", "nonholo/DiskTrack-v0")
+    assert set(recipe) <= set(config) and config["n_envs"] == 1
+    built = algo_kwargs(config)
+    assert built["gamma"] == model.gamma == 0.97 and built["n_steps"] == model.n_steps
+    assert built["batch_size"] == model.batch_size <= model.n_steps < recipe["batch_size"]
+    arch = built["policy_kwargs"]["net_arch"]
+    assert arch == {"pi": [16, 8], "vf": [16, 8]}
+    assert [m.out_features for m in model.policy.mlp_extractor.policy_net
+            if hasattr(m, "out_features")] == [16, 8]
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert record["hyperparams"]["policy_kwargs"] == config["policy_kwargs"]
+    value = {"net_arch": {"pi": [4], "vf": (2,)}, "activation_fn": safe_eval("nn.ReLU", "a"),
+             "optimizer_kwargs": {"eps": 1e-5, "amsgrad": False}, "x": None}
+    assert safe_eval(expression(value, "policy_kwargs"), "policy_kwargs") == value
+    with pytest.raises(ValueError, match="cannot be written as an expression"):
+        expression({"f": print}, "policy_kwargs")
+
+
 def test_the_students_fast_action_is_what_sb3_predicts():
     """DAgger's student skips SB3's predict; its action must stay the one predict returns,
     clipping included (the head's bias pushes some means outside [-1, 1])."""
