@@ -43,6 +43,15 @@ def numba_cache_dir(package_dir: Path | None = None) -> str | None:
     return path
 
 
+def _openmp_loaded() -> bool:
+    """Whether a GNU OpenMP runtime is already loaded in this process (torch loads one)."""
+    try:
+        with open("/proc/self/maps") as maps:
+            return any("libgomp" in line for line in maps)
+    except OSError:  # no /proc (not Linux): torch is the usual loader
+        return "torch" in sys.modules
+
+
 def _openmp_wait_policy() -> str:
     """Let numba's OpenMP threads sleep, not spin, between the batched envs' parallel regions.
 
@@ -53,13 +62,30 @@ def _openmp_wait_policy() -> str:
     (DiskTrack-v1, 64 envs: 2.5k against 22-42k env-steps/s beside three busy processes).
     Passive waiting removes the collapse (two threads 30-58k against 25-43k under the same
     load).  Sets ``OMP_WAIT_POLICY=PASSIVE`` unless the user set it (or ``GOMP_SPINCOUNT``);
-    it must be set before numba loads its OpenMP layer (at its first parallel call), hence
-    at import.  Returns the policy in effect.
+    it must be set before the OpenMP runtime loads, hence at import.
+
+    A runtime already loaded (``import torch`` before ``import nonholo_envs``, the usual
+    order of a training script) has read its policy, and numba's threads share it: SAC on 16
+    batched envs then trained 7-8x slower beside two busy processes.  The package then
+    gives numba its own thread pool (the ``workqueue`` layer, whose threads sleep; it sets
+    ``NUMBA_THREADING_LAYER=workqueue``) unless the user chose a layer.  Returns the policy
+    in effect, or "workqueue".
     """
-    if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
-        os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
-    spin = os.environ.get("GOMP_SPINCOUNT")
-    return os.environ.get("OMP_WAIT_POLICY", f"(GOMP_SPINCOUNT={spin})")
+    if "OMP_WAIT_POLICY" in os.environ or "GOMP_SPINCOUNT" in os.environ:
+        spin = os.environ.get("GOMP_SPINCOUNT")
+        return os.environ.get("OMP_WAIT_POLICY", f"(GOMP_SPINCOUNT={spin})")
+    late = _openmp_loaded()
+    os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    if not late or os.environ.get("NUMBA_THREADING_LAYER"):
+        return "PASSIVE"
+    # the environment, which numba's compiler re-reads (and child processes inherit), and
+    # numba's config if numba is already imported; read when numba first starts its threads
+    os.environ["NUMBA_THREADING_LAYER"] = "workqueue"
+    if "numba" in sys.modules:
+        from numba.core import config
+
+        config.THREADING_LAYER = "workqueue"
+    return "workqueue"
 
 
 def _lock_numba_cache() -> None:

@@ -147,3 +147,47 @@ def test_numbas_openmp_threads_wait_passively_unless_the_user_chose(user):
     assert f"OMP_WAIT_POLICY = '{user or 'PASSIVE'}'" in out.stderr, out.stderr
     spin = out.stderr.split("GOMP_SPINCOUNT = '")[1].split("'")[0]
     assert (int(spin) == 0) if user is None else (int(spin) > 300_000), out.stderr
+
+
+_SHOW_LAYER = """
+import sys
+if sys.argv[1] == "torch":
+    import torch  # noqa: F401  (loads GNU OpenMP before the package can set its policy)
+import nonholo_envs  # noqa: F401
+import numba
+import numpy as np
+
+@numba.njit(parallel=True)
+def f(x):
+    s = 0.0
+    for i in numba.prange(x.size):
+        s += x[i]
+    return s
+
+f(np.ones(100))
+print(numba.threading_layer())
+"""
+
+
+@pytest.mark.parametrize(("first", "user", "layer"), [
+    ("torch", None, "workqueue"), ("nonholo_envs", None, "omp"), ("torch", "omp", "omp")])
+def test_an_openmp_runtime_loaded_before_the_package_gets_numba_its_own_pool(first, user, layer):
+    """`import torch` before `import nonholo_envs` loads GNU OpenMP before the passive policy
+    is set, and numba's threads would share its spinning runtime (SAC trained 7-8x slower
+    under load): the package then gives numba the workqueue layer, unless the user chose a
+    layer."""
+    import os
+    import subprocess
+    import sys
+
+    pytest.importorskip("torch")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "NUMBA_THREADING_LAYER")}
+    if user:
+        env["NUMBA_THREADING_LAYER"] = user
+    out = subprocess.run([sys.executable, "-c", _SHOW_LAYER, first], capture_output=True,
+                         text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    if first == "nonholo_envs" and out.stdout.split()[0] != "omp":
+        pytest.skip("numba's threading layer is not OpenMP here")
+    assert out.stdout.split()[0] == layer, out.stdout + out.stderr
