@@ -66,7 +66,7 @@ def _openmp_wait_policy() -> str:
 
     A runtime already loaded (``import torch`` before ``import nonholo_envs``, the usual
     order of a training script) has read its policy, and numba's threads share it: SAC on 16
-    batched envs then trained 7-8x slower beside two busy processes.  The package then
+    batched envs then trained 7-10x slower beside two busy processes.  The package then
     gives numba its own thread pool (the ``workqueue`` layer, whose threads sleep; it sets
     ``NUMBA_THREADING_LAYER=workqueue``) unless the user chose a layer.  Returns the policy
     in effect, or "workqueue".
