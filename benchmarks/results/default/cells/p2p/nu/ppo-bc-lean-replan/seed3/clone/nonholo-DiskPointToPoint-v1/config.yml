@@ -1,0 +1,4 @@
+env_kwargs:
+  action_mode: nu
+normalize: true
+policy: MlpPolicy
