@@ -109,7 +109,10 @@ def test_steps_do_not_depend_on_the_thread_count(env_id):
 
 
 _SHOW_WAIT_POLICY = r'''
-import ctypes, numpy as np, nonholo_envs, numba
+import ctypes, sys
+if sys.argv[1:] == ["torch"]:
+    import torch  # noqa: F401  (loads GNU OpenMP before the package can set its policy)
+import numpy as np, nonholo_envs, numba
 from numba import njit, prange
 
 @njit(parallel=True)
@@ -149,31 +152,11 @@ def test_numbas_openmp_threads_wait_passively_unless_the_user_chose(user):
     assert (int(spin) == 0) if user is None else (int(spin) > 300_000), out.stderr
 
 
-_SHOW_LAYER = """
-import sys
-if sys.argv[1] == "torch":
-    import torch  # noqa: F401  (loads GNU OpenMP before the package can set its policy)
-import nonholo_envs  # noqa: F401
-import numba
-import numpy as np
-
-@numba.njit(parallel=True)
-def f(x):
-    s = 0.0
-    for i in numba.prange(x.size):
-        s += x[i]
-    return s
-
-f(np.ones(100))
-print(numba.threading_layer())
-"""
-
-
 @pytest.mark.parametrize(("first", "user", "layer"), [
     ("torch", None, "workqueue"), ("nonholo_envs", None, "omp"), ("torch", "omp", "omp")])
 def test_an_openmp_runtime_loaded_before_the_package_gets_numba_its_own_pool(first, user, layer):
     """`import torch` before `import nonholo_envs` loads GNU OpenMP before the passive policy
-    is set, and numba's threads would share its spinning runtime (SAC trained 7-8x slower
+    is set, and numba's threads would share its spinning runtime (SAC trained 7-10x slower
     under load): the package then gives numba the workqueue layer, unless the user chose a
     layer."""
     import os
@@ -185,7 +168,7 @@ def test_an_openmp_runtime_loaded_before_the_package_gets_numba_its_own_pool(fir
            if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "NUMBA_THREADING_LAYER")}
     if user:
         env["NUMBA_THREADING_LAYER"] = user
-    out = subprocess.run([sys.executable, "-c", _SHOW_LAYER, first], capture_output=True,
+    out = subprocess.run([sys.executable, "-c", _SHOW_WAIT_POLICY, first], capture_output=True,
                          text=True, env=env, timeout=300)
     assert out.returncode == 0, out.stderr
     if first == "nonholo_envs" and out.stdout.split()[0] != "omp":
