@@ -14,10 +14,11 @@ from the run's seed, its evaluation envs from seed + 10000).  ``nonholo card NAM
 a shipped agent's card; anyone can rerun it.
 
 An agent shipped from a cell of a ``nonholo benchmark`` folder (``--benchmark DIR``, RUN_DIR
-being ``DIR/cells/TASK/MODE/LABEL/seedN/run``) also carries the benchmark's figures over every
-training seed of that cell's agent (:func:`agents.benchmark.report.agent_figures`, stored in
-``benchmark.json``): a card rests on all the seeds of its training command, not on the one
-shipped.  ``nonholo card NAME --benchmark DIR`` refreshes them (more seeds finished).
+being ``DIR/cells/TASK/MODE/LABEL/seedN/run``, or ``.../clone`` for a clone alone) also
+carries the benchmark's figures over every training seed of that cell's agent
+(:func:`agents.benchmark.report.agent_figures`, stored in ``benchmark.json``): a card
+rests on all the seeds of its training command, not on the one shipped.  ``nonholo card NAME
+--benchmark DIR`` refreshes them (more seeds finished).
 """
 
 from __future__ import annotations
@@ -167,6 +168,7 @@ def _refreshed_figures(name: str, where: Path, benchmark: Path) -> dict[str, Any
     """The figures of ``benchmark`` for the cell the agent in ``where`` was shipped from,
     checked to hold the shipped model."""
     from agents.benchmark.report import agent_figures
+    from agents.benchmark.run import model_folder
 
     old = where / BENCHMARK_RECORD
     if not old.is_file():
@@ -174,7 +176,7 @@ def _refreshed_figures(name: str, where: Path, benchmark: Path) -> dict[str, Any
                          f"with `nonholo ship DIR/cells/TASK/MODE/LABEL/seedN/run {name} "
                          f"--benchmark DIR`")
     cell = json.loads(old.read_text())["cell"]
-    run_dir = benchmark / "cells" / cell / "run"
+    run_dir = model_folder(benchmark / "cells" / cell)
     figures = agent_figures(benchmark, run_dir)
     env_id = json.loads((where / layout.RUN_RECORD).read_text())["env_id"]
     figures["model_sha256"] = sha256(layout.final_model(where, env_id))

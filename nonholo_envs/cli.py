@@ -523,7 +523,8 @@ def build_parser() -> argparse.ArgumentParser:
                        metavar="SCENARIO,...",
                        help=f"evaluation scenarios: {', '.join(SCENARIOS)}")
         p.add_argument("--benchmark", default=None, metavar="DIR", help=(
-            "benchmark folder whose cell RUN is (DIR/cells/TASK/MODE/LABEL/seedN/run): the "
+            "benchmark folder whose cell RUN is (DIR/cells/TASK/MODE/LABEL/seedN/run, or "
+            ".../clone for a clone alone): the "
             "card reports the benchmark's figures over all that cell's training seeds"
             if name == "ship" else "benchmark folder the agent was shipped from: refresh "
             "the card's figures over training seeds (None: keep those it has)"))

@@ -203,6 +203,23 @@ def test_a_clone_alone_is_a_cell_evaluated_without_rl_steps(tmp_path):
         f"(cell {cell.id}, clone)")
     run = json.loads((cell_dir(tmp_path, ppo_cell) / "run" / "run.json").read_text())
     assert run["pretrained"].startswith(str(copied)) and run["timesteps"] == 128
+    # the clone alone ships from its clone folder, with its own cells' figures; the PPO
+    # cell's copy of the clone is not that cell's agent
+    from agents.benchmark.report import agent_figures
+    from agents.zoo import ship
+
+    (tmp_path / "spec.json").write_text(json.dumps(spec.to_dict()))
+    figures = agent_figures(tmp_path, here / "clone", reps=50)
+    assert figures["agent"] == "bc-lean/torque" and figures["seeds"] == [0]
+    assert [c.split()[1] for c in figures["commands"]] == ["imitate"]
+    assert figures["evaluations"]["circle"]["per_seed"] == [np.mean(
+        [r["success"] for r in rows if r["eval"] == "circle"])]
+    with pytest.raises(ValueError, match="is not the run of a finished learned cell"):
+        agent_figures(tmp_path, copied, reps=50)
+    card = ship(here / "clone", "clone-agent", episodes=1, zoo_dir=tmp_path / "zoo",
+                benchmark=tmp_path).read_text()
+    assert "agent `bc-lean/torque`, cell `track/torque/bc-lean/seed0`" in card
+    assert "env steps each" not in card  # no RL steps
     # a per-task budget of 0 must be every task's
     crane = {"name": "crane", "env": "nonholo/CraneTransport-v1", "action_modes": ["delta"]}
     with pytest.raises(ValueError, match="timesteps 0 .the clone alone. must be every task's"):

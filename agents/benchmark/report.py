@@ -96,7 +96,9 @@ def read_episodes(out: str | Path, results: list[Path] | None = None) -> list[di
 
 def agent_figures(out: str | Path, run_dir: str | Path, reps: int = REPS) -> dict[str, Any]:
     """The benchmark figures of the learned agent that ``run_dir`` trained: ``run_dir`` is
-    the ``run`` folder of a finished cell of the benchmark folder ``out``, and the agent is
+    the model's folder of a finished cell of the benchmark folder ``out``
+    (:func:`agents.benchmark.run.model_folder`: its ``run``, or its ``clone`` for a clone
+    alone), and the agent is
     its algorithm label in its action mode on its task, over every training seed that
     finished (:func:`current_results`).  Per evaluation set: the success rate per seed,
     their IQM with a 95% stratified-bootstrap CI, the episodes that ended early (by
@@ -113,16 +115,16 @@ def agent_figures(out: str | Path, run_dir: str | Path, reps: int = REPS) -> dic
 
 
 def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
-    from agents.benchmark.run import cell_commands
+    from agents.benchmark.run import cell_commands, model_folder
 
     results, _ = current_results(out)
     records = {p: json.loads(p.read_text()) for p in results}
-    mine = next((r for p, r in records.items()
-                 if r.get("kind") == "learned" and (p.parent / "run").resolve() == run_dir),
-                None)
+    mine = next((r for p, r in records.items() if r.get("kind") == "learned" and model_folder(
+        p.parent).resolve() == run_dir), None)
     if mine is None:
         raise ValueError(f"{run_dir} is not the run of a finished learned cell of the "
-                         f"benchmark {out} (cells/TASK/MODE/LABEL/seedN/run)")
+                         f"benchmark {out} (cells/TASK/MODE/LABEL/seedN/run, or .../clone "
+                         f"for a clone alone)")
     same = [p for p, r in records.items() if r["task"] == mine["task"] and (
         r["kind"] == "analytic" or (r["kind"] == "learned" and r["policy"] == mine["policy"]
                                     and r["action_mode"] == mine["action_mode"]))]

@@ -43,6 +43,17 @@ def cell_dir(out: Path, cell: Cell) -> Path:
     return Path(out) / "cells" / cell.id
 
 
+def model_folder(here: Path, clone_only: bool | None = None) -> Path:
+    """The folder of the model that the learned cell in ``here`` evaluates: its ``clone``
+    (of ``nonholo imitate``) for a clone alone, else its ``run`` (of ``nonholo train``).
+    ``clone_only`` None: as the finished cell's ``result.json`` records it (``timesteps``
+    0 for a clone alone)."""
+    if clone_only is None:
+        result = Path(here) / "result.json"
+        clone_only = result.is_file() and json.loads(result.read_text()).get("timesteps") == 0
+    return Path(here) / ("clone" if clone_only else "run")
+
+
 def is_done(out: Path, cell: Cell, spec: BenchmarkSpec) -> bool:
     """Whether ``cell`` finished with its current definition (``result.json`` holds it)."""
     path = cell_dir(out, cell) / "result.json"
@@ -305,8 +316,7 @@ def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]
         record = _train_cell(spec, cell, here / "run", Path(out))
         result["train_wall_time_s"] = record.get("wall_time_s")
         result["timesteps"] = 0 if cell.algorithm.clone_only else record.get("timesteps")
-        model = final_model(here / ("clone" if cell.algorithm.clone_only else "run"),
-                            cell.task.env)
+        model = final_model(model_folder(here, cell.algorithm.clone_only), cell.task.env)
     rows = []
     for evalset in cell.task.evaluate:
         env = gym.make(cell.task.env, **eval_env_kwargs(cell, evalset))
