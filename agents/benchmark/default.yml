@@ -46,7 +46,8 @@ algorithms:
     tasks: [track]                  # 6 DAgger rounds (2 before): seed 0's students succeeded
     timesteps: 0                    # in 0%, 68%, 85%, 92%, 92% and 90% of the rounds'
     # episodes; the clone alone 88% on tuning episodes 9000-9049 and 100% on the figure-eight
-    # (PPO from the 2-round clones: 0-26% there)
+    # (PPO from the 2-round clones: 0-26% there). The benchmark's clones, built the same way,
+    # differ: 2%, 4%, 56%, 0% and 100% on the held-out figure-eight (docs/benchmark.md)
     pretrain: &track_clone {teacher: lean, episodes: 40, dagger: 6, noise: 0.1, value_episodes: 20}
   - name: ppo                       # PPO started from that clone
     tasks: [track]

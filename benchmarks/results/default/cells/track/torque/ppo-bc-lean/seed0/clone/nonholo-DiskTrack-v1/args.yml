@@ -7,5 +7,5 @@ env_kwargs:
   - 0.5
 gym_packages:
 - nonholo_envs
-n_timesteps: 84682
+n_timesteps: 240145
 seed: 0
