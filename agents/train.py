@@ -263,6 +263,34 @@ def _stop_callback(stopper: _StopOnSignal, on_policy: bool):
     return StopOnSignal()
 
 
+def _record_callback(out: Path, record: dict[str, Any], every: int, start_steps: int):
+    """The callback that brings the run record's ``timesteps`` and ``wall_time_s`` up to
+    date at each checkpoint (every ``every`` calls, after the checkpoint callback) and
+    records the wall time of each checkpoint (``checkpoint_wall_times``, by step count): a
+    run resumed from a checkpoint, even of a run killed before its final record, counts the
+    wall time its model took to train."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    base = float(record["wall_time_s"])
+
+    class RecordProgress(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.t0 = time.time()
+
+        def _on_step(self) -> bool:
+            if self.n_calls % every == 0:
+                elapsed = time.time() - self.t0
+                steps = int(self.model.num_timesteps)
+                record.update({"timesteps": steps, "timesteps_this_run": steps - start_steps,
+                               "wall_time_s": round(base + elapsed, 1),
+                               "wall_time_this_run_s": round(elapsed, 1)})
+                record["checkpoint_wall_times"][str(steps)] = record["wall_time_s"]
+                _write_record(out, record)
+            return True
+
+    return RecordProgress()
+
+
 #: info keys summed over an episode and logged as ``env/episode_<key>`` (the reward terms and
 #: the safe-RL cost of every task)
 EPISODE_SUMS = ("reward_track", "reward_lean", "reward_progress", "reward_closeness",
@@ -500,12 +528,24 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
         eval_venv.training = False
         eval_venv.norm_reward = False
     start_steps = int(model.num_timesteps)
+    # the wall time of the steps the model starts with, from the resumed run's record: at
+    # each checkpoint (``checkpoint_wall_times``), or at its end; unknown (a model of no run
+    # of this kind): counted from ``wall_time_from_steps``
+    known = {**prev.get("checkpoint_wall_times", {}),
+             **({str(prev["timesteps"]): prev["wall_time_s"]}
+                if prev.get("timesteps") and prev.get("status") != "running" else {})}
+    base_wall = float(known.get(str(start_steps), 0.0)) if start_steps else 0.0
+    wall_from = start_steps if start_steps and str(start_steps) not in known else 0
     record = {
         "command": command or " ".join(shlex.quote(a) for a in sys.argv),
         "env_id": env_id, "algo": algo, "env_kwargs": jsonable(kwargs), "seed": seed,
         "n_envs": n_envs, "vec_env": "dummy" if wrapper_kwargs else vec_env,
         "status": "running", "timesteps": start_steps, "target_timesteps": timesteps,
-        "timesteps_this_run": 0, "wall_time_s": 0.0, "interrupted": False,
+        "timesteps_this_run": 0, "wall_time_s": base_wall, "wall_time_this_run_s": 0.0,
+        "wall_time_from_steps": wall_from,
+        "checkpoint_wall_times": {k: v for k, v in (prev.get("checkpoint_wall_times") or {})
+                                  .items() if continuing and int(k) <= start_steps},
+        "interrupted": False,
         "residual": wrapper_kwargs, "resumed_from": str(resume) if resume else None,
         "pretrained": (str(start_from) if start_from is not None
                        else prev.get("pretrained") if continuing else None),
@@ -532,6 +572,7 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
         CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out),
                            name_prefix=layout.CHECKPOINT_PREFIX,
                            save_vecnormalize=bool(normalize)),
+        _record_callback(out, record, max(checkpoint_freq // n_envs, 1), start_steps),
         eval_cb,
     ])
     t0 = time.time()
@@ -564,7 +605,8 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
             model.save_replay_buffer(str(out / layout.REPLAY_BUFFER))
         record.update({"status": status, "timesteps": int(model.num_timesteps),
                        "timesteps_this_run": int(model.num_timesteps - start_steps),
-                       "wall_time_s": round(time.time() - t0, 1),
+                       "wall_time_s": round(base_wall + time.time() - t0, 1),
+                       "wall_time_this_run_s": round(time.time() - t0, 1),
                        "interrupted": status != "finished"})
         if stopper.requested:
             record["signal"] = stopper.requested

@@ -92,7 +92,9 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
                 f"{run['residual']['scale']})" if run.get("residual") else "") + ".", "",
              "## Training", "", f"    {run['command']}", "",
              f"seed {run['seed']}, {run['timesteps']:,} timesteps, {run['n_envs']} envs, "
-             f"wall time {run['wall_time_s'] / 60:.1f} min on this machine (2 cores), "
+             f"wall time {run['wall_time_s'] / 60:.1f} min on this machine (2 cores)"
+             + (f" from step {run['wall_time_from_steps']:,} on (earlier steps untimed)"
+                if run.get("wall_time_from_steps") else "") + ", "
              f"versions {json.dumps(run['versions'])}.", "", "## Evaluation", "",
              f"    nonholo card {name} --episodes {episodes} --seed {seed}", ""]
     for res in results:

@@ -52,6 +52,27 @@ def test_resume_continues_the_step_count(ppo_run, tmp_path):
           checkpoint_freq=10_000, progress_bar=False, env_kwargs={"episode_seconds": 2.0})
     record = json.loads((tmp_path / "run.json").read_text())
     assert record["timesteps"] == 512 and record["timesteps_this_run"] == 256
+    # the wall time counts the resumed model's: that of its checkpoint in the first run
+    first = json.loads((ppo_run / "run.json").read_text())
+    times = first["checkpoint_wall_times"]
+    assert list(times) == ["256", "512"] and 0 < times["256"] < times["512"]
+    assert times["512"] <= first["wall_time_s"] and first["wall_time_from_steps"] == 0
+    assert record["wall_time_s"] == pytest.approx(
+        times["256"] + record["wall_time_this_run_s"], abs=0.11)
+    assert record["wall_time_this_run_s"] > 0 and record["wall_time_from_steps"] == 0
+    # a model whose training time is not recorded: the time counts from its steps on
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(ppo_run, copy)
+    untimed = {k: v for k, v in first.items() if k != "checkpoint_wall_times"}
+    (copy / "run.json").write_text(json.dumps(untimed))
+    train("nonholo/DiskTrack-v0", "ppo", tmp_path / "again", timesteps=512,
+          hyperparams=SMALL_PPO, resume=copy / "rl_model_256_steps.zip", eval_freq=10_000,
+          checkpoint_freq=10_000, progress_bar=False, env_kwargs={"episode_seconds": 2.0})
+    record = json.loads((tmp_path / "again" / "run.json").read_text())
+    assert record["wall_time_from_steps"] == 256
+    assert record["wall_time_s"] == record["wall_time_this_run_s"]
 
 
 def test_sac_smoke_run(tmp_path):

@@ -57,7 +57,7 @@ def test_sigterm_saves_the_run_and_resume_ends_where_an_uninterrupted_run_ends(t
     assert proc.returncode == 128 + signal.SIGTERM, err
     record = json.loads((out / "run.json").read_text())
     assert record["status"] == "interrupted" and record["signal"] == "SIGTERM"
-    stopped = record["timesteps"]
+    stopped, stopped_wall = record["timesteps"], record["wall_time_s"]
     assert 0 < stopped < total and stopped % ROLLOUT == 0  # the steps the policy learned from
     for name in (f"{TRACK}.zip", f"{TRACK}/vecnormalize.pkl", f"{TRACK}/config.yml"):
         assert (out / name).exists(), name
@@ -77,6 +77,8 @@ def test_sigterm_saves_the_run_and_resume_ends_where_an_uninterrupted_run_ends(t
     assert record["status"] == "finished"
     assert record["timesteps"] == math.ceil(total / ROLLOUT) * ROLLOUT
     assert record["timesteps_this_run"] == record["timesteps"] - stopped
+    assert record["wall_time_s"] == pytest.approx(  # both parts of the run
+        stopped_wall + record["wall_time_this_run_s"], abs=0.11)
     assert before <= {p.name for p in out.glob("rl_model_*")}  # none lost
     evals = list(np.load(out / "evaluations.npz")["timesteps"])
     assert evals[:len(evals_before)] == evals_before and len(evals) > len(evals_before)
