@@ -94,6 +94,10 @@ def test_cells_of_a_spec():
     assert spec.episode_seeds() == [7000, 7001]
     # a run starts the cheap reference cells first, then the learned ones in the spec's order
     assert [c.id for c in schedule(spec.cells())] == ids[-2:] + ids[:-2]
+    # learned cells that only evaluate their kept models again go before those that train
+    again = {"track/torque/ppo+lean/seed1"}
+    assert [c.id for c in schedule(spec.cells(), again)] == (
+        ids[-2:] + ["track/torque/ppo+lean/seed1"] + [i for i in ids[:-2] if i not in again])
 
 
 def test_a_pretrained_algorithm_is_its_own_cells_and_leaves_the_others_definitions():
@@ -226,6 +230,53 @@ def test_a_clone_alone_is_a_cell_evaluated_without_rl_steps(tmp_path):
         parse_spec(_spec(tasks=[_spec()["tasks"][0], crane], algorithms=[{
             "name": "ppo", "timesteps": {"track": 0, "crane": 10},
             "pretrain": {"teacher": {"track": "lean", "crane": "plan-lqr"}}}]))
+
+
+def test_a_new_evaluation_set_evaluates_the_kept_model_and_only_the_new_set(tmp_path,
+                                                                           monkeypatch):
+    """A cell whose definition changed in its evaluation alone keeps its trained model and
+    the episodes of its unchanged sets; a change of what it trains on redoes it."""
+    import agents.compare
+    from agents.benchmark.run import run_cell, training_definition
+
+    algos = [{"name": "ppo", "timesteps": 128, "hyperparams": TINY_PPO, "eval_freq": 128,
+              "eval_episodes": 1, "checkpoint_freq": 128}]
+    spec = parse_spec(_spec(algorithms=algos))
+    cell = spec.cells()[0]
+    run_cell(spec, cell, tmp_path)
+    here = cell_dir(tmp_path, cell)
+    model = here / "run" / "nonholo-DiskTrack-v0.zip"
+    before = model.read_bytes(), model.stat().st_mtime_ns
+    rows = (here / "episodes.jsonl").read_text().splitlines()
+    task = _spec()["tasks"][0]
+    task["evaluate"] = [*task["evaluate"], {"name": "case5", "scenario": "table5.1-case5"}]
+    wider = parse_spec(_spec(tasks=[task], algorithms=algos))
+    new = wider.cells()[0]
+    assert new.id == cell.id and new.definition(wider) != cell.definition(spec)
+    assert training_definition(new.definition(wider)) == training_definition(
+        cell.definition(spec))
+    evaluated = []
+    real = agents.compare.evaluate
+
+    def counting(policy, env, seeds, **kw):
+        evaluated.append(env.unwrapped.base_params.a)
+        return real(policy, env, seeds, **kw)
+
+    monkeypatch.setattr(agents.compare, "evaluate", counting)
+    result = run_cell(wider, new, tmp_path)
+    assert evaluated == [pytest.approx(0.36)]  # the new set only (case 5's disk radius)
+    assert (model.read_bytes(), model.stat().st_mtime_ns) == before  # not trained again
+    again = (here / "episodes.jsonl").read_text().splitlines()
+    assert again[:len(rows)] == rows and len(again) == len(rows) + 2
+    assert result["episodes"] == 6 and json.loads(again[-1])["eval"] == "case5"
+    assert json.loads((here / "definition.json").read_text()) == new.definition(wider)
+    # what the cell trains on changed: redone from scratch
+    task["env_kwargs"] = {"episode_seconds": 0.5}
+    other = parse_spec(_spec(tasks=[task], algorithms=algos))
+    run_cell(other, other.cells()[0], tmp_path)
+    assert model.stat().st_mtime_ns != before[1]
+    assert json.loads((here / "run" / "run.json").read_text())["env_kwargs"][
+        "episode_seconds"] == 0.5
 
 
 def test_a_budget_per_task_is_each_cells_and_only_its_definition():

@@ -29,6 +29,12 @@ tasks:
         scenario: table5.1-case6
       - name: disturbed
         scenario: disturbed
+      - name: circle_case5          # the circle under cases 5 / 6, where lean succeeds in
+        env_kwargs: {reference: circle}   # about 50% / 80% (its offset sits on the bar)
+        scenario: table5.1-case5
+      - name: circle_case6
+        env_kwargs: {reference: circle}
+        scenario: table5.1-case6
   - name: p2p
     env: nonholo/DiskPointToPoint-v1   # target and horizon drawn per episode
     action_modes: [torque, nu]

@@ -54,6 +54,32 @@ def model_folder(here: Path, clone_only: bool | None = None) -> Path:
     return Path(here) / ("clone" if clone_only else "run")
 
 
+def training_definition(definition: dict[str, Any]) -> dict[str, Any]:
+    """A cell's definition (:meth:`Cell.definition`) without what only its evaluation
+    depends on: the episodes and the task's evaluation sets, controllers and action modes.
+    A cell whose definition changed in these alone keeps its trained model."""
+    kept = {k: v for k, v in definition.items() if k not in ("episodes", "eval_seed")}
+    kept["task"] = {k: v for k, v in definition["task"].items()
+                    if k not in ("evaluate", "controllers", "action_modes")}
+    return kept
+
+
+def _reusable_rows(here: Path, old: dict[str, Any], new: dict[str, Any]
+                   ) -> dict[str, list[dict[str, Any]]]:
+    """The stored episodes of ``here`` (a cell evaluated under the definition ``old``) per
+    evaluation set that ``new`` evaluates in the same way: the same set, episodes and seed."""
+    path = here / "episodes.jsonl"
+    if not path.is_file() or any(old[k] != new[k] for k in ("episodes", "eval_seed")):
+        return {}
+    same = [e["name"] for e in new["task"]["evaluate"] if e in old["task"]["evaluate"]]
+    rows: dict[str, list[dict[str, Any]]] = {name: [] for name in same}
+    for line in path.read_text().splitlines():
+        row = json.loads(line)
+        if row["eval"] in rows:
+            rows[row["eval"]].append(row)
+    return {k: v for k, v in rows.items() if len(v) == new["episodes"]}
+
+
 def is_done(out: Path, cell: Cell, spec: BenchmarkSpec) -> bool:
     """Whether ``cell`` finished with its current definition (``result.json`` holds it)."""
     path = cell_dir(out, cell) / "result.json"
@@ -298,11 +324,18 @@ def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]
         return json.loads((here / "result.json").read_text())
     definition = cell.definition(spec)
     stored = here / "definition.json"
+    reused: dict[str, list[dict[str, Any]]] = {}
     if here.exists() and (not stored.is_file()
                           or json.loads(stored.read_text()) != definition):
-        import shutil
+        old = json.loads(stored.read_text()) if stored.is_file() else None
+        if old is not None and training_definition(old) == training_definition(definition):
+            # only the evaluation changed: keep the model, and the episodes of the evaluation
+            # sets that did not change
+            reused = _reusable_rows(here, old, definition)
+        else:
+            import shutil
 
-        shutil.rmtree(here)  # another definition's work (finished or partial): redo it all
+            shutil.rmtree(here)  # another definition's work (finished or partial): redo it
     here.mkdir(parents=True, exist_ok=True)
     write_json(stored, definition)
     write_text(here / "worker.pid", f"{os.getpid()}\n")
@@ -319,6 +352,9 @@ def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]
         model = final_model(model_folder(here, cell.algorithm.clone_only), cell.task.env)
     rows = []
     for evalset in cell.task.evaluate:
+        if evalset.name in reused:
+            rows += reused[evalset.name]
+            continue
         env = gym.make(cell.task.env, **eval_env_kwargs(cell, evalset))
         if cell.kind == "random":
             policy = RandomPolicy(env, spec.eval_seed)
@@ -349,11 +385,13 @@ def _format_eta(seconds: float) -> str:
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
-def schedule(cells: list[Cell]) -> list[Cell]:
+def schedule(cells: list[Cell], evaluate_only: set[str] = frozenset()) -> list[Cell]:
     """The order cells are started in: the reference cells (random, analytic) first, as they
     take minutes and every report normalises returns by them (an interrupted benchmark's
-    report has them); then the learned cells in the spec's order."""
-    return sorted(cells, key=lambda c: c.kind == "learned")
+    report has them); then the learned cells that only evaluate their kept models again
+    (ids in ``evaluate_only``: minutes, and the report's cells stay comparable); then the
+    other learned cells in the spec's order."""
+    return sorted(cells, key=lambda c: (c.kind == "learned", c.id not in evaluate_only))
 
 
 def run(spec_path: str | Path, out: str | Path, address: str | None = None,
@@ -379,13 +417,22 @@ def run(spec_path: str | Path, out: str | Path, address: str | None = None,
     if adopted:
         print(f"benchmark: {len(adopted)} cell(s) stored before their definition held the "
               f"recipe ran the current one (run.json): kept", file=stream, flush=True)
-    todo = schedule([c for c in cells if not is_done(out, c, spec)])
+    todo = [c for c in cells if not is_done(out, c, spec)]
     skipped = len(cells) - len(todo)
-    stale = [c.id for c in todo if (cell_dir(out, c) / "result.json").is_file()]
-    if stale:
-        print(f"benchmark: {len(stale)} finished cell(s) changed definition and are redone: "
-              f"{', '.join(stale[:5])}{' ...' if len(stale) > 5 else ''}", file=stream,
-              flush=True)
+    stale, again = [], []
+    for c in todo:
+        if (cell_dir(out, c) / "result.json").is_file():
+            old = json.loads((cell_dir(out, c) / "result.json").read_text()).get("definition")
+            same = old is not None and training_definition(old) == training_definition(
+                c.definition(spec))
+            (again if same else stale).append(c.id)
+    for ids, what in ((stale, "changed definition and are redone"),
+                      (again, "changed their evaluation only and are evaluated again (their "
+                              "models kept)")):
+        if ids:
+            print(f"benchmark: {len(ids)} finished cell(s) {what}: {', '.join(ids[:5])}"
+                  f"{' ...' if len(ids) > 5 else ''}", file=stream, flush=True)
+    todo = schedule(todo, set(again))
     print(f"benchmark: {len(cells)} cells, {skipped} already done, {len(todo)} to run "
           f"({out})", file=stream, flush=True)
     summary: dict[str, Any] = {"done": [], "failed": {}, "skipped": skipped}
