@@ -7,5 +7,5 @@ env_kwargs:
   - 0.5
 gym_packages:
 - nonholo_envs
-n_timesteps: 82449
+n_timesteps: 244390
 seed: 2
