@@ -7,5 +7,5 @@ env_kwargs:
   - 0.5
 gym_packages:
 - nonholo_envs
-n_timesteps: 81712
+n_timesteps: 236388
 seed: 3

@@ -7,5 +7,5 @@ env_kwargs:
   - 0.5
 gym_packages:
 - nonholo_envs
-n_timesteps: 85851
+n_timesteps: 241182
 seed: 4
