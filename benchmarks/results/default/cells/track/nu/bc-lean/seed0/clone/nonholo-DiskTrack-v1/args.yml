@@ -1,0 +1,11 @@
+algo: ppo
+env: nonholo/DiskTrack-v1
+env_kwargs:
+  action_mode: nu
+  rotor_penalty:
+  - 0.3
+  - 0.5
+gym_packages:
+- nonholo_envs
+n_timesteps: 218305
+seed: 0
