@@ -603,10 +603,11 @@ def train(env_id: str, algo: str = "ppo", out: str | Path | None = None, *,
             venv.save(str(stats_path(final)))
         if algo == "sac" and status != "finished":
             model.save_replay_buffer(str(out / layout.REPLAY_BUFFER))
+        elapsed = time.time() - t0
         record.update({"status": status, "timesteps": int(model.num_timesteps),
                        "timesteps_this_run": int(model.num_timesteps - start_steps),
-                       "wall_time_s": round(base_wall + time.time() - t0, 1),
-                       "wall_time_this_run_s": round(time.time() - t0, 1),
+                       "wall_time_s": round(base_wall + elapsed, 1),
+                       "wall_time_this_run_s": round(elapsed, 1),
                        "interrupted": status != "finished"})
         if stopper.requested:
             record["signal"] = stopper.requested

@@ -120,7 +120,7 @@ def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
     results, _ = current_results(out)
     records = {p: json.loads(p.read_text()) for p in results}
     mine = next((r for p, r in records.items() if r.get("kind") == "learned" and model_folder(
-        p.parent).resolve() == run_dir), None)
+        p.parent, result=r).resolve() == run_dir), None)
     if mine is None:
         raise ValueError(f"{run_dir} is not the run of a finished learned cell of the "
                          f"benchmark {out} (cells/TASK/MODE/LABEL/seedN/run, or .../clone "

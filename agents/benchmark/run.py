@@ -43,14 +43,17 @@ def cell_dir(out: Path, cell: Cell) -> Path:
     return Path(out) / "cells" / cell.id
 
 
-def model_folder(here: Path, clone_only: bool | None = None) -> Path:
+def model_folder(here: Path, clone_only: bool | None = None,
+                 result: dict[str, Any] | None = None) -> Path:
     """The folder of the model that the learned cell in ``here`` evaluates: its ``clone``
     (of ``nonholo imitate``) for a clone alone, else its ``run`` (of ``nonholo train``).
-    ``clone_only`` None: as the finished cell's ``result.json`` records it (``timesteps``
-    0 for a clone alone)."""
+    ``clone_only`` None: as the finished cell's result records it (``timesteps`` 0 for a
+    clone alone): ``result``, or its ``result.json`` when that is None."""
     if clone_only is None:
-        result = Path(here) / "result.json"
-        clone_only = result.is_file() and json.loads(result.read_text()).get("timesteps") == 0
+        path = Path(here) / "result.json"
+        if result is None and path.is_file():
+            result = json.loads(path.read_text())
+        clone_only = result is not None and result.get("timesteps") == 0
     return Path(here) / ("clone" if clone_only else "run")
 
 
