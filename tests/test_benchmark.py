@@ -237,7 +237,7 @@ def test_a_new_evaluation_set_evaluates_the_kept_model_and_only_the_new_set(tmp_
     """A cell whose definition changed in its evaluation alone keeps its trained model and
     the episodes of its unchanged sets; a change of what it trains on redoes it."""
     import agents.compare
-    from agents.benchmark.run import run_cell, training_definition
+    from agents.benchmark.run import run_cell, stored_change, training_definition
 
     algos = [{"name": "ppo", "timesteps": 128, "hyperparams": TINY_PPO, "eval_freq": 128,
               "eval_episodes": 1, "checkpoint_freq": 128}]
@@ -255,6 +255,9 @@ def test_a_new_evaluation_set_evaluates_the_kept_model_and_only_the_new_set(tmp_
     assert new.id == cell.id and new.definition(wider) != cell.definition(spec)
     assert training_definition(new.definition(wider)) == training_definition(
         cell.definition(spec))
+    assert stored_change(here, cell.definition(spec)) is None
+    assert stored_change(here, new.definition(wider)) == "evaluation"
+    assert stored_change(tmp_path / "absent", new.definition(wider)) is None
     evaluated = []
     real = agents.compare.evaluate
 
@@ -270,9 +273,15 @@ def test_a_new_evaluation_set_evaluates_the_kept_model_and_only_the_new_set(tmp_
     assert again[:len(rows)] == rows and len(again) == len(rows) + 2
     assert result["episodes"] == 6 and json.loads(again[-1])["eval"] == "case5"
     assert json.loads((here / "definition.json").read_text()) == new.definition(wider)
-    # what the cell trains on changed: redone from scratch
+    # what the cell trains on changed: redone from scratch, and so reported, whatever an
+    # older result.json of the folder says (the folder's definition.json decides both)
     task["env_kwargs"] = {"episode_seconds": 0.5}
     other = parse_spec(_spec(tasks=[task], algorithms=algos))
+    assert stored_change(here, other.cells()[0].definition(other)) == "training"
+    (here / "result.json").write_text(json.dumps(
+        {**result, "definition": other.cells()[0].definition(other)}))
+    assert stored_change(here, other.cells()[0].definition(other)) == "training"
+    (here / "result.json").unlink()
     run_cell(other, other.cells()[0], tmp_path)
     assert model.stat().st_mtime_ns != before[1]
     assert json.loads((here / "run" / "run.json").read_text())["env_kwargs"][

@@ -67,6 +67,22 @@ def training_definition(definition: dict[str, Any]) -> dict[str, Any]:
     return kept
 
 
+def stored_change(here: Path, definition: dict[str, Any]) -> str | None:
+    """How the stored work in the cell folder ``here`` (its ``definition.json``) relates to
+    the cell's current ``definition``: None when there is none or it is the same,
+    "evaluation" when only the evaluation changed (the model is kept,
+    :func:`training_definition`), "training" otherwise (the folder is redone).  The one
+    rule by which :func:`run_cell` keeps or clears a folder and :func:`run` reports it."""
+    stored = Path(here) / "definition.json"
+    if not stored.is_file():
+        return "training" if Path(here).exists() else None
+    old = json.loads(stored.read_text())
+    if old == definition:
+        return None
+    return ("evaluation" if training_definition(old) == training_definition(definition)
+            else "training")
+
+
 def _reusable_rows(here: Path, old: dict[str, Any], new: dict[str, Any]
                    ) -> dict[str, list[dict[str, Any]]]:
     """The stored episodes of ``here`` (a cell evaluated under the definition ``old``) per
@@ -328,17 +344,14 @@ def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]
     definition = cell.definition(spec)
     stored = here / "definition.json"
     reused: dict[str, list[dict[str, Any]]] = {}
-    if here.exists() and (not stored.is_file()
-                          or json.loads(stored.read_text()) != definition):
-        old = json.loads(stored.read_text()) if stored.is_file() else None
-        if old is not None and training_definition(old) == training_definition(definition):
-            # only the evaluation changed: keep the model, and the episodes of the evaluation
-            # sets that did not change
-            reused = _reusable_rows(here, old, definition)
-        else:
-            import shutil
+    change = stored_change(here, definition)
+    if change == "evaluation":
+        # keep the model, and the episodes of the evaluation sets that did not change
+        reused = _reusable_rows(here, json.loads(stored.read_text()), definition)
+    elif change == "training":
+        import shutil
 
-            shutil.rmtree(here)  # another definition's work (finished or partial): redo it
+        shutil.rmtree(here)  # another definition's work (finished or partial): redo it
     here.mkdir(parents=True, exist_ok=True)
     write_json(stored, definition)
     write_text(here / "worker.pid", f"{os.getpid()}\n")
@@ -422,18 +435,14 @@ def run(spec_path: str | Path, out: str | Path, address: str | None = None,
               f"recipe ran the current one (run.json): kept", file=stream, flush=True)
     todo = [c for c in cells if not is_done(out, c, spec)]
     skipped = len(cells) - len(todo)
-    stale, again = [], []
-    for c in todo:
-        if (cell_dir(out, c) / "result.json").is_file():
-            old = json.loads((cell_dir(out, c) / "result.json").read_text()).get("definition")
-            same = old is not None and training_definition(old) == training_definition(
-                c.definition(spec))
-            (again if same else stale).append(c.id)
+    changes = {c.id: stored_change(cell_dir(out, c), c.definition(spec)) for c in todo}
+    stale = [i for i, change in changes.items() if change == "training"]
+    again = [i for i, change in changes.items() if change == "evaluation"]
     for ids, what in ((stale, "changed definition and are redone"),
                       (again, "changed their evaluation only and are evaluated again (their "
                               "models kept)")):
         if ids:
-            print(f"benchmark: {len(ids)} finished cell(s) {what}: {', '.join(ids[:5])}"
+            print(f"benchmark: {len(ids)} stored cell(s) {what}: {', '.join(ids[:5])}"
                   f"{' ...' if len(ids) > 5 else ''}", file=stream, flush=True)
     todo = schedule(todo, set(again))
     print(f"benchmark: {len(cells)} cells, {skipped} already done, {len(todo)} to run "
