@@ -80,6 +80,8 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
         old = path.read_text().split("\n## Notes\n", 1)
         notes = old[1].strip() if len(old) == 2 else ""
     run = json.loads((where / layout.RUN_RECORD).read_text())
+    figures = (json.loads((where / BENCHMARK_RECORD).read_text())
+               if (where / BENCHMARK_RECORD).is_file() else None)
     results = [evaluate_card(name, episodes, seed, sc, zoo_dir) for sc in scenarios]
     how = (f"{run['algo'].upper()} policy network trained by {run['training']}"
            if run.get("training") else
@@ -90,19 +92,18 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
              f"`{json.dumps(run['env_kwargs'])}`"
              + (f", residual on the `{run['residual']['controller']}` controller (scale "
                 f"{run['residual']['scale']})" if run.get("residual") else "") + ".", "",
-             "## Training", "", f"    {run['command']}", "",
+             "## Training", "", *_training_commands(run, figures), "",
              f"seed {run['seed']}, {run['timesteps']:,} timesteps, {run['n_envs']} envs, "
              f"wall time {run['wall_time_s'] / 60:.1f} min on this machine (2 cores)"
-             + (f" from step {run['wall_time_from_steps']:,} on (earlier steps untimed)"
-                if run.get("wall_time_from_steps") else "") + ", "
+             + (f" from step {_timed_from(run):,} on (earlier steps untimed)"
+                if _timed_from(run) else "") + ", "
              f"versions {json.dumps(run['versions'])}.", "", "## Evaluation", "",
              f"    nonholo card {name} --episodes {episodes} --seed {seed}", ""]
     for res in results:
         lines += [f"Scenario `{res['scenario']}`, {episodes} episodes, seeds {seed}-"
                   f"{seed + episodes - 1}, deterministic actions:", "", res["table"], ""]
-    if (where / BENCHMARK_RECORD).is_file():
-        lines += _benchmark_section(json.loads((where / BENCHMARK_RECORD).read_text()),
-                                    run["seed"])
+    if figures is not None:
+        lines += _benchmark_section(figures, run["seed"])
     if notes:
         lines += ["## Notes", "", notes, ""]
     write_text(path, "\n".join(lines))
@@ -225,10 +226,33 @@ def _benchmark_section(fig: dict[str, Any], shipped_seed: int) -> list[str]:
             lines.append(f"| {name} | {ctrl} ({a['action_mode']}, analytic) | "
                          f"{a['success']:.2f} [{lo:.2f}, {hi:.2f}] | - | - | "
                          f"{err(a['final_error_median'])} |")
-    if fig.get("commands"):
-        lines += ["", f"The benchmark trained seed {shipped_seed} as these commands do:", ""]
-        lines += [f"    {c}" for c in fig["commands"]]
     return lines + [""]
+
+
+def _timed_from(run: dict[str, Any]) -> int:
+    """The step from which a run record's ``wall_time_s`` counts (0: the whole run).
+
+    ``wall_time_from_steps`` when the record says so; for a record of a resumed run written
+    before records kept the whole run's time (no ``wall_time_this_run_s``), the step it
+    resumed from, as its time is that of its last part alone."""
+    if run.get("wall_time_from_steps"):
+        return int(run["wall_time_from_steps"])
+    if run.get("resumed_from") and "wall_time_this_run_s" not in run:
+        return int(run["timesteps"] - run.get("timesteps_this_run", run["timesteps"]))
+    return 0
+
+
+def _training_commands(run: dict[str, Any], figures: dict[str, Any] | None) -> list[str]:
+    """The Training section's command lines: for an agent shipped from a benchmark cell the
+    ``nonholo imitate`` / ``nonholo train`` commands that train it as the cell did (the
+    run's own record names the benchmark's spec file as it was given, a path of the machine
+    that ran it), else the command its run recorded."""
+    if figures and figures.get("commands"):
+        return [f"Trained as cell `{figures['cell']}` of the benchmark "
+                f"`{figures['benchmark']}` (`nonholo benchmark run`; its spec is the "
+                f"folder's `spec.json`), as these commands train it:", "",
+                *(f"    {c}" for c in figures["commands"])]
+    return [f"    {run['command']}"]
 
 
 def _check_writable(folder: Path, name: str) -> None:

@@ -120,6 +120,8 @@ ENV_IDS = {
     "nonholo/DiskTrack-v0": (*_DISK_TRACK, 1000, {}),
     "nonholo/DiskTrack-v1": (*_DISK_TRACK, 1000, {"reference": "random_turns",
                                                   "max_tracking_error": 5.0}),
+    "nonholo/DiskTrack-v2": (*_DISK_TRACK, 1000, {"reference": "moderate_turns",
+                                                  "max_tracking_error": 5.0}),
     "nonholo/DiskPointToPoint-v0": (*_DISK_P2P, 500, {}),
     "nonholo/DiskPointToPoint-v1": (*_DISK_P2P, 600, {"target_range": 4.0,
                                                       "t_f_range": (8.0, 12.0)}),

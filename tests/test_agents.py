@@ -457,3 +457,15 @@ def test_imitate_command_line_rejects_bad_layer_sizes(capsys):
         with pytest.raises(SystemExit):
             main(["imitate", "nonholo/CraneTransport-v0", "--net-arch", bad])
         assert "expected layer sizes > 0 like 256,256" in capsys.readouterr().err
+
+
+def test_a_card_says_from_which_step_a_run_was_timed():
+    """A record of a resumed run that predates whole-run timing (no wall_time_this_run_s)
+    timed only its last part: the card counts from the step it resumed at."""
+    from agents.zoo import _timed_from
+
+    assert _timed_from({"timesteps": 3000, "wall_time_s": 9.0}) == 0
+    assert _timed_from({"timesteps": 3000, "wall_time_from_steps": 1000}) == 1000
+    old = {"timesteps": 3000, "timesteps_this_run": 500, "resumed_from": "rl_model_2500.zip"}
+    assert _timed_from(old) == 2500
+    assert _timed_from({**old, "wall_time_this_run_s": 4.0, "wall_time_from_steps": 0}) == 0

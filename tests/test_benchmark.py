@@ -539,16 +539,17 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
     spec = load_spec(ROOT / "agents" / "benchmark" / "default.yml")
     assert len(spec.seeds) >= 5
     assert min(spec.episode_seeds()) >= 7000  # not the cards' 1000-1099 nor training's
-    assert {t.env for t in spec.tasks} == {"nonholo/DiskTrack-v1",
+    assert {t.env for t in spec.tasks} == {"nonholo/DiskTrack-v2",
                                            "nonholo/DiskPointToPoint-v1",
                                            "nonholo/CraneTransport-v1"}
     assert {a.label for a in spec.algorithms} == {"ppo", "ppo-bc-lean", "ppo-bc-lean-replan",
                                                   "bc-lean", "sac"}
-    track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v1")
+    track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v2")
     import gymnasium as gym
 
     trained_on = track.env_kwargs.get("reference", gym.spec(track.env).kwargs["reference"])
-    assert trained_on == "random_turns"
+    assert trained_on == "moderate_turns"
+    assert track.evaluate[0].name == trained_on and not track.evaluate[0].env_kwargs
     assert any(e.env_kwargs.get("reference", trained_on) != trained_on for e in track.evaluate)
 
 
@@ -734,6 +735,11 @@ def test_an_agent_shipped_from_a_benchmark_cell_reports_every_training_seed(tmp_
     assert "## Benchmark over training seeds" in card and "per seed (0, 1)" in card
     assert "held-out episode seeds 7000-7001" in card and "this agent is seed 0" in card
     assert "    nonholo train nonholo/DiskTrack-v0 --algo ppo --action-mode torque --seed 0" in card
+    training = card.split("## Training")[1].split("## Evaluation")[0]
+    assert "Trained as cell `track/torque/ppo/seed0` of the benchmark" in training
+    assert "    nonholo train nonholo/DiskTrack-v0" in training
+    recorded = json.loads((run0 / "run.json").read_text())["command"]
+    assert recorded.startswith("nonholo benchmark run") and recorded not in training
     assert "| lean (torque, analytic) |" in card.replace("| circle ", "| ").replace(
         "| line ", "| ")
     # a re-measured card keeps the figures; --benchmark refreshes them from the same cell

@@ -28,6 +28,7 @@ ENV_MODES = [
     ("nonholo/CraneTransport-v0", "torque"), ("nonholo/CraneTransport-v0", "v"),
     ("nonholo/CraneTransport-v0", "delta"),
     ("nonholo/DiskTrack-v1", "torque"), ("nonholo/DiskTrack-v1", "nu"),
+    ("nonholo/DiskTrack-v2", "torque"),
 ]
 TERMINATIONS = {"fallen", "singular_lean", "singular_rolling", "integration_failure",
                 "out_of_range", "singular", "lost_reference", "substep_limit"}
@@ -64,6 +65,13 @@ def test_versions_keep_their_defaults_and_name_their_task():
                         vectorization_mode="vector_entry_point")
     assert envs.envs[0].max_tracking_error == 5.0 and envs.envs[0].reference_spec == \
         "random_turns"
+    v2 = gym.make("nonholo/DiskTrack-v2")
+    assert v2.unwrapped.max_tracking_error == 5.0
+    for seed in range(20):  # v1's turns with the main term's speed and lateral acceleration cut
+        v2.reset(seed=seed)
+        ref = v2.unwrapped.reference
+        assert isinstance(ref, RandomTurns) and 2.0 <= ref.speed <= 4.0
+        assert ref.speed * abs(ref.omega[0]) <= 1.8
     crane = gym.make("nonholo/CraneTransport-v1")
     goals, loads = set(), set()
     for seed in range(5):
@@ -96,8 +104,11 @@ def test_random_references_stay_in_their_documented_ranges():
     ts = np.linspace(0.0, 20.0, 1001)
     # random_turns: the bounds its docstring derives (speed 0.75-1.25 of U(2, 5) m/s,
     # acceleration < 2.2 + 0.12 * 5 m/s^2) and the measured peak curvature with a margin
+    # moderate_turns: the same of U(2, 4) m/s and 1.8 + 0.12 * 4 m/s^2 (curvature at most
+    # 2.28 / 1.5^2)
     for name, speed, curvature, lateral in (("random", (1.5, 4.8), 0.12, None),
-                                            ("random_turns", (1.5, 6.25), 1.0, 2.8)):
+                                            ("random_turns", (1.5, 6.25), 1.0, 2.8),
+                                            ("moderate_turns", (1.5, 5.0), 1.02, 2.28)):
         peaks = []
         for seed in range(10_000, 10_200):
             ref = make_reference(name, np.random.default_rng(seed))
@@ -432,7 +443,8 @@ def test_bad_actions_and_options():
         gym.make("nonholo/CraneTransport-v0", action_mode="u")
 
 
-@pytest.mark.parametrize("name", ["circle", "line", "figure8", "random", "random_turns"])
+@pytest.mark.parametrize("name", ["circle", "line", "figure8", "random", "random_turns",
+                                  "moderate_turns"])
 def test_references_are_consistent_derivatives(name):
     """Each reference's rows are the time derivatives of the previous row."""
     from nonholo_envs.envs.references import make_reference

@@ -148,6 +148,21 @@ def test_lean_aware_on_other_references(reference):
     assert info["is_success"] and peak < 400.0
 
 
+def test_lean_aware_tracks_moderate_turns_and_falls_in_the_corner_they_cut():
+    """DiskTrack-v2's references are where ``lean`` tracks; v1's fast, sharp corner (a main
+    term at 4.9 m/s and 2.0 m/s^2, tuning seed 9051) runs its rotors to the bound."""
+    env = gym.make("nonholo/DiskTrack-v2", action_mode="torque")
+    lean = LeanAwareTrackingController.for_env(env)
+    for seed in range(9300, 9304):
+        info, peak = _episode(env, lean, seed)
+        assert "termination" not in info and info["is_success"], (seed, info)
+    v1 = gym.make("nonholo/DiskTrack-v1", action_mode="torque")
+    info, peak = _episode(v1, LeanAwareTrackingController.for_env(v1), 9051)
+    ref = v1.unwrapped.reference
+    assert ref.speed > 4.0 and ref.speed * abs(ref.omega[0]) > 1.8
+    assert not info["is_success"] and peak >= 400.0
+
+
 def test_lean_aware_with_its_own_parameters_and_a_vector_env():
     from stable_baselines3.common.env_util import make_vec_env
 

@@ -1,6 +1,7 @@
 # The default benchmark: learned (PPO, SAC; 5 training seeds) against the analytic
-# controllers on the v1 task distributions, evaluated on held-out episodes (seeds 7000-7049)
-# and, for tracking, on references of other families than the one trained on.
+# controllers on the task distributions of the newest ids, evaluated on held-out episodes
+# (seeds 7000-7049) and, for tracking, on references of other families than the one trained
+# on. The results on DiskTrack-v1 (random_turns) are kept in benchmarks/results/disktrack-v1.
 #   nonholo benchmark run agents/benchmark/default.yml --out benchmarks/results/default
 #   nonholo benchmark report benchmarks/results/default
 # A rerun of the first command continues an interrupted benchmark.
@@ -10,11 +11,13 @@ eval_seed: 7000
 cpus_per_trial: 1
 tasks:
   - name: track
-    env: nonholo/DiskTrack-v1       # a new "random_turns" reference each episode
+    env: nonholo/DiskTrack-v2       # a new "moderate_turns" reference each episode
     action_modes: [torque, nu]
     controllers: [lean, thesis]
     evaluate:
-      - name: random_turns          # the training family, on the held-out episode seeds
+      - name: moderate_turns        # the training family, on the held-out episode seeds
+      - name: random_turns          # v1's wider family: its fast, sharp corner included
+        env_kwargs: {reference: random_turns}
       - name: circle                # other references, never trained on
         env_kwargs: {reference: circle}
       - name: line

@@ -29,6 +29,10 @@ nonholo/DiskTrack-v0: &disk_track
 nonholo/DiskTrack-v1:
   <<: *disk_track
 
+# v2: the same recipe on moderate turns (v2 defaults to reference "moderate_turns")
+nonholo/DiskTrack-v2:
+  <<: *disk_track
+
 nonholo/DiskPointToPoint-v0: &disk_p2p
   env_kwargs:
     action_mode: nu

@@ -420,12 +420,14 @@ class DiskTrackEnv(_DiskEnv):
     torque_disturbance=None, lean_target="steady_turn", max_tracking_error=None,
     rotor_penalty=None, render_mode=None)``.
 
-    ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``, ``"random"`` or
-    ``"random_turns"`` (random smooth curves, a new one per reset from ``np_random``; see
-    :class:`~nonholo_envs.envs.references.RandomSmooth` for their speed and curvature
+    ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``, ``"random"``,
+    ``"random_turns"`` or ``"moderate_turns"`` (random smooth curves, a new one per reset
+    from ``np_random``; see :class:`~nonholo_envs.envs.references.RandomSmooth` and
+    :class:`~nonholo_envs.envs.references.RandomTurns` for their speed and curvature
     ranges) or a callable ``t -> array (4, 2)`` (position, velocity, acceleration, jerk).
     ``nonholo/DiskTrack-v1`` defaults to ``reference="random_turns"`` and
-    ``max_tracking_error=5.0``.
+    ``max_tracking_error=5.0``, ``nonholo/DiskTrack-v2`` to ``reference="moderate_turns"``
+    and ``max_tracking_error=5.0``.
     ``randomize``: ``{field: r}`` scales DiskParams fields by U(1 - r, 1 + r) at each reset
     (Table 5.1 uses +-20%).  ``torque_disturbance``: standard deviations (N m) of a random
     torque on (psi1, alpha1, alpha2), drawn from ``np_random`` each step and held over it,
@@ -433,6 +435,13 @@ class DiskTrackEnv(_DiskEnv):
     stays the actuator's.
 
     ## Version History
+    * v2: ``reference="moderate_turns"``: v1's turning references with the main term's
+      speed in 2-4 m/s (v1: 2-5) and its lateral acceleration at most 1.8 m/s^2 (v1: 2.2).
+      v1 claimed ranges where ``lean`` tracks, but on 300 tuning seeds it tracked 92%: its
+      misses ran a rotor to the 400 rad/s bound at the fast, sharp corner of v1's ranges,
+      which v2 cuts off (``lean`` tracks 99% of v2's tuning references).  A task where the
+      analytic controller succeeds, so that a learned one can be measured against it.
+      Same plant, actions, observation, reward and ``max_tracking_error=5.0``.
     * v1: a task distribution to learn and evaluate on: ``reference="random_turns"`` (a new
       turning reference each episode: speeds 1.6-6 m/s, curvature up to 0.8 1/m,
       acceleration below 2.8 m/s^2, against the default circle's 5 m/s, 0.125 1/m and 3.2

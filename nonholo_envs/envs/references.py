@@ -12,7 +12,7 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-REFERENCE_NAMES = ("circle", "line", "figure8", "random", "random_turns")
+REFERENCE_NAMES = ("circle", "line", "figure8", "random", "random_turns", "moderate_turns")
 
 
 class Circle:
@@ -163,9 +163,12 @@ class RandomTurns:
     ``speed_range[1]`` (2.8 m/s^2 by default; the default circle's is 3.16).  This is
     ``reference="random_turns"``, DiskTrack-v1's default; measured over 20 s on 2,000
     seeds: speeds 1.6-6.0 m/s, peak curvature 0.14 1/m (median) to 0.81 1/m (radius 1.2
-    m), peak acceleration up to 2.55 m/s^2.  The ranges are where the lean-scheduled
-    controller ``lean`` tracks (39 of 40 episodes, seeds 7000-7039); with twice the second
-    term and three times the drift (speed varying +-55%) it kept 20 of 30.
+    m), peak acceleration up to 2.55 m/s^2.  The ranges were meant to be where the
+    lean-scheduled controller ``lean`` tracks (39 of 40 episodes, seeds 7000-7039); on 300
+    tuning seeds (9000-9299) it tracks 92%, and its misses run a rotor to the 400 rad/s bound
+    at a main-term speed above 3.5 m/s (24 of 25) and lateral acceleration above 1.4 m/s^2
+    (23 of 25).  ``reference="moderate_turns"`` (:data:`MODERATE_TURNS`, DiskTrack-v2's
+    default) keeps the ranges where it tracks.
     """
 
     def __init__(self, rng: np.random.Generator, speed_range: tuple[float, float] = (2.0, 5.0),
@@ -285,6 +288,14 @@ class _Checked:
         return out
 
 
+#: ``reference="moderate_turns"``: :class:`RandomTurns` with the main term's speed in 2-4 m/s
+#: and its lateral acceleration at most 1.8 m/s^2, the corner of ``"random_turns"`` where
+#: ``lean`` runs its rotors to their bound cut off: ``lean`` tracks 152 of the 153 tuning
+#: references of ``"random_turns"`` (seeds 9000-9299) inside these ranges and 199 of 200
+#: ``"moderate_turns"`` references (seeds 9300-9499).
+MODERATE_TURNS = {"speed_range": (2.0, 4.0), "main_lateral": 1.8}
+
+
 def make_reference(spec, rng: np.random.Generator):
     """Build a reference from a name in :data:`REFERENCE_NAMES` or a callable ``t -> (4, 2)``."""
     if callable(spec):
@@ -299,6 +310,8 @@ def make_reference(spec, rng: np.random.Generator):
         return RandomSmooth(rng)
     if spec == "random_turns":
         return RandomTurns(rng)
+    if spec == "moderate_turns":
+        return RandomTurns(rng, **MODERATE_TURNS)
     raise ValueError(
         f"unknown reference {spec!r}; allowed: {', '.join(map(repr, REFERENCE_NAMES))} "
         "or a callable t -> array (4, 2)"
