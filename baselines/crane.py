@@ -19,6 +19,7 @@ import copy
 import dataclasses
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -458,7 +459,8 @@ class FeasibleCranePolicy:
     The plan is open loop and sits on the swing bound of (6.24).  With ``feedback`` (delta
     and v modes) each command becomes ``plan command + K_k (plan_k - eta_k)``, the
     time-varying LQR of :func:`plan_tracking_gains` about the plan (the ``plan-lqr`` policy
-    of ``nonholo compare``).
+    of ``nonholo compare``).  From a start where no command meets (6.34) it plays the best
+    command found and warns (``infeasible_starts`` counts them).
     """
 
     def __init__(self, controller: FeasibleCraneController, dt: float, action_scale,
@@ -488,6 +490,9 @@ class FeasibleCranePolicy:
         self.torque_gains = (4.0, 4.0)
         # env index -> (controller, plan t, plan eta[, plan at the control instants, gains])
         self._plans: dict[int, tuple] = {}
+        #: episode starts from which no feasible command was found (each played with the
+        #: best command found, and warned of)
+        self.infeasible_starts = 0
 
     @classmethod
     def for_env(cls, env, feedback: PlanTrackingWeights | None = None,
@@ -533,7 +538,14 @@ class FeasibleCranePolicy:
         ctrl = old[0] if old else copy.copy(self.controller)
         c0 = ctrl.solution.c if ctrl.solution is not None else (
             self.controller.solution.c if self.controller.solution is not None else None)
-        ctrl.solve(eta, c0=c0)
+        try:
+            ctrl.solve(eta, c0=c0)
+        except RuntimeError as err:
+            # no command meets (6.34)'s printed tolerances from this start: play the best
+            # one found (its solution), so the episode is played and judged, not lost
+            self.infeasible_starts += 1
+            warnings.warn(f"FeasibleCranePolicy: {err} from this start; playing the best "
+                          f"command found", RuntimeWarning, stacklevel=2)
         if self.controller.solution is None:
             self.controller.solution = ctrl.solution
         plan = (ctrl, *ctrl.trajectory(eta))

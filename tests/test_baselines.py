@@ -96,6 +96,20 @@ def test_feasible_crane_policy_succeeds_in_the_environment(mode):
         assert info["is_success"] and info["violations"] == 0 and info["in_terminal_set"]
 
 
+def test_feasible_crane_policy_plays_an_episode_it_finds_no_feasible_plan_for():
+    """CraneTransport-v1's episode 1008 (a card's evaluation seed): no command meets
+    (6.34)'s printed tolerances from its start.  The policy warns, counts it and plays the
+    best command found, so the episode is played and judged instead of ending the run."""
+    from baselines.crane import FeasibleCranePolicy
+
+    env = gym.make("nonholo/CraneTransport-v1", action_mode="delta")
+    policy = FeasibleCranePolicy.for_env(env)
+    with pytest.warns(RuntimeWarning, match="no feasible command found: F.c. = .* from this "
+                                            "start; playing the best command found"):
+        info = _episode(env, policy, 1008)
+    assert policy.infeasible_starts == 1 and "is_success" in info
+
+
 def _noisy_episode(env, policy, seed, noise):
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)

@@ -422,7 +422,11 @@ def test_report_statistics_are_rliables_on_a_fixed_record(tmp_path):
                [("a", [0] * 10, 100.0), ("b", [0] * 10, 100.0)])
     _fake_cell(out, "t/torque/lean", "analytic", "lean", "torque", None,
                [("a", [1] * 9 + [0], 150.0), ("b", [1] * 8 + [0] * 2, 150.0)])
+    (out / "report").mkdir(parents=True)
+    (out / "report" / "curves_gone.png").write_bytes(b"a task no longer run")
     dest = report(out, reps=REPS)
+    assert not (dest / "curves_gone.png").exists()  # an earlier report's figure: removed
+    assert (dest / "aggregate_success.png").is_file()
     got = json.loads((dest / "report.json").read_text())
     rounded = {a: np.round(10 * t) / 10 for a, t in success.items()}
     np.random.seed(0)  # rliable 1.2 draws from np.random (report.seeded)

@@ -91,11 +91,15 @@ def test_license_citation_and_typing_markers_ship():
 
 
 def test_readme_headline_is_the_committed_benchmark_report():
-    """The README's results table is the committed report's headline, copied verbatim (it
-    cannot drift from `nonholo benchmark report benchmarks/results/default`)."""
+    """The README's results tables are committed reports' headlines, copied verbatim (they
+    cannot drift from `nonholo benchmark report DIR`): the default benchmark's, and any
+    other block naming its report."""
     text = README.read_text()
     marker = "<!-- benchmark-headline: benchmarks/results/default/report/headline.md -->\n"
-    assert marker in text and "<!-- /benchmark-headline -->" in text
-    table = text.split(marker, 1)[1].split("<!-- /benchmark-headline -->", 1)[0]
-    headline = ROOT / "benchmarks" / "results" / "default" / "report" / "headline.md"
-    assert table == headline.read_text()
+    assert marker in text
+    blocks = text.split("<!-- benchmark-headline: ")[1:]
+    for block in blocks:
+        path, rest = block.split(" -->\n", 1)
+        assert "<!-- /benchmark-headline -->" in rest, path
+        table = rest.split("<!-- /benchmark-headline -->", 1)[0]
+        assert table == (ROOT / path).read_text(), path

@@ -487,6 +487,8 @@ def _report(out: Path, reps: int) -> Path:
         figures.append(save_figure(fig, dest / f"curves_{task}.png"))
         plt.close(fig)
     lines += [f"![{f.stem}]({f.name})" for f in figures]
+    for stale in set(dest.glob("*.png")) - {Path(f) for f in figures}:
+        stale.unlink()  # a figure of an earlier report this one has nothing to draw for
     write_text(dest / "report.md", "\n".join(lines) + "\n")
     write_json(dest / "report.json", result)
     return dest

@@ -1,0 +1,8 @@
+algo: sac
+env: nonholo/CraneTransport-v1
+env_kwargs:
+  action_mode: delta
+gym_packages:
+- nonholo_envs
+n_timesteps: 200000
+seed: 0
