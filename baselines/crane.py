@@ -536,8 +536,10 @@ class FeasibleCranePolicy:
         """Solve (6.34) for env ``i`` from ``eta``, warm-started from its previous plan."""
         old = self._plans.get(i)
         ctrl = old[0] if old else copy.copy(self.controller)
-        c0 = ctrl.solution.c if ctrl.solution is not None else (
-            self.controller.solution.c if self.controller.solution is not None else None)
+        # warm start from the last feasible plan only: a start without one would pass its
+        # best infeasible command on to the episodes after it
+        c0 = next((sol.c for sol in (ctrl.solution, self.controller.solution)
+                   if sol is not None and sol.feasible), None)
         try:
             ctrl.solve(eta, c0=c0)
         except RuntimeError as err:
@@ -546,7 +548,7 @@ class FeasibleCranePolicy:
             self.infeasible_starts += 1
             warnings.warn(f"FeasibleCranePolicy: {err} from this start; playing the best "
                           f"command found", RuntimeWarning, stacklevel=2)
-        if self.controller.solution is None:
+        if self.controller.solution is None and ctrl.solution.feasible:
             self.controller.solution = ctrl.solution
         plan = (ctrl, *ctrl.trajectory(eta))
         if self.feedback is not None:  # the plan and its commands at the control instants

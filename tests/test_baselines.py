@@ -108,6 +108,13 @@ def test_feasible_crane_policy_plays_an_episode_it_finds_no_feasible_plan_for():
                                             "start; playing the best command found"):
         info = _episode(env, policy, 1008)
     assert policy.infeasible_starts == 1 and "is_success" in info
+    # the infeasible command is not the next episode's warm start: an earlier version passed
+    # it on, and after such a start plan-lqr left the plant's range in 18 of the 30 episodes
+    # 1000-1029 (5 of 30 when it warm-starts from feasible plans only)
+    assert not policy._plans[0][0].solution.feasible and policy.controller.solution is None
+    obs, _ = env.reset(seed=0)
+    policy.predict(obs, None, np.array([True]))
+    assert policy.controller.solution.feasible
 
 
 def _noisy_episode(env, policy, seed, noise):
