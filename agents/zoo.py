@@ -83,6 +83,7 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
     figures = (json.loads((where / BENCHMARK_RECORD).read_text())
                if (where / BENCHMARK_RECORD).is_file() else None)
     results = [evaluate_card(name, episodes, seed, sc, zoo_dir) for sc in scenarios]
+    timed_from = _timed_from(run)
     how = (f"{run['algo'].upper()} policy network trained by {run['training']}"
            if run.get("training") else
            f"{run['algo'].upper()} started from {run['pretrained_training']}"
@@ -95,8 +96,8 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
              "## Training", "", *_training_commands(run, figures), "",
              f"seed {run['seed']}, {run['timesteps']:,} timesteps, {run['n_envs']} envs, "
              f"wall time {run['wall_time_s'] / 60:.1f} min on this machine (2 cores)"
-             + (f" from step {_timed_from(run):,} on (earlier steps untimed)"
-                if _timed_from(run) else "") + ", "
+             + (f" from step {timed_from:,} on (earlier steps untimed)"
+                if timed_from else "") + ", "
              f"versions {json.dumps(run['versions'])}.", "", "## Evaluation", "",
              f"    nonholo card {name} --episodes {episodes} --seed {seed}", ""]
     for res in results:
