@@ -484,6 +484,49 @@ def test_report_leaves_out_cells_the_stored_spec_defines_otherwise(tmp_path):
         "| track/circle | lean (torque, analytic) | - | 0.50 [0.09, 0.91] | - |"]
     assert "\n".join(headline) in (dest / "report.md").read_text()
 
+def test_learned_runs_are_paired_with_the_best_analytic_controller_episode_by_episode():
+    from agents.benchmark.report import against_analytic, against_analytic_lines
+
+    def rows(kind, policy, seed, successes, errors, evalset="circle"):
+        return [{"cell": "c", "kind": kind, "task": "track", "env": "nonholo/DiskTrack-v2",
+                 "eval": evalset, "action_mode": "torque", "policy": policy,
+                 "train_seed": seed, "episode_seed": 7000 + k, "success": bool(s),
+                 "return": 1.0, "steps": 10, "termination": None, "tracking_rmse": err}
+                for k, (s, err) in enumerate(zip(successes, errors))]
+
+    n = 20
+    base = np.linspace(0.1, 0.3, n)
+    record = (rows("analytic", "lean", None, [1] * 10 + [0] * 10, base)
+              + rows("analytic", "thesis", None, [0] * n, base + 5)  # not the best
+              + rows("random", "random", None, [0] * n, base + 9)
+              # seed 0: every episode, error 0.05 lower; seed 1: lower but 90% success;
+              # seed 2: all succeed, error the same up to noise of both signs
+              + rows("learned", "ppo", 0, [1] * n, base - 0.05)
+              + rows("learned", "ppo", 1, [1] * 18 + [0] * 2, base - 0.05)
+              + rows("learned", "ppo", 2, [1] * n, base + 0.01 * (-1) ** np.arange(n))
+              + rows("learned", "ppo", 3, [1] * n, base - 0.05, evalset="other"))
+    got = against_analytic(record)
+    assert set(got) == {"track/circle"}  # "other" has no analytic controller
+    e = got["track/circle"]
+    assert (e["reference"], e["reference_success"], e["metric"]) == ("lean", 0.5,
+                                                                     "tracking_rmse")
+    assert e["reference_median"] == pytest.approx(np.median(base))
+    a = e["agents"]["ppo/torque"]
+    assert a["seeds"] == [0, 1, 2] and a["success"] == [1.0, 0.9, 1.0]
+    assert a["median_difference"][:2] == pytest.approx([-0.05, -0.05])
+    assert a["ci"][0] == pytest.approx([-0.05, -0.05])  # every pair the same difference
+    lo, hi = a["ci"][2]
+    assert lo < 0 < hi
+    assert a["beyond"] == [True, False, False]
+    text = "\n".join(against_analytic_lines(got))
+    assert "| track/circle | lean (torque): 0.50, tracking_rmse 0.2 | ppo/torque |" in text
+    assert text.rstrip().endswith("| 1 of 3 |")
+    assert against_analytic_lines({}) == []
+    # rows without the task's error (an older record) are left out, not an error
+    assert against_analytic([{k: v for k, v in r.items() if k != "tracking_rmse"}
+                             for r in record]) == {}
+
+
 
 def test_wilson_interval():
     lo, hi = wilson(50, 50)

@@ -32,13 +32,17 @@ from typing import Any
 import numpy as np
 
 from agents._io import save_figure, write_json, write_text
-from agents.compare import wilson
+from agents.compare import PAIRED_METRIC, EpisodeRecord, paired, wilson
 from nonholo_envs._extras import require
 
 METRICS = ("Median", "IQM", "Mean", "Optimality Gap")
 #: bootstrap replications of every interval (rliable's default is 50,000; 2,000 keeps a
 #: report of a few hundred runs under a minute and moves the 95% bounds by < 0.01)
 REPS = 2000
+#: a learned run is *beyond* the analytic reference on an evaluation set when it succeeds in
+#: at least this fraction of the episodes and its paired error is lower by more than the CI
+#: (issue 18's bar: >= 95% success where ``lean`` has 50% / 80%, and a lower tracking error)
+BEYOND_SUCCESS = 0.95
 
 
 @contextmanager
@@ -241,6 +245,92 @@ def _normalise(raw: float, etask: str, mode: str, analytic, random) -> float:
     if not (math.isfinite(best) and math.isfinite(zero)) or best == zero:
         return math.nan
     return (raw - zero) / (best - zero)
+
+
+def against_analytic(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Every learned training run against the best analytic controller of its evaluation
+    set (the highest success rate; ties: the first by name), episode by episode on the same
+    held-out episodes (:func:`agents.compare.paired`).
+
+    The error is the task's :data:`agents.compare.PAIRED_METRIC` (lower is better).  Per
+    evaluation set ``{"reference", "reference_mode", "reference_success",
+    "reference_median", "metric", "agents": {agent: {"seeds", "success",
+    "median_difference", "ci", "beyond"}}}``, one entry per training seed in each list;
+    ``median_difference`` is the median over episodes of learned - reference, and ``beyond``
+    is whether that seed succeeds in >= :data:`BEYOND_SUCCESS` of the episodes with an
+    error lower by more than its 95% bootstrap CI (``ci[1] < 0``).  Evaluation sets without
+    an analytic controller, or whose rows lack the error, are left out."""
+    import nonholo_envs
+
+    groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        groups[(f"{r['task']}/{r['eval']}", r["kind"], r["policy"], r["action_mode"],
+                r["train_seed"])].append(r)
+
+    def records(eps: list[dict[str, Any]], metric: str) -> list[EpisodeRecord]:
+        return [EpisodeRecord(int(e["episode_seed"]), float(e["return"]), bool(e["success"]),
+                              int(e["steps"]), e.get("termination"),
+                              {metric: float(e[metric])} if e.get(metric) is not None else {})
+                for e in eps]
+
+    out: dict[str, dict[str, Any]] = {}
+    for t in sorted({k[0] for k in groups}):
+        analytic = {k[2]: eps for k, eps in groups.items() if k[0] == t and k[1] == "analytic"}
+        if not analytic:
+            continue
+        ref = max(sorted(analytic), key=lambda c: np.mean([e["success"] for e in analytic[c]]))
+        metric = PAIRED_METRIC.get(nonholo_envs.task_name(analytic[ref][0]["env"]))
+        ref_rows = analytic[ref]
+        if metric is None or any(e.get(metric) is None for e in ref_rows):
+            continue
+        ref_recs = records(ref_rows, metric)
+        entry: dict[str, Any] = {
+            "reference": ref, "reference_mode": ref_rows[0]["action_mode"],
+            "reference_success": float(np.mean([e["success"] for e in ref_rows])),
+            "reference_median": _median(ref_rows, metric), "metric": metric, "agents": {}}
+        learned = sorted((k for k in groups if k[0] == t and k[1] == "learned"),
+                         key=lambda k: (k[2], k[3], k[4]))
+        for key in learned:
+            eps = groups[key]
+            pr = paired(ref_recs, records(eps, metric), metric)
+            if not math.isfinite(pr["median_difference"]):
+                continue
+            success = float(np.mean([e["success"] for e in eps]))
+            a = entry["agents"].setdefault(f"{key[2]}/{key[3]}", {
+                "seeds": [], "success": [], "median_difference": [], "ci": [], "beyond": []})
+            a["seeds"].append(key[4])
+            a["success"].append(success)
+            a["median_difference"].append(pr["median_difference"])
+            a["ci"].append(pr["ci"])
+            a["beyond"].append(bool(success >= BEYOND_SUCCESS and pr["ci"][1] < 0))
+        if entry["agents"]:
+            out[t] = entry
+    return out
+
+
+def against_analytic_lines(table: dict[str, dict[str, Any]]) -> list[str]:
+    """The markdown section of :func:`against_analytic`'s ``table`` (no lines if empty)."""
+    if not table:
+        return []
+    lines = ["## Against the best analytic controller, episode by episode", "",
+             "Each training seed on the same held-out episodes as the evaluation set's best "
+             "analytic controller: its success, and the median over episodes of (learned - "
+             "analytic) of the task's error (`tracking_rmse`: over the whole episode, a lost "
+             "reference counted; `final_error`) with its 95% bootstrap CI; negative is better. "
+             f"*Beyond*: the seeds that succeed in >= {BEYOND_SUCCESS:.0%} of the episodes and "
+             "whose error is lower by more than the CI.", "",
+             "| evaluation task | analytic: success, median error | agent | success per seed "
+             "| error difference per seed [95% CI] | beyond |", "|---|---|---|---|---|---|"]
+    for t, e in table.items():
+        ref = (f"{e['reference']} ({e['reference_mode']}): {e['reference_success']:.2f}, "
+               f"{e['metric']} {e['reference_median']:.3g}")
+        for agent, a in e["agents"].items():
+            diffs = ", ".join(f"{d:+.3g} [{lo:+.3g}, {hi:+.3g}]"
+                              for d, (lo, hi) in zip(a["median_difference"], a["ci"]))
+            lines.append(f"| {t} | {ref} | {agent} | "
+                         f"{', '.join(f'{s:.2f}' for s in a['success'])} | {diffs} | "
+                         f"{sum(a['beyond'])} of {len(a['seeds'])} |")
+    return lines + [""]
 
 
 def interval_estimates(scores: dict[str, np.ndarray], reps: int = REPS, seed: int = 0):
@@ -463,6 +553,9 @@ def _report(out: Path, reps: int) -> Path:
         ax.legend(sorted(full), loc="lower left", fontsize=8)
         figures.append(save_figure(fig, dest / "performance_profiles.png"))
         plt.close(fig)
+    beyond = against_analytic(rows)
+    result["against_analytic"] = beyond
+    lines += against_analytic_lines(beyond)
     prob = improvement(m["success"], m["tasks"], reps)
     result["probability_of_improvement"] = prob
     if prob:
