@@ -49,12 +49,19 @@ class PlanTrackingWeights:
     """Acceptable deviations from the plan for its time-varying LQR (Bryson's rule: weight =
     1 / deviation^2), each a fraction of the tolerance it protects: x, x' of eps1, eps2 of
     (6.29), theta, theta' in rad and rad/s, alpha, alpha' of gamma1, gamma2 of (6.24), the
-    command change of the action scale."""
+    command change of the action scale.
+
+    theta and theta' are held tightly (1e-3 rad, 5e-4 rad/s; 1% of eps4 = pi/60 rad/s for
+    theta'): with the earlier 0.02 and 0.02, ``CraneTransport-v1``'s load spread (the plan
+    and its LQR keep the nominal load) left theta' above eps4 at t_f, and ``plan-lqr`` ended
+    in A_f of (6.29) in 10 of the 40 tuning episodes 9000-9039; with these in 36 of 40 (the
+    4 misses violate (6.24); the 3 examined: theta past theta_max in the last second).
+    Chosen on those episodes only, not on the benchmark's held-out ones."""
 
     x: float = 0.05
     x_dot: float = 0.05
-    theta: float = 0.02
-    theta_dot: float = 0.02
+    theta: float = 0.001
+    theta_dot: float = 0.0005
     alpha: float = 0.1
     alpha_dot: float = 0.1
     command: float = 0.1

@@ -153,6 +153,27 @@ def test_plan_tracking_lqr_holds_the_plan_under_action_noise(mode, noise):
     assert np.allclose(a_open, a_tracked, atol=1e-4)
 
 
+def test_plan_tracking_holds_theta_dot_into_the_terminal_set_under_the_load_spread():
+    """CraneTransport-v1 draws the load within +-20% while the plan and its LQR keep the
+    nominal one.  With the earlier weights on theta, theta' (0.02 rad, 0.02 rad/s) these
+    tuning episodes ended with theta' above eps4 of (6.29) and so outside A_f; with the
+    default ones (1e-3 rad, 5e-4 rad/s) they end in A_f without a violation."""
+    from baselines.crane import FeasibleCranePolicy, PlanTrackingWeights
+
+    env = gym.make("nonholo/CraneTransport-v1", action_mode="delta")
+    eps4 = env.unwrapped.task.eps4
+    for weights, succeeds in ((PlanTrackingWeights(theta=0.02, theta_dot=0.02), False),
+                              (PlanTrackingWeights(), True)):
+        policy = FeasibleCranePolicy.for_env(env, feedback=weights, terminal_margin=0.1,
+                                             path_margin=0.95)
+        for seed in (9000, 9002, 9003):
+            info = _episode(env, policy, seed)
+            theta_dot = env.unwrapped.physical_state()["qd"][1]
+            assert info["violations"] == 0, (weights, seed)
+            assert info["is_success"] is succeeds and bool(abs(theta_dot) <= eps4) is succeeds, (
+                weights, seed, theta_dot)
+
+
 def test_plan_tracking_margins_end_the_plan_closer_to_x_f():
     from baselines.crane import FeasibleCranePolicy, PlanTrackingWeights
 

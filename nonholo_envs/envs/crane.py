@@ -174,7 +174,9 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
       feasible planner of section 6.6 solves every goal and start of these ranges (20 of 20
       episodes, seeds 7000-7019; goals beyond 21 m or swings of (0.05, 0.035) rad it did not
       solve within 10 s); with the load spread its plan tracked by ``plan-lqr`` (nominal
-      load) ends in A_f in 9 of 20 - room for a controller that adapts.  Same plant,
+      load) ended in A_f in 9 of 20 (with the plan-tracking weights of then; since
+      theta and theta' are tracked tightly, ``baselines.crane.PlanTrackingWeights``,
+      in 36 of 40 tuning episodes and 48 of the benchmark's 50 held-out ones).  Same plant,
       actions, observation (x - x_f still over the CraneTask's 20 m) and reward.
     * v0: initial release.
     """
