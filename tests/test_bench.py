@@ -52,3 +52,11 @@ def test_every_mode_and_regime_is_measured_against_the_peer(capsys):
                      for r in single.REGIMES}
     assert all(row["steps_per_s"] > 0 and row["ratio"] > 0 for row in result["rows"])
     assert "| `nonholo/CraneTransport-v1` | delta | random |" in capsys.readouterr().out
+
+
+def test_the_batched_bench_measures_the_newest_id_of_each_task():
+    from nonholo_envs.bench.batched import IDS
+
+    assert IDS == ("nonholo/DiskTrack-v2", "nonholo/DiskPointToPoint-v1",
+                   "nonholo/CraneTransport-v1")
+    assert len({nonholo_envs.task_name(i) for i in nonholo_envs.ENV_IDS}) == len(IDS)

@@ -31,7 +31,10 @@ from nonholo_envs.bench.single import (
     recorded_actions,
 )
 
-IDS = ("nonholo/DiskTrack-v1", "nonholo/DiskPointToPoint-v1", "nonholo/CraneTransport-v1")
+#: the newest id of each task (what the benchmark trains on)
+IDS = tuple(max((i for i in nonholo_envs.ENV_IDS if nonholo_envs.task_name(i) == task),
+                key=lambda i: int(i.rsplit("-v", 1)[1]))
+            for task in dict.fromkeys(map(nonholo_envs.task_name, nonholo_envs.ENV_IDS)))
 SIZES = (64, 1024, 8192)
 N_BATCHES = 64
 
