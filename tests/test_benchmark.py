@@ -777,6 +777,10 @@ def test_an_agent_shipped_from_a_benchmark_cell_reports_every_training_seed(tmp_
         assert got["iqm"] == pytest.approx(metrics.aggregate_iqm(col))
         assert got["ci"][0] <= got["iqm"] <= got["ci"][1]
         assert got["episodes"] == 4 and set(got["analytic"]) == {"lean"}
+        paired = got["paired"]  # each seed against lean, episode by episode
+        assert (paired["reference"], paired["metric"]) == ("lean", "tracking_rmse")
+        assert paired["seeds"] == [0, 1] and paired["success"] == got["per_seed"]
+        assert len(paired["median_difference"]) == len(paired["beyond"]) == 2
     zoo = tmp_path / "zoo"
     card = ship(run0, "bench-agent", episodes=1, zoo_dir=zoo, benchmark=out).read_text()
     assert "## Benchmark over training seeds" in card and "per seed (0, 1)" in card
@@ -789,6 +793,7 @@ def test_an_agent_shipped_from_a_benchmark_cell_reports_every_training_seed(tmp_
     assert recorded.startswith("nonholo benchmark run") and recorded not in training
     assert "| lean (torque, analytic) |" in card.replace("| circle ", "| ").replace(
         "| line ", "| ")
+    assert "| circle | lean (torque) | `tracking_rmse` | " in card
     # a re-measured card keeps the figures; --benchmark refreshes them from the same cell
     assert "## Benchmark over training seeds" in write_card("bench-agent", episodes=1,
                                                            zoo_dir=zoo).read_text()

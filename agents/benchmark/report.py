@@ -107,7 +107,8 @@ def agent_figures(out: str | Path, run_dir: str | Path, reps: int = REPS) -> dic
     finished (:func:`current_results`).  Per evaluation set: the success rate per seed,
     their IQM with a 95% stratified-bootstrap CI, the episodes that ended early (by
     termination), the median final error over all episodes, and the task's analytic
-    controllers (success with a Wilson 95% interval); ``commands``: the cell's
+    controllers (success with a Wilson 95% interval), and (``paired``) each seed against
+    the best of them episode by episode (:func:`against_analytic`); ``commands``: the cell's
     :func:`agents.benchmark.run.cell_commands`.  ValueError when ``run_dir`` is no
     such run."""
     import warnings
@@ -150,6 +151,7 @@ def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
     def spec_order(name: str) -> tuple[int, str]:  # the spec's order of the evaluation sets
         return (order.index(name) if name in order else len(order), name)
 
+    pairs = against_analytic(rows)
     names = [t.split("/", 1)[1] for t in m["tasks"][agent]]
     for j, name in sorted(enumerate(names), key=lambda jn: spec_order(jn[1])):
         etask = m["tasks"][agent][j]
@@ -171,6 +173,10 @@ def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
             entry["analytic"][ctrl] = {"action_mode": a["action_mode"], "success": a["success"],
                                        "success_ci": list(a["success_ci"]),
                                        "final_error_median": _median(eps_c, "final_error")}
+        pair = pairs.get(etask)
+        if pair is not None and agent in pair["agents"]:
+            entry["paired"] = {k: pair[k] for k in ("reference", "reference_mode", "metric")}
+            entry["paired"].update(pair["agents"][agent])
         figures["evaluations"][name] = entry
     return figures
 
