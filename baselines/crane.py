@@ -455,8 +455,9 @@ class FeasibleCraneController:
 class FeasibleCranePolicy:
     """The feasible command strategy as a reference policy for ``nonholo/CraneTransport-v0``.
 
-    At each episode start it solves (6.34) from the observed initial state (warm-started from
-    the previous solution), planning for commands held over the env's control interval, then
+    At each episode start it solves (6.34) from the observed initial state (from the initial
+    guess, so that an episode's plan does not depend on the episodes before it), planning for
+    commands held over the env's control interval, then
     plays the plan: in ``delta`` mode the commands of (6.23); in ``v`` mode the planned v (the
     plan is made without the filter); in ``torque`` mode the wheel torques of (6.20) for the
     planned v at the observed state, with the controller's (nominal) parameters.  It reads the
@@ -540,23 +541,22 @@ class FeasibleCranePolicy:
                          v[0], v[1]])
 
     def _plan_for(self, i: int, eta: np.ndarray) -> tuple:
-        """Solve (6.34) for env ``i`` from ``eta``, warm-started from its previous plan."""
+        """Solve (6.34) for env ``i`` from ``eta``, from the initial guess.
+
+        Each episode's plan depends on its start alone.  Warm-started from the previous
+        episode's plan, the plans drifted over a long evaluation: on CraneTransport-v1
+        episodes 1000-1099 in one run, ``plan-lqr`` succeeded in 58 (7 of 1040-1059,
+        where a fresh policy succeeds in 19); solved from the initial guess, in 85."""
         old = self._plans.get(i)
         ctrl = old[0] if old else copy.copy(self.controller)
-        # warm start from the last feasible plan only: a start without one would pass its
-        # best infeasible command on to the episodes after it
-        c0 = next((sol.c for sol in (ctrl.solution, self.controller.solution)
-                   if sol is not None and sol.feasible), None)
         try:
-            ctrl.solve(eta, c0=c0)
+            ctrl.solve(eta)
         except RuntimeError as err:
             # no command meets (6.34)'s printed tolerances from this start: play the best
             # one found (its solution), so the episode is played and judged, not lost
             self.infeasible_starts += 1
             warnings.warn(f"FeasibleCranePolicy: {err} from this start; playing the best "
                           f"command found", RuntimeWarning, stacklevel=2)
-        if self.controller.solution is None and ctrl.solution.feasible:
-            self.controller.solution = ctrl.solution
         plan = (ctrl, *ctrl.trajectory(eta))
         if self.feedback is not None:  # the plan and its commands at the control instants
             n = int(round(ctrl.t_f / self.dt))

@@ -108,13 +108,20 @@ def test_feasible_crane_policy_plays_an_episode_it_finds_no_feasible_plan_for():
                                             "start; playing the best command found"):
         info = _episode(env, policy, 1008)
     assert policy.infeasible_starts == 1 and "is_success" in info
-    # the infeasible command is not the next episode's warm start: an earlier version passed
-    # it on, and after such a start plan-lqr left the plant's range in 18 of the 30 episodes
-    # 1000-1029 (5 of 30 when it warm-starts from feasible plans only)
-    assert not policy._plans[0][0].solution.feasible and policy.controller.solution is None
-    obs, _ = env.reset(seed=0)
-    policy.predict(obs, None, np.array([True]))
-    assert policy.controller.solution.feasible
+    assert not policy._plans[0][0].solution.feasible
+    # an episode's plan depends on its start alone, not on the episodes before it: earlier
+    # versions warm-started from the previous plan (infeasible ones included, then feasible
+    # ones only), and over episodes 1000-1099 plan-lqr's success fell to 58% from the 85%
+    # of plans solved afresh
+    _episode(env, policy, 0)
+    assert policy._plans[0][0].solution.feasible  # a feasible plan before the next one
+    obs, _ = env.reset(seed=1)
+    after, _ = policy.predict(obs, None, np.array([True]))
+    fresh_policy = FeasibleCranePolicy.for_env(env)
+    fresh, _ = fresh_policy.predict(obs, None, np.array([True]))
+    np.testing.assert_array_equal(after, fresh)
+    np.testing.assert_array_equal(policy._plans[0][0].solution.c,
+                                  fresh_policy._plans[0][0].solution.c)
 
 
 def _noisy_episode(env, policy, seed, noise):
