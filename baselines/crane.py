@@ -56,7 +56,9 @@ class PlanTrackingWeights:
     and its LQR keep the nominal load) left theta' above eps4 at t_f, and ``plan-lqr`` ended
     in A_f of (6.29) in 10 of the 40 tuning episodes 9000-9039; with these in 36 of 40 (the
     4 misses violate (6.24); the 3 examined: theta past theta_max in the last second).
-    Chosen on those episodes only, not on the benchmark's held-out ones."""
+    Chosen on those episodes only, not on the benchmark's held-out ones, while plans were
+    still warm-started from the previous episode's; with each plan solved afresh
+    (:class:`FeasibleCranePolicy`) it succeeds in 48 of the tuning episodes 9000-9049."""
 
     x: float = 0.05
     x_dot: float = 0.05

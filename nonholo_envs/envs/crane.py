@@ -176,7 +176,8 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
       solve within 10 s); with the load spread its plan tracked by ``plan-lqr`` (nominal
       load) ended in A_f in 9 of 20 (with the plan-tracking weights of then; since
       theta and theta' are tracked tightly, ``baselines.crane.PlanTrackingWeights``,
-      in 36 of 40 tuning episodes and all 50 of the benchmark's held-out ones).  Same plant,
+      and each plan solved afresh, in 48 of 50 tuning episodes and all 50 of the
+      benchmark's held-out ones).  Same plant,
       actions, observation (x - x_f still over the CraneTask's 20 m) and reward.
     * v0: initial release.
     """
