@@ -229,18 +229,18 @@ def _benchmark_section(fig: dict[str, Any], shipped_seed: int) -> list[str]:
                          f"{err(a['final_error_median'])} |")
     paired = {name: e["paired"] for name, e in fig["evaluations"].items() if "paired" in e}
     if paired:
+        from agents.benchmark.report import BEYOND_SUCCESS, paired_cells
+
         lines += ["", "Each seed against the best analytic controller on the same episodes: "
                   "the median over episodes of (this command's - the controller's) error "
-                  "with its 95% bootstrap CI (negative: lower); *beyond*: seeds with >= 95% "
-                  "success and an error lower by more than the CI.", "",
+                  "with its 95% bootstrap CI (negative: lower); *beyond*: seeds with >= "
+                  f"{BEYOND_SUCCESS:.0%} success and an error lower by more than the CI.", "",
                   f"| evaluation | against | error | difference per seed "
                   f"({', '.join(map(str, seeds))}) | beyond |", "|---|---|---|---|---|"]
         for name, pr in paired.items():
-            diffs = ", ".join(f"{d:+.3g} [{lo:+.3g}, {hi:+.3g}]"
-                              for d, (lo, hi) in zip(pr["median_difference"], pr["ci"]))
+            diffs, beyond = paired_cells(pr)
             lines.append(f"| {name} | {pr['reference']} ({pr['reference_mode']}) | "
-                         f"`{pr['metric']}` | {diffs} | {sum(pr['beyond'])} of "
-                         f"{len(pr['beyond'])} |")
+                         f"`{pr['metric']}` | {diffs} | {beyond} |")
     return lines + [""]
 
 

@@ -314,6 +314,14 @@ def against_analytic(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def paired_cells(seeds: dict[str, Any]) -> tuple[str, str]:
+    """An agent's entry of :func:`against_analytic` as two table cells: the per-seed median
+    differences with their 95% CIs, and the count of seeds beyond the reference."""
+    diffs = ", ".join(f"{d:+.3g} [{lo:+.3g}, {hi:+.3g}]"
+                      for d, (lo, hi) in zip(seeds["median_difference"], seeds["ci"]))
+    return diffs, f"{sum(seeds['beyond'])} of {len(seeds['beyond'])}"
+
+
 def against_analytic_lines(table: dict[str, dict[str, Any]]) -> list[str]:
     """The markdown section of :func:`against_analytic`'s ``table`` (no lines if empty)."""
     if not table:
@@ -331,11 +339,10 @@ def against_analytic_lines(table: dict[str, dict[str, Any]]) -> list[str]:
         ref = (f"{e['reference']} ({e['reference_mode']}): {e['reference_success']:.2f}, "
                f"{e['metric']} {e['reference_median']:.3g}")
         for agent, a in e["agents"].items():
-            diffs = ", ".join(f"{d:+.3g} [{lo:+.3g}, {hi:+.3g}]"
-                              for d, (lo, hi) in zip(a["median_difference"], a["ci"]))
+            diffs, beyond = paired_cells(a)
             lines.append(f"| {t} | {ref} | {agent} | "
                          f"{', '.join(f'{s:.2f}' for s in a['success'])} | {diffs} | "
-                         f"{sum(a['beyond'])} of {len(a['seeds'])} |")
+                         f"{beyond} |")
     return lines + [""]
 
 
