@@ -484,6 +484,7 @@ def test_report_leaves_out_cells_the_stored_spec_defines_otherwise(tmp_path):
         "| track/circle | lean (torque, analytic) | - | 0.50 [0.09, 0.91] | - |"]
     assert "\n".join(headline) in (dest / "report.md").read_text()
 
+
 def test_learned_runs_are_paired_with_the_best_analytic_controller_episode_by_episode():
     from agents.benchmark.report import against_analytic, against_analytic_lines
 
@@ -525,7 +526,6 @@ def test_learned_runs_are_paired_with_the_best_analytic_controller_episode_by_ep
     # rows without the task's error (an older record) are left out, not an error
     assert against_analytic([{k: v for k, v in r.items() if k != "tracking_rmse"}
                              for r in record]) == {}
-
 
 
 def test_wilson_interval():
