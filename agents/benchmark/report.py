@@ -202,18 +202,24 @@ def _aggregate(x: np.ndarray) -> np.ndarray:
                      metrics.aggregate_mean(x), metrics.aggregate_optimality_gap(x)])
 
 
+def _runs(rows: list[dict[str, Any]]) -> dict[tuple, list[dict[str, Any]]]:
+    """The episode rows of each run on each evaluation task: (kind, policy, action mode,
+    training seed, ``task/eval``) -> rows."""
+    runs: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        runs[(r["kind"], r["policy"], r["action_mode"], r["train_seed"],
+              f"{r['task']}/{r['eval']}")].append(r)
+    return runs
+
+
 def score_matrices(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The per-run scores: {"tasks": {agent: [eval task, ...]}, "success": {agent: (seeds x
     tasks)}, "return": {...}, "seeds": {agent: [...]}, "analytic": {eval task: {controller:
     {...}}}, "random": {(eval task, mode): mean return}}."""
-    by_key: dict[tuple, list[dict]] = defaultdict(list)
-    for r in rows:
-        by_key[(r["kind"], r["policy"], r["action_mode"], r["train_seed"],
-                f"{r['task']}/{r['eval']}")].append(r)
     analytic: dict[str, dict[str, Any]] = defaultdict(dict)
     random: dict[tuple[str, str], float] = {}
     learned: dict[str, dict[tuple[int, str], tuple[float, float]]] = defaultdict(dict)
-    for (kind, policy, mode, seed, etask), eps in by_key.items():
+    for (kind, policy, mode, seed, etask), eps in _runs(rows).items():
         succ = float(np.mean([e["success"] for e in eps]))
         ret = float(np.mean([e["return"] for e in eps]))
         if kind == "analytic":
@@ -268,10 +274,7 @@ def against_analytic(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     an analytic controller, or whose rows lack the error, are left out."""
     import nonholo_envs
 
-    groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
-    for r in rows:
-        groups[(f"{r['task']}/{r['eval']}", r["kind"], r["policy"], r["action_mode"],
-                r["train_seed"])].append(r)
+    runs = _runs(rows)
 
     def records(eps: list[dict[str, Any]], metric: str) -> list[EpisodeRecord]:
         return [EpisodeRecord(int(e["episode_seed"]), float(e["return"]), bool(e["success"]),
@@ -280,11 +283,12 @@ def against_analytic(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
                 for e in eps]
 
     out: dict[str, dict[str, Any]] = {}
-    for t in sorted({k[0] for k in groups}):
-        analytic = {k[2]: eps for k, eps in groups.items() if k[0] == t and k[1] == "analytic"}
+    for t in sorted({k[4] for k in runs}):
+        analytic = {k[1]: eps for k, eps in runs.items() if k[4] == t and k[0] == "analytic"}
         if not analytic:
             continue
-        ref = max(sorted(analytic), key=lambda c: np.mean([e["success"] for e in analytic[c]]))
+        rates = {c: float(np.mean([e["success"] for e in eps])) for c, eps in analytic.items()}
+        ref = max(sorted(rates), key=rates.__getitem__)
         metric = PAIRED_METRIC.get(nonholo_envs.task_name(analytic[ref][0]["env"]))
         ref_rows = analytic[ref]
         if metric is None or any(e.get(metric) is None for e in ref_rows):
@@ -292,19 +296,18 @@ def against_analytic(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         ref_recs = records(ref_rows, metric)
         entry: dict[str, Any] = {
             "reference": ref, "reference_mode": ref_rows[0]["action_mode"],
-            "reference_success": float(np.mean([e["success"] for e in ref_rows])),
+            "reference_success": rates[ref],
             "reference_median": _median(ref_rows, metric), "metric": metric, "agents": {}}
-        learned = sorted((k for k in groups if k[0] == t and k[1] == "learned"),
-                         key=lambda k: (k[2], k[3], k[4]))
+        learned = sorted(k for k in runs if k[4] == t and k[0] == "learned")
         for key in learned:
-            eps = groups[key]
+            eps = runs[key]
             pr = paired(ref_recs, records(eps, metric), metric)
             if not math.isfinite(pr["median_difference"]):
                 continue
             success = float(np.mean([e["success"] for e in eps]))
-            a = entry["agents"].setdefault(f"{key[2]}/{key[3]}", {
+            a = entry["agents"].setdefault(f"{key[1]}/{key[2]}", {
                 "seeds": [], "success": [], "median_difference": [], "ci": [], "beyond": []})
-            a["seeds"].append(key[4])
+            a["seeds"].append(key[3])
             a["success"].append(success)
             a["median_difference"].append(pr["median_difference"])
             a["ci"].append(pr["ci"])
