@@ -76,6 +76,12 @@ def _spec(**over) -> dict:
      "tasks must be a non-empty list"),
     ({"algorithms": [{"name": "ppo", "timesteps": 10}, {"name": "ppo", "timesteps": 20}]},
      "two algorithms with the same label (name, residual, teacher) on task track"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "action_modes": ["nu"]}]},
+     "action_modes ['nu']: task track runs in torque only"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "action_modes": []}]},
+     "action_modes must be a non-empty list of distinct action modes, got []"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "action_modes": "torque"}]},
+     "action_modes must be a non-empty list"),
 ])
 def test_a_bad_spec_is_refused_naming_what_is_wrong(change, message):
     with pytest.raises(ValueError) as err:
@@ -132,6 +138,35 @@ def test_an_algorithm_may_run_on_some_tasks_only():
     before = parse_spec(_spec(tasks=tasks, algorithms=[plain]))
     assert ([c.definition(spec) for c in spec.cells() if c.policy == "ppo"]
             == [c.definition(before) for c in before.cells() if c.policy == "ppo"])
+
+
+def test_an_algorithm_may_run_in_some_action_modes_only():
+    track = {**_spec()["tasks"][0], "action_modes": ["torque", "nu"]}
+    plain = {"name": "ppo", "timesteps": 100}
+    spec = parse_spec(_spec(tasks=[track], algorithms=[
+        plain, {**plain, "pretrain": {"teacher": "lean"}, "action_modes": ["torque"]}]))
+    learned = [c.id for c in spec.cells() if c.kind == "learned"]
+    assert learned == ["track/torque/ppo/seed0", "track/torque/ppo-bc-lean/seed0",
+                       "track/nu/ppo/seed0"]
+    # the restriction is not part of a cell's definition: adding it redoes no cell
+    both = parse_spec(_spec(tasks=[track], algorithms=[
+        plain, {**plain, "pretrain": {"teacher": "lean"}}]))
+    by_id = {c.id: c for c in both.cells()}
+    for cell in spec.cells():
+        assert cell.definition(spec) == by_id[cell.id].definition(both)
+    # one label twice on a task, in other modes each: one cell folder per mode
+    split = parse_spec(_spec(tasks=[track], algorithms=[
+        {**plain, "action_modes": ["torque"]},
+        {**plain, "action_modes": ["nu"], "hyperparams": {"n_epochs": 5}}]))
+    cells = {c.id: c for c in split.cells() if c.kind == "learned"}
+    assert list(cells) == ["track/torque/ppo/seed0", "track/nu/ppo/seed0"]
+    assert cells["track/nu/ppo/seed0"].algorithm.hyperparams == {"n_epochs": 5}
+    # the stored spec (DIR/spec.json) reads back, with or without the key
+    assert type(spec).from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
+    old = json.loads(json.dumps(both.to_dict()))
+    for a in old["algorithms"]:
+        del a["action_modes"]
+    assert type(both).from_dict(old) == both
 
 
 def test_one_label_may_run_with_other_options_on_other_tasks():

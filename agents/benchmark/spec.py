@@ -24,6 +24,7 @@ controllers and the evaluation::
         timesteps: 2000000          # every task's budget, or per task: {track-random: 2e6}
                                     # (0 with pretrain: the clone alone, label bc-TEACHER)
         tasks: [track-random]       # the tasks it runs on (optional; default every task)
+        action_modes: [torque]      # the modes it runs in (optional; default each task's)
         hyperparams: {n_envs: 64}   # overrides of the YAML entry (optional)
         residual: null              # or an analytic controller to learn a residual on
         pretrain:                   # or start from a behaviour clone (nonholo imitate)
@@ -130,10 +131,14 @@ class Algorithm:
     schedule: dict[str, int] = field(default_factory=dict)  # eval_freq, eval_episodes, ...
     pretrain: dict[str, Any] | None = None  # imitate's options; "teacher": str or per task
     tasks: tuple[str, ...] | None = None  # the tasks it runs on (None: every task)
+    action_modes: tuple[str, ...] | None = None  # the modes it runs in (None: each task's)
 
-    def runs_on(self, task: str) -> bool:
-        """Whether the algorithm has cells on the task named ``task``."""
-        return self.tasks is None or task in self.tasks
+    def runs_on(self, task: str, action_mode: str | None = None) -> bool:
+        """Whether the algorithm has cells on the task named ``task`` (in ``action_mode``,
+        if given)."""
+        return ((self.tasks is None or task in self.tasks)
+                and (action_mode is None or self.action_modes is None
+                     or action_mode in self.action_modes))
 
     def budget(self, task: str) -> int:
         """The env steps of a run on the task named ``task``."""
@@ -190,7 +195,8 @@ class Cell:
                          # the recipe file's entry (agents/hyperparams/ALGO.yml) the
                          # spec's hyperparams override: an edit of it redoes the cell
                          "recipe": load_hyperparams(self.algorithm.name, self.task.env)}
-            del algorithm["tasks"]  # which other tasks it runs on is not this cell's
+            # which other tasks and modes it runs in is not this cell's
+            del algorithm["tasks"], algorithm["action_modes"]
             if algorithm["pretrain"] is None:
                 del algorithm["pretrain"]  # unset: the definition of cells before the key
             else:
@@ -230,7 +236,7 @@ class BenchmarkSpec:
         learned, reference = [], []
         for task in self.tasks:
             for mode in task.action_modes:
-                for algo in (a for a in self.algorithms if a.runs_on(task.name)):
+                for algo in (a for a in self.algorithms if a.runs_on(task.name, mode)):
                     for seed in self.seeds:
                         learned.append(Cell("learned", task, mode, algo.label, seed, algo))
                 reference.append(Cell("random", task, mode, "random"))
@@ -253,8 +259,9 @@ class BenchmarkSpec:
                               "controllers": tuple(t["controllers"]),
                               "evaluate": tuple(EvalSet(**e) for e in t["evaluate"])})
                       for t in data["tasks"])
-        algos = tuple(Algorithm(**{**a, "tasks": None if a["tasks"] is None
-                                   else tuple(a["tasks"])}) for a in data["algorithms"])
+        algos = tuple(Algorithm(**{**a, **{key: None if a.get(key) is None else tuple(a[key])
+                                           for key in ("tasks", "action_modes")}})
+                      for a in data["algorithms"])
         return cls(tasks, algos, tuple(data["seeds"]), data["episodes"], data["eval_seed"],
                    data["cpus_per_trial"], data["source"])
 
@@ -325,7 +332,7 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
     for i, a in enumerate(_entries(data, "algorithms")):
         where = f"algorithms[{i}]"
         _check_keys(where, a, {"name", "timesteps", "hyperparams", "residual", "pretrain",
-                               "tasks", *_SCHEDULE}, {"name", "timesteps"})
+                               "tasks", "action_modes", *_SCHEDULE}, {"name", "timesteps"})
         if a["name"] not in ALGOS:
             _fail(where, f"unknown algorithm {a['name']!r}; allowed: {', '.join(ALGOS)}")
         steps = a["timesteps"]
@@ -337,6 +344,16 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                 _fail(where, f"tasks must be a non-empty list of distinct task names among "
                              f"{', '.join(known)}; got {only!r}")
         tasks_here = [t for t in tasks if only is None or t.name in only]
+        modes = a.get("action_modes")
+        if modes is not None:
+            if (not isinstance(modes, list) or not modes or len(set(modes)) != len(modes)
+                    or not all(isinstance(m, str) for m in modes)):
+                _fail(where, f"action_modes must be a non-empty list of distinct action "
+                             f"modes, got {modes!r}")
+            for t in tasks_here:
+                if any(m not in t.action_modes for m in modes):
+                    _fail(where, f"action_modes {modes!r}: task {t.name} runs in "
+                                 f"{', '.join(t.action_modes)} only")
         cloned = a.get("pretrain") is not None  # timesteps 0: the clone alone
         names = [t.name for t in tasks_here]
         if isinstance(steps, dict):
@@ -369,12 +386,14 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                     _fail(where, f"{key} must be a positive integer, got {v!r}")
                 schedule[key] = v
         algos.append(Algorithm(a["name"], steps, dict(hp), residual, schedule, pretrain,
-                               None if only is None else tuple(only)))
+                               None if only is None else tuple(only),
+                               None if modes is None else tuple(modes)))
     for t in tasks:  # a label names one cell folder per task: entries may split the tasks
-        here = [a.label for a in algos if a.runs_on(t.name)]
-        if len(set(here)) != len(here):
-            _fail("algorithms", f"two algorithms with the same label (name, residual, "
-                                f"teacher) on task {t.name}")
+        for mode in t.action_modes:
+            here = [a.label for a in algos if a.runs_on(t.name, mode)]
+            if len(set(here)) != len(here):
+                _fail("algorithms", f"two algorithms with the same label (name, residual, "
+                                    f"teacher) on task {t.name} in mode {mode}")
     return BenchmarkSpec(tuple(tasks), tuple(algos), tuple(seeds), numbers["episodes"],
                          numbers["eval_seed"], numbers["cpus_per_trial"], source)
 
