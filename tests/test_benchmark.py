@@ -76,6 +76,12 @@ def _spec(**over) -> dict:
      "tasks must be a non-empty list"),
     ({"algorithms": [{"name": "ppo", "timesteps": 10}, {"name": "ppo", "timesteps": 20}]},
      "two algorithms with the same label (name, residual, teacher) on task track"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10,
+                      "pretrain": {"teacher": "lean", "net_arch": [64, 0]}}]},
+     "net_arch must be a non-empty list of layer sizes > 0, got [64, 0]"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10,
+                      "pretrain": {"teacher": "lean", "lr_schedule": "step"}}]},
+     "lr_schedule must be 'constant' or 'cosine', got 'step'"),
     ({"algorithms": [{"name": "ppo", "timesteps": 10, "action_modes": ["nu"]}]},
      "action_modes ['nu']: task track runs in torque only"),
     ({"algorithms": [{"name": "ppo", "timesteps": 10, "action_modes": []}]},
@@ -625,7 +631,10 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
                                            "nonholo/DiskPointToPoint-v1",
                                            "nonholo/CraneTransport-v1"}
     assert {a.label for a in spec.algorithms} == {"ppo", "ppo-bc-lean", "ppo-bc-lean-replan",
-                                                  "bc-lean", "sac"}
+                                                  "bc-lean", "bc-plan-lqr", "sac"}
+    # plan-lqr acts in delta mode only: its clone's cells are the crane's delta ones
+    assert [c.id for c in spec.cells() if c.policy == "bc-plan-lqr"] == [
+        f"crane/delta/bc-plan-lqr/seed{s}" for s in spec.seeds]
     track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v2")
     import gymnasium as gym
 
@@ -760,7 +769,8 @@ def test_a_cells_commands_train_what_the_benchmark_trains(tmp_path, monkeypatch)
     spec = parse_spec(_spec(algorithms=[{
         "name": "ppo", "timesteps": 300, "hyperparams": {**TINY_PPO, "learning_rate": 5e-05},
         "eval_freq": 100, "checkpoint_freq": 100,
-        "pretrain": {"teacher": "lean", "episodes": 3, "dagger": 2, "noise": 0.1}}]))
+        "pretrain": {"teacher": "lean", "episodes": 3, "dagger": 2, "noise": 0.1,
+                     "net_arch": [8, 8], "lr_schedule": "cosine"}}]))
     cell = spec.cells()[0]
     _train_cell(spec, cell, cell_dir(tmp_path, cell) / "run", tmp_path)
     bench, calls[:] = list(calls), []

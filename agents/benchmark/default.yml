@@ -90,6 +90,13 @@ algorithms:
     hyperparams: {learning_rate: 0.0001, target_kl: 0.02}
     eval_freq: 500000
     checkpoint_freq: 500000
+  - name: ppo                       # the clone of plan-lqr alone (no RL steps): bc-plan-lqr
+    tasks: [crane]                  # on tuning episodes 9000-9049 seed 0's clone succeeded
+    action_modes: [delta]           # in 6 of 50 (plan-lqr 48); DAgger rounds and PPO from
+    timesteps: 0                    # it lost that (docs/training.md); plan-lqr acts in delta
+    # mode only
+    pretrain: {teacher: plan-lqr, episodes: 40, noise: 0.05, epochs: 300, net_arch: [256, 256],
+               lr_schedule: cosine, value_episodes: 0}
   - name: sac                       # agents/hyperparams/sac.yml
     timesteps: {track: 500000, p2p: 300000, crane: 200000}
     # 16 batched envs, one gradient step per 8 env steps: sac.yml's single env with one per

@@ -272,7 +272,8 @@ def cell_commands(cell: Cell, out: str = "runs") -> list[str]:
     commands = []
     if algo.pretrain:
         flags = [f"--teacher {algo.teacher(cell.task.name)}", *common] + [
-            f"--{k.replace('_', '-')} {v}" for k, v in _clone_options(cell).items()]
+            f"--{k.replace('_', '-')} {','.join(map(str, v)) if isinstance(v, list) else v}"
+            for k, v in _clone_options(cell).items()]
         commands.append(" ".join(["nonholo imitate", cell.task.env, *flags,
                                   f"--out {name}-clone"]))
     if not algo.clone_only:

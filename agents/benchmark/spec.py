@@ -32,6 +32,8 @@ controllers and the evaluation::
           episodes: 40              # imitate's options (optional; its defaults)
           dagger: 2
           value_episodes: 20
+          net_arch: [256, 256]      # the clone's (and PPO's) hidden layers; lr_schedule:
+                                    # cosine (imitate's --net-arch, --lr-schedule)
         eval_freq: 20000            # nonholo train's schedule (optional; its defaults)
         eval_episodes: 5
         checkpoint_freq: 50000
@@ -414,7 +416,8 @@ def _pretrain(where: str, entry: Any, algo: str, residual: str | None,
                      f"{algo}")
     if residual is not None:
         _fail(where, "pretrain and residual exclude each other")
-    _check_keys(where, entry, {"teacher", "noise", *_PRETRAIN}, {"teacher"})
+    _check_keys(where, entry, {"teacher", "noise", "net_arch", "lr_schedule", *_PRETRAIN},
+                {"teacher"})
     teacher = entry["teacher"]
     names = [t.name for t in tasks]
     if isinstance(teacher, dict):
@@ -431,6 +434,13 @@ def _pretrain(where: str, entry: Any, algo: str, residual: str | None,
     for key, (minimum, what) in _PRETRAIN.items():
         if key in entry and (not _is_int(entry[key]) or entry[key] < minimum):
             _fail(where, f"{key} must be {what}, got {entry[key]!r}")
+    arch = entry.get("net_arch")
+    if arch is not None and (not isinstance(arch, list) or not arch
+                             or not all(_is_int(n) and n > 0 for n in arch)):
+        _fail(where, f"net_arch must be a non-empty list of layer sizes > 0, got {arch!r}")
+    if entry.get("lr_schedule", "constant") not in ("constant", "cosine"):
+        _fail(where, f"lr_schedule must be 'constant' or 'cosine', got "
+                     f"{entry['lr_schedule']!r}")
     if "noise" in entry and (isinstance(entry["noise"], bool)
                              or not isinstance(entry["noise"], (int, float))
                              or not entry["noise"] >= 0):
