@@ -59,6 +59,17 @@ def natural_modes(env_id: str) -> dict[str, str]:
     return NATURAL_MODE.get(nonholo_envs.task_name(env_id), {})
 
 
+def action_modes_of(name: str, env_id: str) -> tuple[str, ...]:
+    """The action modes of ``env_id`` the analytic policy ``name`` acts in (every mode of
+    the env, except ``plan-lqr``: the modes of its LQR, :data:`baselines.crane.FEEDBACK_MODES`)."""
+    modes = nonholo_envs.env_class(env_id).ACTION_MODES
+    if name == "plan-lqr":
+        from baselines.crane import FEEDBACK_MODES
+
+        return tuple(m for m in modes if m in FEEDBACK_MODES)
+    return tuple(modes)
+
+
 def env_id_of(env) -> str:
     """The registered id behind ``env`` (a gym env through wrappers, or an SB3 VecEnv)."""
     spec = env.get_attr("spec")[0] if hasattr(env, "get_attr") else env.unwrapped.spec

@@ -454,6 +454,11 @@ class FeasibleCraneController:
         return np.linspace(0.0, self.t_f, z.shape[0]), z[:, :8]
 
 
+#: the action modes :class:`FeasibleCranePolicy` closes the plan-tracking LQR in (``feedback``:
+#: the ``plan-lqr`` policy); in ``torque`` mode it closes a PD loop of its own
+FEEDBACK_MODES = ("delta", "v")
+
+
 class FeasibleCranePolicy:
     """The feasible command strategy as a reference policy for ``nonholo/CraneTransport-v0``.
 
@@ -486,9 +491,10 @@ class FeasibleCranePolicy:
         self.dt = float(dt)
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
         self.action_mode = action_mode
-        if feedback is not None and action_mode == "torque":
-            raise ValueError("feedback (plan-tracking LQR) is for the 'delta' and 'v' modes; "
-                             "'torque' closes its own PD loop")
+        if feedback is not None and action_mode not in FEEDBACK_MODES:
+            raise ValueError(f"feedback (plan-tracking LQR) is for the "
+                             f"{' and '.join(map(repr, FEEDBACK_MODES))} modes; "
+                             f"{action_mode!r} closes its own PD loop")
         if feedback is not None and not isinstance(feedback, PlanTrackingWeights):
             raise ValueError("feedback must be a PlanTrackingWeights or None")
         self.feedback = feedback

@@ -379,7 +379,7 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                                  f"({t.env})")
         pretrain = a.get("pretrain")
         if pretrain is not None:
-            pretrain = _pretrain(where, pretrain, a["name"], residual, tasks_here)
+            pretrain = _pretrain(where, pretrain, a["name"], residual, tasks_here, modes)
         schedule = {}
         for key in _SCHEDULE:
             if key in a:
@@ -406,9 +406,10 @@ _PRETRAIN = {"episodes": (1, "a positive integer"), "dagger": (0, "an integer >=
 
 
 def _pretrain(where: str, entry: Any, algo: str, residual: str | None,
-              tasks: list[Task]) -> dict[str, Any]:
-    """The checked ``pretrain`` entry of an algorithm."""
-    from agents.policies import natural_modes
+              tasks: list[Task], modes: list[str] | None = None) -> dict[str, Any]:
+    """The checked ``pretrain`` entry of an algorithm running on ``tasks`` in ``modes``
+    (None: each task's)."""
+    from agents.policies import action_modes_of, natural_modes
 
     where = f"{where}, pretrain"
     if algo != "ppo":
@@ -431,6 +432,14 @@ def _pretrain(where: str, entry: Any, algo: str, residual: str | None,
         if name not in natural_modes(t.env):
             _fail(where, f"teacher {name!r} has no controller for task {t.name} ({t.env}); "
                          f"allowed: {', '.join(natural_modes(t.env))}")
+        acts_in = action_modes_of(name, t.env)
+        fit = [m for m in t.action_modes if m in acts_in]
+        for mode in modes or t.action_modes:
+            if mode not in acts_in:
+                fix = (f"give the entry action_modes: [{', '.join(fit)}]" if fit
+                       else f"the task runs in {', '.join(t.action_modes)} only")
+                _fail(where, f"teacher {name!r} does not act in task {t.name}'s {mode} mode "
+                             f"(it acts in {', '.join(acts_in)}): {fix}")
     for key, (minimum, what) in _PRETRAIN.items():
         if key in entry and (not _is_int(entry[key]) or entry[key] < minimum):
             _fail(where, f"{key} must be {what}, got {entry[key]!r}")
