@@ -640,7 +640,7 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
                                            "nonholo/CraneTransport-v1"}
     assert {a.label for a in spec.algorithms} == {"ppo", "ppo-bc-lean", "ppo-bc-lean-replan",
                                                   "bc-lean", "bc-plan-lqr", "sac"}
-    # plan-lqr acts in delta mode only: its clone's cells are the crane's delta ones
+    # of the crane's torque and delta modes plan-lqr acts in delta: its clone's cells
     assert [c.id for c in spec.cells() if c.policy == "bc-plan-lqr"] == [
         f"crane/delta/bc-plan-lqr/seed{s}" for s in spec.seeds]
     track = next(t for t in spec.tasks if t.env == "nonholo/DiskTrack-v2")

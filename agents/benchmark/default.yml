@@ -93,8 +93,8 @@ algorithms:
   - name: ppo                       # the clone of plan-lqr alone (no RL steps): bc-plan-lqr
     tasks: [crane]                  # on tuning episodes 9000-9049 seed 0's clone succeeded
     action_modes: [delta]           # in 6 of 50 (plan-lqr 48); DAgger rounds and PPO from
-    timesteps: 0                    # it lost that (docs/training.md); plan-lqr acts in delta
-    # mode only
+    timesteps: 0                    # it lost that (docs/training.md); of the crane's modes
+    # plan-lqr acts in delta only (its LQR: delta and v)
     pretrain: {teacher: plan-lqr, episodes: 40, noise: 0.05, epochs: 300, net_arch: [256, 256],
                lr_schedule: cosine, value_episodes: 0}
   - name: sac                       # agents/hyperparams/sac.yml
