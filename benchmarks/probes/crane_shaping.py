@@ -1,0 +1,173 @@
+"""Crane reward-shaping probes of docs/training.md (CraneTransport-v1, delta mode, plain PPO).
+
+An experiment, not part of the package: the shaped rewards below are wrappers of this script,
+not CraneTransport's reward.  Each run trains PPO with the recipe of
+``agents/hyperparams/ppo.yml`` (8 envs) and prints, every 100k steps, on the tuning
+episodes 9000-9019: the success rate, how many end inside A_f (6.29), the medians of
+|x - x_f| and |x'| at the end and of the violating steps of (6.24), how many episodes have
+no violating step, and the multiplier; at the end the same on 50 tuning episodes.
+
+Rewards (added to the env's own; ``s = x + x'|x'| / (2 * 0.5 m/s^2) - x_f`` is where the
+crane would stop braking at 0.5 m/s^2; ``rest = exp(-(dx/0.5)^2 - (x'/0.2)^2 - (theta'/0.1)^2)``):
+
+- ``rest``: ``10 (dt/t_f) g [dense(s) + 3 (t/t_f)^2 rest]``, g = 0.2 while (6.24) is violated;
+- ``lagrangian``: the same minus ``10 (dt/t_f) lambda (1[violating] + 20 cost)``, where
+  ``cost = info["cost"]`` and lambda follows dual ascent after every rollout,
+  ``lambda <- max(0, lambda + lr_lambda (violating-step rate - budget))``.
+
+Example (the chain of December 22, 2026: 3M steps of ``rest``, then ``lagrangian`` from it)::
+
+    python benchmarks/probes/crane_shaping.py --reward rest --steps 3e6 --out /tmp/rest
+    python benchmarks/probes/crane_shaping.py --reward lagrangian --init /tmp/rest \\
+        --steps 3e6 --out /tmp/lag
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+import nonholo_envs  # noqa: F401  (registers the ids)
+from agents.train import algo_kwargs, load_hyperparams
+
+ENV_ID = "nonholo/CraneTransport-v1"
+BRAKING = 0.5  # m/s^2: the braking the stopping point s assumes
+
+
+class Multiplier:
+    """The Lagrange multiplier, shared by the envs' wrappers and the dual-ascent callback."""
+
+    def __init__(self, value: float) -> None:
+        self.value = value
+
+
+class ShapedCrane(gym.Wrapper):
+    """The ``rest`` reward, minus ``multiplier`` times the path-constraint cost."""
+
+    def __init__(self, env: gym.Env, multiplier: Multiplier) -> None:
+        super().__init__(env)
+        self.multiplier = multiplier
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        u = self.env.unwrapped
+        x, xd, thd = u._y[0], u._y[3], u._y[4]
+        stop = x + xd * abs(xd) / (2 * BRAKING) - u.x_f
+        violating = info["cost"] > 0
+        dense = (0.5 * np.exp(-(stop / 5.0) ** 2) + 0.5 * np.exp(-(stop / 0.5) ** 2)
+                 + 0.5 * np.exp(-(abs(x - u.x_f) / 0.3) ** 2 - (xd / 0.2) ** 2
+                                - (thd / 0.1) ** 2))
+        rest = np.exp(-(abs(x - u.x_f) / 0.5) ** 2 - (xd / 0.2) ** 2 - (thd / 0.1) ** 2)
+        shaped = (0.2 if violating else 1.0) * (dense + 3.0 * (u._t / u.t_f) ** 2 * rest)
+        penalty = self.multiplier.value * (1.0 * violating + 20.0 * info["cost"])
+        return obs, reward + 10 * u.dt / u.t_f * (shaped - penalty), terminated, truncated, info
+
+
+class DualAscent(BaseCallback):
+    """After each rollout: ``lambda <- max(0, lambda + lr (violating-step rate - budget))``."""
+
+    def __init__(self, multiplier: Multiplier, budget: float, lr: float) -> None:
+        super().__init__()
+        self.multiplier, self.budget, self.lr = multiplier, budget, lr
+        self.steps = self.violating = 0
+
+    def _on_rollout_start(self) -> None:
+        self.steps = self.violating = 0
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            self.steps += 1
+            self.violating += info["cost"] > 0
+        return True
+
+    def _on_rollout_end(self) -> None:
+        rate = self.violating / max(self.steps, 1)
+        self.multiplier.value = max(0.0, self.multiplier.value + self.lr * (rate - self.budget))
+
+
+def evaluate(model, venv, episodes: int, base: int = 9000) -> dict:
+    """The probe's figures on tuning episodes ``base, base + 1, ...`` (deterministic)."""
+    env = gym.make(ENV_ID, action_mode="delta")
+    venv.training = False
+    rows = []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=base + k)
+        while True:
+            action, _ = model.predict(venv.normalize_obs(obs[None]), deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action[0])
+            if terminated or truncated:
+                y = env.unwrapped._y
+                rows.append((info["is_success"], truncated and info["in_terminal_set"],
+                             abs(y[0] - env.unwrapped.x_f), abs(y[3]), info["violations"]))
+                break
+    venv.training = True
+    r = np.array(rows, dtype=float)
+    return {"success": float(r[:, 0].mean()), "in_af": int(r[:, 1].sum()),
+            "dx_median": round(float(np.median(r[:, 2])), 3),
+            "speed_median": round(float(np.median(r[:, 3])), 3),
+            "violating_median": float(np.median(r[:, 4])),
+            "no_violation": int((r[:, 4] == 0).sum())}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--reward", choices=("rest", "lagrangian"), required=True)
+    p.add_argument("--steps", type=float, default=3e6)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--init", help="continue from OUT of an earlier run (model and statistics)")
+    p.add_argument("--budget", type=float, default=0.005, help="violating-step rate allowed")
+    p.add_argument("--lr-lambda", type=float, default=0.05)
+    p.add_argument("--lambda0", type=float, default=None,
+                   help="the starting multiplier (default: the --init run's, else 0)")
+    p.add_argument("--out", required=True, help="prefix of OUT.zip, OUT_vecnorm.pkl, OUT.json")
+    a = p.parse_args()
+    torch.set_num_threads(1)
+    start = 0.0
+    if a.init and Path(a.init + ".json").exists():
+        start = json.loads(Path(a.init + ".json").read_text())["lambda"]
+    multiplier = Multiplier(a.lambda0 if a.lambda0 is not None else start)
+    lr = a.lr_lambda if a.reward == "lagrangian" else 0.0
+    if a.reward == "rest":
+        multiplier.value = 0.0
+
+    def make() -> DummyVecEnv:
+        return DummyVecEnv([lambda: ShapedCrane(gym.make(ENV_ID, action_mode="delta"),
+                                                multiplier) for _ in range(8)])
+
+    if a.init:
+        venv = VecNormalize.load(a.init + "_vecnorm.pkl", make())
+        venv.training = True
+        venv.seed(a.seed)
+        model = PPO.load(a.init + ".zip", env=venv, device="cpu", seed=a.seed)
+    else:
+        hp = load_hyperparams("ppo", ENV_ID)
+        venv = VecNormalize(make(), norm_obs=True, norm_reward=False)
+        venv.seed(a.seed)
+        model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=a.seed, device="cpu",
+                    **algo_kwargs(hp))
+    callback = DualAscent(multiplier, a.budget, lr)
+    t0, done = time.time(), 0
+    while done < int(a.steps):
+        model.learn(100_000, reset_num_timesteps=False, callback=callback)
+        done += 100_000
+        figures = evaluate(model, venv, 20)
+        print(done, figures, "lambda", round(multiplier.value, 3), round(time.time() - t0),
+              flush=True)
+        model.save(a.out + ".zip")
+        venv.save(a.out + "_vecnorm.pkl")
+        Path(a.out + ".json").write_text(json.dumps({"lambda": multiplier.value,
+                                                     "steps": done, **figures}))
+    print("final, 50 tuning episodes:", evaluate(model, venv, 50), flush=True)
+
+
+if __name__ == "__main__":
+    main()
