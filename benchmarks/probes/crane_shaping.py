@@ -7,10 +7,13 @@ episodes 9000-9019: the success rate, how many end inside A_f (6.29), the median
 |x - x_f| and |x'| at the end and of the violating steps of (6.24), how many episodes have
 no violating step, and the multiplier; at the end the same on 50 tuning episodes.
 
-Rewards (added to the env's own; ``s = x + x'|x'| / (2 * 0.5 m/s^2) - x_f`` is where the
-crane would stop braking at 0.5 m/s^2; ``rest = exp(-(dx/0.5)^2 - (x'/0.2)^2 - (theta'/0.1)^2)``):
+Rewards (added to the env's own; ``s = x + x'|x'| / (2 b) - x_f`` is where the crane would
+stop braking at b = ``--braking`` (default 0.5 m/s^2);
+``rest = exp(-(dx/0.5)^2 - (x'/0.2)^2 - (theta'/0.1)^2)``):
 
-- ``rest``: ``10 (dt/t_f) g [dense(s) + 3 (t/t_f)^2 rest]``, g = 0.2 while (6.24) is violated;
+- ``rest``: ``10 (dt/t_f) g [dense(s) + (t/t_f)^2 (3 rest + w at_af)]``, g = 0.2 while (6.24)
+  is violated; ``at_af = exp(-(dx/eps1)^2 - (x'/eps2)^2 - (theta'/eps4)^2)`` at A_f's scale,
+  ``w = --terminal-weight`` (default 0);
 - ``lagrangian``: the same minus ``10 (dt/t_f) lambda (1[violating] + 20 cost)``, where
   ``cost = info["cost"]`` and lambda follows dual ascent after every rollout,
   ``lambda <- max(0, lambda + lr_lambda (violating-step rate - budget))``.
@@ -40,7 +43,6 @@ import nonholo_envs  # noqa: F401  (registers the ids)
 from agents.train import algo_kwargs, load_hyperparams
 
 ENV_ID = "nonholo/CraneTransport-v1"
-BRAKING = 0.5  # m/s^2: the braking the stopping point s assumes
 
 
 class Multiplier:
@@ -53,21 +55,25 @@ class Multiplier:
 class ShapedCrane(gym.Wrapper):
     """The ``rest`` reward, minus ``multiplier`` times the path-constraint cost."""
 
-    def __init__(self, env: gym.Env, multiplier: Multiplier) -> None:
+    def __init__(self, env: gym.Env, multiplier: Multiplier, terminal_weight: float = 0.0,
+                 braking: float = 0.5) -> None:
         super().__init__(env)
-        self.multiplier = multiplier
+        self.multiplier, self.terminal_weight, self.braking = multiplier, terminal_weight, braking
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         u = self.env.unwrapped
         x, xd, thd = u._y[0], u._y[3], u._y[4]
-        stop = x + xd * abs(xd) / (2 * BRAKING) - u.x_f
+        stop = x + xd * abs(xd) / (2 * self.braking) - u.x_f
         violating = info["cost"] > 0
         dense = (0.5 * np.exp(-(stop / 5.0) ** 2) + 0.5 * np.exp(-(stop / 0.5) ** 2)
                  + 0.5 * np.exp(-(abs(x - u.x_f) / 0.3) ** 2 - (xd / 0.2) ** 2
                                 - (thd / 0.1) ** 2))
         rest = np.exp(-(abs(x - u.x_f) / 0.5) ** 2 - (xd / 0.2) ** 2 - (thd / 0.1) ** 2)
-        shaped = (0.2 if violating else 1.0) * (dense + 3.0 * (u._t / u.t_f) ** 2 * rest)
+        c = u.task  # A_f's half-widths (6.29)
+        at_af = np.exp(-(abs(x - u.x_f) / c.eps1) ** 2 - (xd / c.eps2) ** 2 - (thd / c.eps4) ** 2)
+        shaped = (0.2 if violating else 1.0) * (
+            dense + (u._t / u.t_f) ** 2 * (3.0 * rest + self.terminal_weight * at_af))
         penalty = self.multiplier.value * (1.0 * violating + 20.0 * info["cost"])
         return obs, reward + 10 * u.dt / u.t_f * (shaped - penalty), terminated, truncated, info
 
@@ -128,6 +134,10 @@ def main() -> None:
     p.add_argument("--lr-lambda", type=float, default=0.05)
     p.add_argument("--lambda0", type=float, default=None,
                    help="the starting multiplier (default: the --init run's, else 0)")
+    p.add_argument("--terminal-weight", type=float, default=0.0,
+                   help="weight of the term at A_f's scale, (t/t_f)^2 exp(-(dx/eps1)^2 - ...)")
+    p.add_argument("--braking", type=float, default=0.5,
+                   help="m/s^2: the braking b of the stopping point s = x + x'|x'|/(2 b) - x_f")
     p.add_argument("--out", required=True, help="prefix of OUT.zip, OUT_vecnorm.pkl, OUT.json")
     a = p.parse_args()
     torch.set_num_threads(1)
@@ -141,7 +151,8 @@ def main() -> None:
 
     def make() -> DummyVecEnv:
         return DummyVecEnv([lambda: ShapedCrane(gym.make(ENV_ID, action_mode="delta"),
-                                                multiplier) for _ in range(8)])
+                                                multiplier, a.terminal_weight, a.braking)
+                            for _ in range(8)])
 
     if a.init:
         venv = VecNormalize.load(a.init + "_vecnorm.pkl", make())
