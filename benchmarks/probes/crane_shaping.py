@@ -113,15 +113,20 @@ def evaluate(model, venv, episodes: int, base: int = 9000) -> dict:
             if terminated or truncated:
                 y = env.unwrapped._y
                 rows.append((info["is_success"], truncated and info["in_terminal_set"],
-                             abs(y[0] - env.unwrapped.x_f), abs(y[3]), info["violations"]))
+                             abs(y[0] - env.unwrapped.x_f), abs(y[3]), info["violations"],
+                             env.unwrapped.x_f))
                 break
     venv.training = True
     r = np.array(rows, dtype=float)
+    band = np.clip((r[:, 5] - 10.0) // 2.5, 0, 3)
     return {"success": float(r[:, 0].mean()), "in_af": int(r[:, 1].sum()),
             "dx_median": round(float(np.median(r[:, 2])), 3),
             "speed_median": round(float(np.median(r[:, 3])), 3),
             "violating_median": float(np.median(r[:, 4])),
-            "no_violation": int((r[:, 4] == 0).sum())}
+            "no_violation": int((r[:, 4] == 0).sum()),
+            # successes / episodes with x_f in [10, 12.5), [12.5, 15), [15, 17.5), [17.5, 20] m
+            "success_by_x_f": [f"{int(r[band == b, 0].sum())}/{int((band == b).sum())}"
+                               for b in range(4)]}
 
 
 def main() -> None:
@@ -138,6 +143,9 @@ def main() -> None:
                    help="weight of the term at A_f's scale, (t/t_f)^2 exp(-(dx/eps1)^2 - ...)")
     p.add_argument("--braking", type=float, default=0.5,
                    help="m/s^2: the braking b of the stopping point s = x + x'|x'|/(2 b) - x_f")
+    p.add_argument("--x-f-range", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
+                   help="m: the training goals' range (a curriculum stage; evaluation keeps "
+                        "CraneTransport-v1's 10-20 m)")
     p.add_argument("--out", required=True, help="prefix of OUT.zip, OUT_vecnorm.pkl, OUT.json")
     a = p.parse_args()
     torch.set_num_threads(1)
@@ -150,7 +158,10 @@ def main() -> None:
         multiplier.value = 0.0
 
     def make() -> DummyVecEnv:
-        return DummyVecEnv([lambda: ShapedCrane(gym.make(ENV_ID, action_mode="delta"),
+        kwargs = {"action_mode": "delta"}
+        if a.x_f_range is not None:
+            kwargs["x_f_range"] = tuple(a.x_f_range)
+        return DummyVecEnv([lambda: ShapedCrane(gym.make(ENV_ID, **kwargs),
                                                 multiplier, a.terminal_weight, a.braking)
                             for _ in range(8)])
 
