@@ -63,7 +63,8 @@ class ShapedCrane(gym.Wrapper):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         u = self.env.unwrapped
-        x, xd, thd = u._y[0], u._y[3], u._y[4]
+        state = u.episode_state()
+        x, xd, thd = state["y"][0], state["y"][3], state["y"][4]
         stop = x + xd * abs(xd) / (2 * self.braking) - u.x_f
         violating = info["cost"] > 0
         dense = (0.5 * np.exp(-(stop / 5.0) ** 2) + 0.5 * np.exp(-(stop / 0.5) ** 2)
@@ -73,7 +74,7 @@ class ShapedCrane(gym.Wrapper):
         c = u.task  # A_f's half-widths (6.29)
         at_af = np.exp(-(abs(x - u.x_f) / c.eps1) ** 2 - (xd / c.eps2) ** 2 - (thd / c.eps4) ** 2)
         shaped = (0.2 if violating else 1.0) * (
-            dense + (u._t / u.t_f) ** 2 * (3.0 * rest + self.terminal_weight * at_af))
+            dense + (state["t"] / u.t_f) ** 2 * (3.0 * rest + self.terminal_weight * at_af))
         penalty = self.multiplier.value * (1.0 * violating + 20.0 * info["cost"])
         return obs, reward + 10 * u.dt / u.t_f * (shaped - penalty), terminated, truncated, info
 
@@ -111,7 +112,7 @@ def evaluate(model, venv, episodes: int, base: int = 9000) -> dict:
             action, _ = model.predict(venv.normalize_obs(obs[None]), deterministic=True)
             obs, _, terminated, truncated, info = env.step(action[0])
             if terminated or truncated:
-                y = env.unwrapped._y
+                y = env.unwrapped.episode_state()["y"]
                 rows.append((info["is_success"], truncated and info["in_terminal_set"],
                              abs(y[0] - env.unwrapped.x_f), abs(y[3]), info["violations"],
                              env.unwrapped.x_f))
