@@ -149,6 +149,13 @@ def main() -> None:
                         "CraneTransport-v1's 10-20 m)")
     p.add_argument("--out", required=True, help="prefix of OUT.zip, OUT_vecnorm.pkl, OUT.json")
     a = p.parse_args()
+    if a.steps < 100_000 or a.braking <= 0 or a.lr_lambda < 0 or not 0 <= a.budget <= 1:
+        p.error("--steps must be >= 1e5 (evaluations come every 100k), --braking > 0, "
+                "--lr-lambda >= 0 and --budget in [0, 1]")
+    if a.x_f_range is not None and not 0 < a.x_f_range[0] <= a.x_f_range[1]:
+        p.error(f"--x-f-range must be LOW HIGH with 0 < LOW <= HIGH, got {a.x_f_range}")
+    if a.init and not Path(a.init + ".zip").exists():
+        p.error(f"--init {a.init}: no {a.init}.zip (give the OUT prefix of an earlier run)")
     torch.set_num_threads(1)
     start = 0.0
     if a.init and Path(a.init + ".json").exists():
