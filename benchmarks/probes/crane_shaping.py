@@ -157,13 +157,13 @@ def main() -> None:
     if a.init and not Path(a.init + ".zip").exists():
         p.error(f"--init {a.init}: no {a.init}.zip (give the OUT prefix of an earlier run)")
     torch.set_num_threads(1)
-    start = 0.0
-    if a.init and Path(a.init + ".json").exists():
-        start = json.loads(Path(a.init + ".json").read_text())["lambda"]
-    multiplier = Multiplier(a.lambda0 if a.lambda0 is not None else start)
-    lr = a.lr_lambda if a.reward == "lagrangian" else 0.0
-    if a.reward == "rest":
-        multiplier.value = 0.0
+    lagrangian = a.reward == "lagrangian"  # else the multiplier stays 0
+    multiplier = Multiplier(0.0)
+    if lagrangian and a.lambda0 is not None:
+        multiplier.value = a.lambda0
+    elif lagrangian and a.init and Path(f"{a.init}.json").exists():
+        multiplier.value = json.loads(Path(f"{a.init}.json").read_text())["lambda"]
+    lr = a.lr_lambda if lagrangian else 0.0
 
     def make() -> DummyVecEnv:
         kwargs = {"action_mode": "delta"}
