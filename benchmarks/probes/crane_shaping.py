@@ -133,7 +133,8 @@ def evaluate(model, venv, episodes: int, base: int = 9000) -> dict:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--reward", choices=("rest", "lagrangian"), required=True)
-    p.add_argument("--steps", type=float, default=3e6)
+    p.add_argument("--steps", type=float, default=3e6,
+                   help="env steps of this run (with --init: steps added to the earlier run's)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--init", help="continue from OUT of an earlier run (model and statistics)")
     p.add_argument("--budget", type=float, default=0.005, help="violating-step rate allowed")
