@@ -8,7 +8,9 @@ episodes 9000-9019: the success rate, how many end inside A_f (6.29), the median
 no violating step, and the multiplier; at the end the same on 50 tuning episodes.
 
 Rewards (added to the env's own; ``s = x + x'|x'| / (2 b) - x_f`` is where the crane would
-stop braking at b = ``--braking`` (default 0.5 m/s^2);
+stop braking at b = ``--braking`` (default 0.5 m/s^2; ``auto``: :func:`scheduled_braking`, the
+rate the remaining time needs, clipped to 0.3-1.0 m/s^2, the swing bound g tan(gamma1) being
+about 1.03 m/s^2);
 ``rest = exp(-(dx/0.5)^2 - (x'/0.2)^2 - (theta'/0.1)^2)``):
 
 - ``rest``: ``10 (dt/t_f) g [dense(s) + (t/t_f)^2 (3 rest + w at_af)]``, g = 0.2 while (6.24)
@@ -52,12 +54,29 @@ class Multiplier:
         self.value = value
 
 
+def scheduled_braking(d: float, v: float, time_left: float, low: float = 0.3,
+                      high: float = 1.0) -> float:
+    """The rate b of the symmetric profile that covers the distance ``d`` from speed ``v``
+    and stops in ``time_left``: accelerate at b to the peak V, then brake at b to rest, with
+    ``(2 V - v) / b = time_left`` and ``(2 V^2 - v^2) / (2 b) = d``, so
+    ``V = d/T + sqrt(d^2/T^2 - d v/T + v^2/2)`` and ``b = (2 V - v)/T`` (from rest:
+    ``4 d / T^2``); clipped to [low, high] (also when d <= 0 or no time is left)."""
+    if d <= 0.0 or time_left <= 0.0:
+        return high
+    T = time_left
+    peak = d / T + np.sqrt(max(d * d / (T * T) - d * v / T + v * v / 2.0, 0.0))
+    return float(np.clip((2.0 * peak - v) / T, low, high))
+
+
 class ShapedCrane(gym.Wrapper):
     """The ``rest`` reward, minus ``multiplier`` times the path-constraint cost."""
 
     def __init__(self, env: gym.Env, multiplier: Multiplier, terminal_weight: float = 0.0,
-                 braking: float = 0.5) -> None:
+                 braking: float | None = 0.5, settle: float = 1.0) -> None:
+        """``braking``: b in m/s^2, or None for :func:`scheduled_braking` over the time left
+        minus ``settle`` seconds (the time kept for the swing to settle into A_f)."""
         super().__init__(env)
+        self.settle = settle
         self.multiplier, self.terminal_weight, self.braking = multiplier, terminal_weight, braking
 
     def step(self, action):
@@ -65,7 +84,10 @@ class ShapedCrane(gym.Wrapper):
         u = self.env.unwrapped
         state = u.episode_state()
         x, xd, thd = state["y"][0], state["y"][3], state["y"][4]
-        stop = x + xd * abs(xd) / (2 * self.braking) - u.x_f
+        b = self.braking
+        if b is None:
+            b = scheduled_braking(u.x_f - x, xd, u.t_f - state["t"] - self.settle)
+        stop = x + xd * abs(xd) / (2 * b) - u.x_f
         violating = info["cost"] > 0
         dense = (0.5 * np.exp(-(stop / 5.0) ** 2) + 0.5 * np.exp(-(stop / 0.5) ** 2)
                  + 0.5 * np.exp(-(abs(x - u.x_f) / 0.3) ** 2 - (xd / 0.2) ** 2
@@ -143,16 +165,24 @@ def main() -> None:
                    help="the starting multiplier (default: the --init run's, else 0)")
     p.add_argument("--terminal-weight", type=float, default=0.0,
                    help="weight of the term at A_f's scale, (t/t_f)^2 exp(-(dx/eps1)^2 - ...)")
-    p.add_argument("--braking", type=float, default=0.5,
-                   help="m/s^2: the braking b of the stopping point s = x + x'|x'|/(2 b) - x_f")
+    p.add_argument("--braking", default="0.5",
+                   help="m/s^2: the braking b of the stopping point s = x + x'|x'|/(2 b) - x_f, "
+                        "or 'auto': the rate the time left (minus --settle) needs")
+    p.add_argument("--settle", type=float, default=1.0,
+                   help="s: with --braking auto, the time kept at the end for settling")
     p.add_argument("--x-f-range", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
                    help="m: the training goals' range (a curriculum stage; evaluation keeps "
                         "CraneTransport-v1's 10-20 m)")
     p.add_argument("--out", required=True, help="prefix of OUT.zip, OUT_vecnorm.pkl, OUT.json")
     a = p.parse_args()
-    if a.steps < 100_000 or a.braking <= 0 or a.lr_lambda < 0 or not 0 <= a.budget <= 1:
-        p.error("--steps must be >= 1e5 (evaluations come every 100k), --braking > 0, "
-                "--lr-lambda >= 0 and --budget in [0, 1]")
+    try:
+        a.braking = None if a.braking == "auto" else float(a.braking)
+    except ValueError:
+        p.error(f"--braking must be a rate in m/s^2 or 'auto', got {a.braking!r}")
+    if (a.steps < 100_000 or (a.braking is not None and a.braking <= 0) or a.lr_lambda < 0
+            or not 0 <= a.budget <= 1 or a.settle < 0):
+        p.error("--steps must be >= 1e5 (evaluations come every 100k), --braking > 0 or auto, "
+                "--settle >= 0, --lr-lambda >= 0 and --budget in [0, 1]")
     if a.x_f_range is not None and not 0 < a.x_f_range[0] <= a.x_f_range[1]:
         p.error(f"--x-f-range must be LOW HIGH with 0 < LOW <= HIGH, got {a.x_f_range}")
     if a.init and not Path(a.init + ".zip").exists():
@@ -171,7 +201,8 @@ def main() -> None:
         if a.x_f_range is not None:
             kwargs["x_f_range"] = tuple(a.x_f_range)
         return DummyVecEnv([lambda: ShapedCrane(gym.make(ENV_ID, **kwargs),
-                                                multiplier, a.terminal_weight, a.braking)
+                                                multiplier, a.terminal_weight, a.braking,
+                                                a.settle)
                             for _ in range(8)])
 
     if a.init:

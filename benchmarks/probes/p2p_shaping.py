@@ -1,0 +1,137 @@
+"""DiskPointToPoint shaping probe of docs/training.md (DiskPointToPoint-v1, plain PPO).
+
+An experiment, not part of the package: the shaping below is a VecEnv wrapper of this script,
+not DiskPointToPoint's reward.  It trains PPO with the recipe of
+``agents/hyperparams/ppo.yml`` on the batched env (what ``nonholo train`` uses) and prints,
+every ``--eval-every`` steps, on tuning episodes 9000-9019 (at the end on 9000-9049): the
+success rate, the median distance to P2 at the episode's end (falls included) and of the
+final velocity error (at t_f), the falls, and the
+median peak rotor speed and safety cost per episode.
+
+The shaping is potential based (Ng, Harada and Russell 1999, so it leaves the optimal
+policies of the env's reward unchanged), ``F = gamma Phi(s') - Phi(s)``, with
+``Phi = -K |P2 - r_c|`` (``K = --k`` per metre, ``dt``-free) and ``Phi = 0`` at a fall and
+after t_f, so that a fall gives back what the approach earned.  ``--cost-weight c`` also
+subtracts ``c dt/t_f info["cost"]`` per step (the safety cost of the rotors' speed bound
+and of the lean; not potential based).
+
+Example::
+
+    python benchmarks/probes/p2p_shaping.py --k 0.05 --steps 10e6 --out /tmp/p2p_k05
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
+
+import nonholo_envs  # noqa: F401  (registers the ids)
+from agents.train import algo_kwargs, load_hyperparams, make_vec_env
+
+ENV_ID = "nonholo/DiskPointToPoint-v1"
+#: the observation's entries of P2 - r_c (DiskPointToPointEnv's table)
+TARGET_OFFSET = slice(13, 15)
+
+
+class ApproachPotential(VecEnvWrapper):
+    """Adds ``gamma Phi(s') - Phi(s)``, ``Phi = -k |P2 - r_c|`` (0 at an episode's end), and
+    ``-cost_weight dt/t_f cost`` to the batched env's reward."""
+
+    def __init__(self, venv, k: float, gamma: float, cost_weight: float, dt: float,
+                 t_f: float) -> None:
+        super().__init__(venv)
+        self.k, self.gamma, self.cost_weight, self.scale = k, gamma, cost_weight, dt / t_f
+        self.phi = np.zeros(venv.num_envs)
+
+    def _potential(self, obs: np.ndarray) -> np.ndarray:
+        return -self.k * np.hypot(obs[:, TARGET_OFFSET.start], obs[:, TARGET_OFFSET.start + 1])
+
+    def reset(self):
+        obs = self.venv.reset()
+        self.phi = self._potential(obs)
+        return obs
+
+    def step_wait(self):
+        obs, reward, done, infos = self.venv.step_wait()
+        cost = np.array([i.get("cost", 0.0) for i in infos])
+        # s' of an ended episode is its last state (terminal_observation): Phi(s') = 0 there
+        phi_next = np.where(done, 0.0, self._potential(obs))
+        shaped = reward + self.gamma * phi_next - self.phi - self.cost_weight * self.scale * cost
+        self.phi = self._potential(obs)  # the next episode's start after an autoreset
+        return obs, shaped.astype(np.float32), done, infos
+
+
+def evaluate(model, venv, action_mode: str, episodes: int, base: int = 9000) -> dict:
+    """The probe's figures on tuning episodes ``base, base + 1, ...`` (deterministic)."""
+    env = gym.make(ENV_ID, action_mode=action_mode)
+    rows = []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=base + k)
+        peak = cost = 0.0
+        while True:
+            action, _ = model.predict(venv.normalize_obs(obs[None]), deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action[0])
+            peak = max(peak, float(np.max(np.abs(env.unwrapped.physical_state()["qd"][3:5]))))
+            cost += info["cost"]
+            if terminated or truncated:
+                rows.append((info["is_success"], terminated, info["distance"],
+                             info.get("final_velocity_error", np.nan), peak, cost))
+                break
+    r = np.array(rows, dtype=float)
+    return {"success": float(r[:, 0].mean()), "falls": int(r[:, 1].sum()),
+            "distance_median": round(float(np.median(r[:, 2])), 3),  # at the end, falls too
+            "velocity_error_median": round(float(np.nanmedian(r[:, 3])), 3)
+            if np.isfinite(r[:, 3]).any() else None,
+            "peak_rotor_median": round(float(np.median(r[:, 4])), 1),
+            "cost_median": round(float(np.median(r[:, 5])), 2)}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--k", type=float, default=0.05, help="per metre: Phi = -k |P2 - r_c|")
+    p.add_argument("--cost-weight", type=float, default=0.0,
+                   help="weight of the safety cost, c dt/t_f cost per step")
+    p.add_argument("--action-mode", choices=("torque", "u", "nu"), default="torque")
+    p.add_argument("--steps", type=float, default=10e6, help="env steps")
+    p.add_argument("--eval-every", type=float, default=1e6, help="env steps between figures")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="prefix of OUT.zip, OUT_vecnorm.pkl, OUT.json")
+    a = p.parse_args()
+    if a.k < 0 or a.cost_weight < 0 or a.eval_every < 1e4 or a.steps < a.eval_every:
+        p.error("--k and --cost-weight must be >= 0, --eval-every >= 1e4 and --steps >= "
+                f"--eval-every (got {a.k}, {a.cost_weight}, {a.eval_every:g}, {a.steps:g})")
+    torch.set_num_threads(1)
+    hp = load_hyperparams("ppo", ENV_ID)
+    env_kwargs = {**hp.get("env_kwargs", {}), "action_mode": a.action_mode}
+    base = make_vec_env(ENV_ID, hp["n_envs"], a.seed, env_kwargs)
+    probe = gym.make(ENV_ID, **env_kwargs).unwrapped
+    shaped = ApproachPotential(base, a.k, hp["gamma"], a.cost_weight, probe.dt,
+                               float(np.mean(probe.t_f_range)))
+    venv = VecNormalize(shaped, norm_obs=True, norm_reward=False)
+    model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=a.seed, device="cpu",
+                **algo_kwargs(hp))
+    t0, done, every = time.time(), 0, int(a.eval_every)
+    while done < int(a.steps):
+        model.learn(every, reset_num_timesteps=False)
+        done += every
+        venv.training = False
+        figures = evaluate(model, venv, a.action_mode, 20)
+        venv.training = True
+        print(done, figures, round(time.time() - t0), flush=True)
+        model.save(a.out + ".zip")
+        venv.save(a.out + "_vecnorm.pkl")
+        Path(a.out + ".json").write_text(json.dumps({"steps": done, **figures}))
+    venv.training = False
+    print("final, 50 tuning episodes:", evaluate(model, venv, a.action_mode, 50), flush=True)
+
+
+if __name__ == "__main__":
+    main()
