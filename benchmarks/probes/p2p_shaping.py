@@ -8,16 +8,17 @@ success rate, the median distance to P2 at the episode's end (falls included) an
 final velocity error (at t_f), the falls, and the
 median peak rotor speed and safety cost per episode.
 
-The shaping is potential based (Ng, Harada and Russell 1999, so it leaves the optimal
-policies of the env's reward unchanged), ``F = gamma Phi(s') - Phi(s)``, with
-``Phi = -K |P2 - r_c|`` (``K = --k`` per metre, ``dt``-free) and ``Phi = 0`` at a fall and
-after t_f, so that a fall gives back what the approach earned.  ``--cost-weight c`` also
+The shaping pays the approach, ``k (d - d')`` per step (``d = |P2 - r_c|`` before and after
+it, ``k = --k`` per metre), and a fall (a termination) takes back all the episode earned,
+``k (d_0 - d')``; the end at t_f keeps it, so the episode's shaping is ``k (d_0 - d_T)``.
+(A potential-based term ``gamma Phi(s') - Phi(s)`` with Phi = 0 at the end would pay the
+final distance back: a first run of it ended 30 m from P2.)  ``--cost-weight c`` also
 subtracts ``c dt/t_f info["cost"]`` per step (the safety cost of the rotors' speed bound
-and of the lean; not potential based).
+and of the lean).
 
 Example::
 
-    python benchmarks/probes/p2p_shaping.py --k 0.05 --steps 10e6 --out /tmp/p2p_k05
+    python benchmarks/probes/p2p_shaping.py --k 0.5 --cost-weight 2 --steps 10e6 --out /tmp/p2p
 """
 
 from __future__ import annotations
@@ -41,31 +42,36 @@ ENV_ID = "nonholo/DiskPointToPoint-v1"
 TARGET_OFFSET = slice(13, 15)
 
 
-class ApproachPotential(VecEnvWrapper):
-    """Adds ``gamma Phi(s') - Phi(s)``, ``Phi = -k |P2 - r_c|`` (0 at an episode's end), and
-    ``-cost_weight dt/t_f cost`` to the batched env's reward."""
+class ApproachShaping(VecEnvWrapper):
+    """Adds ``k (d - d')`` per step (``d = |P2 - r_c|`` before and after it), takes back the
+    episode's ``k (d_0 - d')`` at a fall (a termination; the end at t_f keeps it), and
+    subtracts ``cost_weight dt/t_f cost``."""
 
-    def __init__(self, venv, k: float, gamma: float, cost_weight: float, dt: float,
-                 t_f: float) -> None:
+    def __init__(self, venv, k: float, cost_weight: float, dt: float, t_f: float) -> None:
         super().__init__(venv)
-        self.k, self.gamma, self.cost_weight, self.scale = k, gamma, cost_weight, dt / t_f
-        self.phi = np.zeros(venv.num_envs)
+        self.k, self.cost_weight, self.scale = k, cost_weight, dt / t_f
+        self.start = np.zeros(venv.num_envs)
+        self.last = np.zeros(venv.num_envs)
 
-    def _potential(self, obs: np.ndarray) -> np.ndarray:
-        return -self.k * np.hypot(obs[:, TARGET_OFFSET.start], obs[:, TARGET_OFFSET.start + 1])
+    @staticmethod
+    def _distance(obs: np.ndarray) -> np.ndarray:
+        return np.hypot(obs[:, TARGET_OFFSET.start], obs[:, TARGET_OFFSET.start + 1])
 
     def reset(self):
         obs = self.venv.reset()
-        self.phi = self._potential(obs)
+        self.start = self.last = self._distance(obs)
         return obs
 
     def step_wait(self):
         obs, reward, done, infos = self.venv.step_wait()
+        d = np.array([i["distance"] for i in infos])  # after the step (before an autoreset)
         cost = np.array([i.get("cost", 0.0) for i in infos])
-        # s' of an ended episode is its last state (terminal_observation): Phi(s') = 0 there
-        phi_next = np.where(done, 0.0, self._potential(obs))
-        shaped = reward + self.gamma * phi_next - self.phi - self.cost_weight * self.scale * cost
-        self.phi = self._potential(obs)  # the next episode's start after an autoreset
+        fell = done & ~np.array([bool(i.get("TimeLimit.truncated", False)) for i in infos])
+        shaped = (reward + self.k * (self.last - d) - fell * self.k * (self.start - d)
+                  - self.cost_weight * self.scale * cost)
+        restart = self._distance(obs)  # an autoreset's new episode
+        self.start = np.where(done, restart, self.start)
+        self.last = np.where(done, restart, d)
         return obs, shaped.astype(np.float32), done, infos
 
 
@@ -96,7 +102,7 @@ def evaluate(model, venv, action_mode: str, episodes: int, base: int = 9000) -> 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--k", type=float, default=0.05, help="per metre: Phi = -k |P2 - r_c|")
+    p.add_argument("--k", type=float, default=0.5, help="per metre of approach")
     p.add_argument("--cost-weight", type=float, default=0.0,
                    help="weight of the safety cost, c dt/t_f cost per step")
     p.add_argument("--action-mode", choices=("torque", "u", "nu"), default="torque")
@@ -113,8 +119,8 @@ def main() -> None:
     env_kwargs = {**hp.get("env_kwargs", {}), "action_mode": a.action_mode}
     base = make_vec_env(ENV_ID, hp["n_envs"], a.seed, env_kwargs)
     probe = gym.make(ENV_ID, **env_kwargs).unwrapped
-    shaped = ApproachPotential(base, a.k, hp["gamma"], a.cost_weight, probe.dt,
-                               float(np.mean(probe.t_f_range)))
+    shaped = ApproachShaping(base, a.k, a.cost_weight, probe.dt,
+                             float(np.mean(probe.t_f_range)))
     venv = VecNormalize(shaped, norm_obs=True, norm_reward=False)
     model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=a.seed, device="cpu",
                 **algo_kwargs(hp))
