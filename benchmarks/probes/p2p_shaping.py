@@ -4,9 +4,9 @@ An experiment, not part of the package: the shaping below is a VecEnv wrapper of
 not DiskPointToPoint's reward.  It trains PPO with the recipe of
 ``agents/hyperparams/ppo.yml`` on the batched env (what ``nonholo train`` uses) and prints,
 every ``--eval-every`` steps, on tuning episodes 9000-9019 (at the end on 9000-9049): the
-success rate, the median distance to P2 at the episode's end (falls included) and of the
-final velocity error (at t_f), the falls, and the
-median peak rotor speed and safety cost per episode.
+success rate, the medians of ``nonholo compare``'s final error (a fall's is at least the
+start's distance from P2) and of the final velocity error (at t_f), the falls, and the
+medians of the peak rotor speed and of the safety cost per episode.
 
 The shaping pays the approach, ``k (d - d')`` per step (``d = |P2 - r_c|`` before and after
 it, ``k = --k`` per metre), and a fall (a termination) takes back all the episode earned,
@@ -35,6 +35,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
 
 import nonholo_envs  # noqa: F401  (registers the ids)
+from agents import compare
 from agents.train import algo_kwargs, load_hyperparams, make_vec_env
 
 ENV_ID = "nonholo/DiskPointToPoint-v1"
@@ -75,29 +76,36 @@ class ApproachShaping(VecEnvWrapper):
         return obs, shaped.astype(np.float32), done, infos
 
 
+class NormalisedPolicy:
+    """The model acting on observations normalised with the training statistics."""
+
+    def __init__(self, model, venv: VecNormalize) -> None:
+        self.model, self.venv = model, venv
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        action, state = self.model.predict(self.venv.normalize_obs(observation[None]),
+                                           deterministic=deterministic)
+        return action[0], state
+
+
 def evaluate(model, venv, action_mode: str, episodes: int, base: int = 9000) -> dict:
-    """The probe's figures on tuning episodes ``base, base + 1, ...`` (deterministic)."""
+    """The probe's figures on tuning episodes ``base, base + 1, ...`` (deterministic), from
+    ``agents.compare.evaluate``'s records (a fall's final error is at least the start's
+    distance from P2: no progress credited)."""
     env = gym.make(ENV_ID, action_mode=action_mode)
-    rows = []
-    for k in range(episodes):
-        obs, _ = env.reset(seed=base + k)
-        peak = cost = 0.0
-        while True:
-            action, _ = model.predict(venv.normalize_obs(obs[None]), deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action[0])
-            peak = max(peak, float(np.max(np.abs(env.unwrapped.physical_state()["qd"][3:5]))))
-            cost += info["cost"]
-            if terminated or truncated:
-                rows.append((info["is_success"], terminated, info["distance"],
-                             info.get("final_velocity_error", np.nan), peak, cost))
-                break
-    r = np.array(rows, dtype=float)
-    return {"success": float(r[:, 0].mean()), "falls": int(r[:, 1].sum()),
-            "distance_median": round(float(np.median(r[:, 2])), 3),  # at the end, falls too
-            "velocity_error_median": round(float(np.nanmedian(r[:, 3])), 3)
-            if np.isfinite(r[:, 3]).any() else None,
-            "peak_rotor_median": round(float(np.median(r[:, 4])), 1),
-            "cost_median": round(float(np.median(r[:, 5])), 2)}
+    records = compare.evaluate(NormalisedPolicy(model, venv), env,
+                               range(base, base + episodes), record_traces=False,
+                               what="tuning episodes")
+    m = {key: np.array([r.metrics.get(key, np.nan) for r in records], dtype=float)
+         for key in ("final_error", "final_velocity_error", "peak_rotor_speed", "cost")}
+    v = m["final_velocity_error"]
+    return {"success": float(np.mean([r.success for r in records])),
+            "falls": sum(r.termination is not None for r in records),
+            "final_error_median": round(float(np.median(m["final_error"])), 3),
+            "velocity_error_median": round(float(np.nanmedian(v)), 3)
+            if np.isfinite(v).any() else None,
+            "peak_rotor_median": round(float(np.median(m["peak_rotor_speed"])), 1),
+            "cost_median": round(float(np.median(m["cost"])), 2)}
 
 
 def main() -> None:
