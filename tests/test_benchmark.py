@@ -416,6 +416,10 @@ def test_benchmark_runs_on_ray_resumes_a_killed_worker_and_never_redoes_a_cell(t
                 .splitlines()]
         assert [(r["eval"], r["episode_seed"]) for r in rows] == [
             ("circle", 7000), ("circle", 7001), ("line", 7000), ("line", 7001)]
+        assert [(r["reference"], r["scenario"]) for r in rows] == [
+            ("circle", "nominal")] * 2 + [("line", "nominal")] * 2
+        assert all({"tracking_rmse", "final_error", "peak_rotor_speed", "cost"} <= set(r)
+                   for r in rows)
         assert all(isinstance(r["success"], bool) and np.isfinite(r["return"]) for r in rows)
     again = subprocess.run(cmd, cwd=ROOT, text=True, capture_output=True, timeout=300)
     assert again.returncode == 0, again.stderr

@@ -169,11 +169,23 @@ class RandomPolicy:
         return self.space.sample(), state
 
 
-def _episode_rows(cell: Cell, evalset: EvalSet, records) -> list[dict[str, Any]]:
+def reference_name(env) -> str | None:
+    """The name of the reference a DiskTrack env tracks (``"moderate_turns"``, ``"circle"``,
+    ...; ``"custom"`` for a callable); None for a task without one.  With the episode seed it
+    names the episode's reference: a random reference is drawn from the reset's seed."""
+    spec = getattr(env.unwrapped, "reference_spec", None)
+    if spec is None or isinstance(spec, str):
+        return spec
+    return "custom"
+
+
+def _episode_rows(cell: Cell, evalset: EvalSet, records,
+                  reference: str | None) -> list[dict[str, Any]]:
     rows = []
     for r in records:
         row = {"cell": cell.id, "kind": cell.kind, "task": cell.task.name,
-               "env": cell.task.env, "eval": evalset.name, "action_mode": cell.action_mode,
+               "env": cell.task.env, "eval": evalset.name, "reference": reference,
+               "scenario": evalset.scenario, "action_mode": cell.action_mode,
                "policy": cell.policy, "train_seed": cell.seed, "episode_seed": r.seed,
                "success": r.success, "return": r.ret, "steps": r.steps,
                "termination": r.termination}
@@ -380,7 +392,8 @@ def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]
         else:
             policy = load_policy(str(model), env)
         rows += _episode_rows(cell, evalset, evaluate(policy, env, spec.episode_seeds(),
-                                                      record_traces=False))
+                                                      record_traces=False),
+                              reference_name(env))
         env.close()
     write_text(here / "episodes.jsonl", "".join(json.dumps(_plain(r)) + "\n" for r in rows))
     result["episodes"] = len(rows)

@@ -31,6 +31,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
+from _common import NormalisedPolicy  # this folder's (the script's own directory is on sys.path)
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
 
@@ -74,18 +75,6 @@ class ApproachShaping(VecEnvWrapper):
         self.start = np.where(done, restart, self.start)
         self.last = np.where(done, restart, d)
         return obs, shaped.astype(np.float32), done, infos
-
-
-class NormalisedPolicy:
-    """The model acting on observations normalised with the training statistics."""
-
-    def __init__(self, model, venv: VecNormalize) -> None:
-        self.model, self.venv = model, venv
-
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        action, state = self.model.predict(self.venv.normalize_obs(observation[None]),
-                                           deterministic=deterministic)
-        return action[0], state
 
 
 def evaluate(model, venv, action_mode: str, episodes: int, base: int = 9000) -> dict:
