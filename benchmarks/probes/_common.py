@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
-from stable_baselines3.common.vec_env import VecNormalize
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from agents.train import algo_kwargs, load_hyperparams, make_vec_env
 
 
 class NormalisedPolicy:
@@ -16,3 +25,33 @@ class NormalisedPolicy:
         action, state = self.model.predict(self.venv.normalize_obs(observation[None]),
                                            deterministic=deterministic)
         return action[0], state
+
+
+def train_ppo(env_id: str, action_mode: str, seed: int, steps: float, eval_every: float,
+              out: str, wrap: Callable[[VecEnv, dict], VecEnv],
+              evaluate: Callable[[PPO, VecNormalize, int], dict]) -> None:
+    """PPO with the recipe of ``agents/hyperparams/ppo.yml`` on the batched env (what
+    ``nonholo train`` uses), the training reward shaped by ``wrap(venv, env_kwargs)``.
+    Every ``eval_every`` steps it prints ``evaluate(model, venv, 20)`` (20 tuning episodes)
+    and saves ``OUT.zip``, ``OUT_vecnorm.pkl`` and ``OUT.json``; at the end it prints
+    ``evaluate(model, venv, 50)``."""
+    torch.set_num_threads(1)
+    hp = load_hyperparams("ppo", env_id)
+    env_kwargs = {**hp.get("env_kwargs", {}), "action_mode": action_mode}
+    base = make_vec_env(env_id, hp["n_envs"], seed, env_kwargs)
+    venv = VecNormalize(wrap(base, env_kwargs), norm_obs=True, norm_reward=False)
+    model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu",
+                **algo_kwargs(hp))
+    t0, done, every = time.time(), 0, int(eval_every)
+    while done < int(steps):
+        model.learn(every, reset_num_timesteps=False)
+        done += every
+        venv.training = False
+        figures = evaluate(model, venv, 20)
+        venv.training = True
+        print(done, figures, round(time.time() - t0), flush=True)
+        model.save(out + ".zip")
+        venv.save(out + "_vecnorm.pkl")
+        Path(out + ".json").write_text(json.dumps({"steps": done, **figures}))
+    venv.training = False
+    print("final, 50 tuning episodes:", evaluate(model, venv, 50), flush=True)

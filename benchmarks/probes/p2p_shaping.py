@@ -24,20 +24,17 @@ Example::
 from __future__ import annotations
 
 import argparse
-import json
-import time
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import torch
-from _common import NormalisedPolicy  # this folder's (the script's own directory is on sys.path)
-from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
+from _common import (  # this folder's (the script's own directory is on sys.path)
+    NormalisedPolicy,
+    train_ppo,
+)
+from stable_baselines3.common.vec_env import VecEnvWrapper
 
 import nonholo_envs  # noqa: F401  (registers the ids)
 from agents import compare
-from agents.train import algo_kwargs, load_hyperparams, make_vec_env
 
 ENV_ID = "nonholo/DiskPointToPoint-v1"
 #: the observation's entries of P2 - r_c (DiskPointToPointEnv's table)
@@ -111,29 +108,14 @@ def main() -> None:
     if a.k < 0 or a.cost_weight < 0 or a.eval_every < 1e4 or a.steps < a.eval_every:
         p.error("--k and --cost-weight must be >= 0, --eval-every >= 1e4 and --steps >= "
                 f"--eval-every (got {a.k}, {a.cost_weight}, {a.eval_every:g}, {a.steps:g})")
-    torch.set_num_threads(1)
-    hp = load_hyperparams("ppo", ENV_ID)
-    env_kwargs = {**hp.get("env_kwargs", {}), "action_mode": a.action_mode}
-    base = make_vec_env(ENV_ID, hp["n_envs"], a.seed, env_kwargs)
-    probe = gym.make(ENV_ID, **env_kwargs).unwrapped
-    shaped = ApproachShaping(base, a.k, a.cost_weight, probe.dt,
-                             float(np.mean(probe.t_f_range)))
-    venv = VecNormalize(shaped, norm_obs=True, norm_reward=False)
-    model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=a.seed, device="cpu",
-                **algo_kwargs(hp))
-    t0, done, every = time.time(), 0, int(a.eval_every)
-    while done < int(a.steps):
-        model.learn(every, reset_num_timesteps=False)
-        done += every
-        venv.training = False
-        figures = evaluate(model, venv, a.action_mode, 20)
-        venv.training = True
-        print(done, figures, round(time.time() - t0), flush=True)
-        model.save(a.out + ".zip")
-        venv.save(a.out + "_vecnorm.pkl")
-        Path(a.out + ".json").write_text(json.dumps({"steps": done, **figures}))
-    venv.training = False
-    print("final, 50 tuning episodes:", evaluate(model, venv, a.action_mode, 50), flush=True)
+
+    def shaped(venv, env_kwargs):
+        probe = gym.make(ENV_ID, **env_kwargs).unwrapped
+        return ApproachShaping(venv, a.k, a.cost_weight, probe.dt,
+                               float(np.mean(probe.t_f_range)))
+
+    train_ppo(ENV_ID, a.action_mode, a.seed, a.steps, a.eval_every, a.out, shaped,
+              lambda model, venv, n: evaluate(model, venv, a.action_mode, n))
 
 
 if __name__ == "__main__":

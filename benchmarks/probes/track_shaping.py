@@ -19,21 +19,18 @@ Example::
 from __future__ import annotations
 
 import argparse
-import json
-import time
 from collections import Counter
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import torch
-from _common import NormalisedPolicy  # this folder's (the script's own directory is on sys.path)
-from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
+from _common import (  # this folder's (the script's own directory is on sys.path)
+    NormalisedPolicy,
+    train_ppo,
+)
+from stable_baselines3.common.vec_env import VecEnvWrapper
 
 import nonholo_envs  # noqa: F401  (registers the ids)
 from agents import compare
-from agents.train import algo_kwargs, load_hyperparams, make_vec_env
 
 ENV_ID = "nonholo/DiskTrack-v2"
 
@@ -84,27 +81,9 @@ def main() -> None:
     if a.weight < 0 or a.scale <= 0 or a.eval_every < 1e4 or a.steps < a.eval_every:
         p.error("--weight must be >= 0, --scale > 0, --eval-every >= 1e4 and --steps >= "
                 f"--eval-every (got {a.weight}, {a.scale}, {a.eval_every:g}, {a.steps:g})")
-    torch.set_num_threads(1)
-    hp = load_hyperparams("ppo", ENV_ID)
-    env_kwargs = {**hp.get("env_kwargs", {}), "action_mode": a.action_mode}
-    base = make_vec_env(ENV_ID, hp["n_envs"], a.seed, env_kwargs)
-    venv = VecNormalize(PrecisionTerm(base, a.weight, a.scale), norm_obs=True,
-                        norm_reward=False)
-    model = PPO(hp.get("policy", "MlpPolicy"), venv, seed=a.seed, device="cpu",
-                **algo_kwargs(hp))
-    t0, done, every = time.time(), 0, int(a.eval_every)
-    while done < int(a.steps):
-        model.learn(every, reset_num_timesteps=False)
-        done += every
-        venv.training = False
-        figures = evaluate(model, venv, a.action_mode, 20)
-        venv.training = True
-        print(done, figures, round(time.time() - t0), flush=True)
-        model.save(a.out + ".zip")
-        venv.save(a.out + "_vecnorm.pkl")
-        Path(a.out + ".json").write_text(json.dumps({"steps": done, **figures}))
-    venv.training = False
-    print("final, 50 tuning episodes:", evaluate(model, venv, a.action_mode, 50), flush=True)
+    train_ppo(ENV_ID, a.action_mode, a.seed, a.steps, a.eval_every, a.out,
+              lambda venv, kwargs: PrecisionTerm(venv, a.weight, a.scale),
+              lambda model, venv, n: evaluate(model, venv, a.action_mode, n))
 
 
 if __name__ == "__main__":
