@@ -55,3 +55,14 @@ def train_ppo(env_id: str, action_mode: str, seed: int, steps: float, eval_every
         Path(out + ".json").write_text(json.dumps({"steps": done, **figures}))
     venv.training = False
     print("final, 50 tuning episodes:", evaluate(model, venv, 50), flush=True)
+
+
+def add_run_arguments(parser, steps: float, eval_every: float) -> None:
+    """The options every probe takes: action mode, budget, evaluation period, seed, output."""
+    parser.add_argument("--action-mode", choices=("torque", "u", "nu"), default="torque")
+    parser.add_argument("--steps", type=float, default=steps, help="env steps")
+    parser.add_argument("--eval-every", type=float, default=eval_every,
+                        help="env steps between figures")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", required=True,
+                        help="prefix of OUT.zip, OUT_vecnorm.pkl, OUT.json")

@@ -29,6 +29,7 @@ import gymnasium as gym
 import numpy as np
 from _common import (  # this folder's (the script's own directory is on sys.path)
     NormalisedPolicy,
+    add_run_arguments,
     train_ppo,
 )
 from stable_baselines3.common.vec_env import VecEnvWrapper
@@ -99,11 +100,7 @@ def main() -> None:
     p.add_argument("--k", type=float, default=0.5, help="per metre of approach")
     p.add_argument("--cost-weight", type=float, default=0.0,
                    help="weight of the safety cost, c dt/t_f cost per step")
-    p.add_argument("--action-mode", choices=("torque", "u", "nu"), default="torque")
-    p.add_argument("--steps", type=float, default=10e6, help="env steps")
-    p.add_argument("--eval-every", type=float, default=1e6, help="env steps between figures")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True, help="prefix of OUT.zip, OUT_vecnorm.pkl, OUT.json")
+    add_run_arguments(p, steps=10e6, eval_every=1e6)
     a = p.parse_args()
     if a.k < 0 or a.cost_weight < 0 or a.eval_every < 1e4 or a.steps < a.eval_every:
         p.error("--k and --cost-weight must be >= 0, --eval-every >= 1e4 and --steps >= "

@@ -25,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 from _common import (  # this folder's (the script's own directory is on sys.path)
     NormalisedPolicy,
+    add_run_arguments,
     train_ppo,
 )
 from stable_baselines3.common.vec_env import VecEnvWrapper
@@ -72,11 +73,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--weight", type=float, default=0.5, help="w of w exp(-(e/sigma)^2)")
     p.add_argument("--scale", type=float, default=0.1, help="sigma of it, m")
-    p.add_argument("--action-mode", choices=("torque", "u", "nu"), default="torque")
-    p.add_argument("--steps", type=float, default=12e6, help="env steps")
-    p.add_argument("--eval-every", type=float, default=2e6, help="env steps between figures")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True, help="prefix of OUT.zip, OUT_vecnorm.pkl, OUT.json")
+    add_run_arguments(p, steps=12e6, eval_every=2e6)
     a = p.parse_args()
     if a.weight < 0 or a.scale <= 0 or a.eval_every < 1e4 or a.steps < a.eval_every:
         p.error("--weight must be >= 0, --scale > 0, --eval-every >= 1e4 and --steps >= "
