@@ -656,6 +656,28 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
     assert any(e.env_kwargs.get("reference", trained_on) != trained_on for e in track.evaluate)
 
 
+def test_the_randomised_spec_evaluates_the_plants_it_did_not_train_on():
+    """Trained with the disk radius randomised, evaluated without it: on the circle's own
+    plant, under Table 5.1 cases 5 and 6 (the plant alone off nominal) and disturbed."""
+    import gymnasium as gym
+
+    from agents.benchmark import load_spec
+    from agents.benchmark.run import eval_env_kwargs
+
+    spec = load_spec(ROOT / "agents" / "benchmark" / "randomised.yml")
+    assert len(spec.seeds) >= 5 and min(spec.episode_seeds()) >= 7000
+    (task,) = spec.tasks
+    assert task.env_kwargs["randomize"] == {"a": 0.12}
+    learned = next(c for c in spec.cells() if c.kind == "learned")
+    seen = {}
+    for evalset in task.evaluate:
+        base = gym.make(task.env, **eval_env_kwargs(learned, evalset)).unwrapped
+        base.reset(seed=7000)
+        seen[evalset.scenario] = base.plant.params.a
+        assert base.reference_spec == "circle"
+    assert seen == {"nominal": 0.4, "table5.1-case5": 0.36, "table5.1-case6": 0.44,
+                    "disturbed": 0.4}
+
 def _free_port() -> int:
     import socket
 
