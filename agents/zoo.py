@@ -50,14 +50,17 @@ def evaluate_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
                   scenario: str = "nominal",
                   zoo_dir: str | Path | None = None) -> dict[str, Any]:
     """Evaluate the shipped agent ``name`` (in :func:`agents.policies.zoo_dirs`) beside the
-    analytic controllers of its task."""
+    analytic controllers of its task, every policy on the agent's training reference if it
+    was trained on one (DiskTrack's ``reference``), so that all track the same paths."""
     run = json.loads((agent_dir(name, zoo_dir) / layout.RUN_RECORD).read_text())
     env_id = run["env_id"]
     policies = [f"zoo:{name}", *natural_modes(env_id)]
+    shared = ({"reference": run["env_kwargs"]["reference"]}
+              if "reference" in run["env_kwargs"] else None)
     rows, table = compare(env_id, policies, episodes=episodes, seed=seed, scenario=scenario,
-                          zoo_dir=zoo_dir)
+                          env_kwargs=shared, zoo_dir=zoo_dir)
     return {"env_id": env_id, "rows": rows, "table": table, "episodes": episodes, "seed": seed,
-            "scenario": scenario}
+            "scenario": scenario, "env_kwargs": shared or {}}
 
 
 def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
@@ -101,8 +104,11 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
              f"versions {json.dumps(run['versions'])}.", "", "## Evaluation", "",
              f"    nonholo card {name} --episodes {episodes} --seed {seed}", ""]
     for res in results:
-        lines += [f"Scenario `{res['scenario']}`, {episodes} episodes, seeds {seed}-"
-                  f"{seed + episodes - 1}, deterministic actions:", "", res["table"], ""]
+        ref = res.get("env_kwargs", {}).get("reference")
+        lines += [f"Scenario `{res['scenario']}`"
+                  + (f", reference `{ref}` (the agent's, for every policy)" if ref else "")
+                  + f", {episodes} episodes, seeds {seed}-{seed + episodes - 1}, deterministic "
+                  f"actions:", "", res["table"], ""]
     if figures is not None:
         lines += _benchmark_section(figures, run["seed"])
     if notes:

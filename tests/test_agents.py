@@ -469,3 +469,26 @@ def test_a_card_says_from_which_step_a_run_was_timed():
     old = {"timesteps": 3000, "timesteps_this_run": 500, "resumed_from": "rl_model_2500.zip"}
     assert _timed_from(old) == 2500
     assert _timed_from({**old, "wall_time_this_run_s": 4.0, "wall_time_from_steps": 0}) == 0
+
+
+def test_a_card_runs_every_policy_on_the_agents_training_reference(tmp_path, monkeypatch):
+    """An agent trained on one reference is carded beside the analytic controllers on that
+    reference, not on the env's default (which would compare different paths)."""
+    import agents.zoo
+    from agents.imitation import imitate
+
+    run = tmp_path / "run"
+    imitate("nonholo/DiskTrack-v2", "lean", run, action_mode="torque", episodes=1, epochs=2,
+            env_kwargs={"episode_seconds": 1.0, "reference": "line"})
+    seen = []
+    real = agents.zoo.compare
+
+    def recording(*args, **kwargs):
+        seen.append(kwargs.get("env_kwargs"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(agents.zoo, "compare", recording)
+    card = agents.zoo.ship(run, "line-agent", episodes=1, zoo_dir=tmp_path / "zoo").read_text()
+    assert seen == [{"reference": "line"}]
+    assert "Scenario `nominal`, reference `line` (the agent's, for every policy)" in card
+    assert "| lean | torque |" in card
