@@ -60,3 +60,30 @@ def test_the_batched_bench_measures_the_newest_id_of_each_task():
     assert IDS == ("nonholo/DiskTrack-v2", "nonholo/DiskPointToPoint-v1",
                    "nonholo/CraneTransport-v1")
     assert len({nonholo_envs.task_name(i) for i in nonholo_envs.ENV_IDS}) == len(IDS)
+
+
+def test_the_compiled_limit_is_taken_in_the_regime_measured():
+    """Under random torques the rotors spin up, so a step integrates more substeps than at
+    zero torque: the limit, taken on the states and substep counts of the same episode, is
+    lower (at zero actions the rotors stay at rest, at the taper's fewest substeps)."""
+    from nonholo_envs.bench.batched import action_batches
+    from nonholo_envs.bench.vector import compiled_limit
+
+    envs = gym.make_vec("nonholo/DiskTrack-v2", num_envs=64,
+                        vectorization_mode="vector_entry_point", action_mode="torque")
+    rand = action_batches(envs.single_action_space, "random", None, 64)
+    zero = action_batches(envs.single_action_space, "zero", None, 64)
+    random_limit = compiled_limit(envs, 0.1, rand, 0)
+    assert random_limit < 0.9 * compiled_limit(envs, 0.1, zero, 0)
+    assert random_limit < 0.9 * compiled_limit(envs, 0.1)  # from the state after a zero step
+
+
+def test_the_batched_bench_reports_the_share_of_the_compiled_limit(capsys):
+    from nonholo_envs.bench import batched
+
+    result = batched.main(["--rounds", "1", "--seconds", "0.02", "--sizes", "64", "--ids",
+                           "nonholo/CraneTransport-v1"])
+    chosen = [r for r in result["rows"] if r["case"].endswith("batched64 tauto")]
+    assert len(chosen) == 9 and all(0 < r["of_limit"] < 5 for r in chosen)
+    out = capsys.readouterr().out
+    assert "chosen / compiled limit (64)" in out and out.count("%") >= 9

@@ -5,9 +5,12 @@ in the regimes of :mod:`nonholo_envs.bench.single` (zero, uniform random, an ana
 controller's recorded episode given to every env from the recorded seed), for the v1 ids and
 every action mode: SyncVectorEnv of N = 64 ``gym.make`` envs, and the batched env
 (``gym.make_vec``, vector_entry_point) for N in {64, 1024, 8192} with its thread count fixed
-at 1, fixed at 2, and chosen by measurement (the default, ``num_threads=None``).  Rounds are
-interleaved; rates are medians with their ranges.  The last column counts the rounds in which
-the default was at least as fast as one thread.
+at 1, fixed at 2, and chosen by measurement (the default, ``num_threads=None``), beside each
+N's compiled limit in the same regime (:func:`nonholo_envs.bench.vector.compiled_limit`: the
+right-hand sides alone, for the states, substep counts and actions of the same episode).
+Rounds are interleaved; rates are medians with their ranges.  The last columns count the
+rounds in which the default was at least as fast as one thread, and give the default's rate
+over the compiled limit (median over rounds, per N).
 
     python -m nonholo_envs.bench.batched [--rounds 3] [--seconds 0.5] [--with-torch]
 """
@@ -30,6 +33,7 @@ from nonholo_envs.bench.single import (
     load_torch_as_in_training,
     recorded_actions,
 )
+from nonholo_envs.bench.vector import compiled_limit
 
 #: the newest id of each task (what the benchmark trains on)
 IDS = tuple(max((i for i in nonholo_envs.ENV_IDS if nonholo_envs.task_name(i) == task),
@@ -104,34 +108,44 @@ def main(argv: list[str] | None = None) -> dict:
                                                  n)
                         cases.append((f"{env_id} {mode} {regime} batched{n} t{t or 'auto'}",
                                       envs, batches, seeds(n), t))
+                    cases.append((f"{env_id} {mode} {regime} limit{n}", envs, batches,
+                                  seeds(n), None))
     rates: dict[str, list[float]] = {c[0]: [] for c in cases}
     for _ in range(args.rounds):
         for name, envs, batches, seed, _ in cases:
-            rates[name].append(steps_per_second(envs, batches, args.seconds, seed))
+            if " limit" in name:
+                rates[name].append(compiled_limit(envs, args.seconds, batches, seed))
+            else:
+                rates[name].append(steps_per_second(envs, batches, args.seconds, seed))
     rows = []
     for name, values in rates.items():
         env_id, mode, regime, kind = name.split(" ")[:4]
         row = {"case": name, "steps_per_s": float(np.median(values)),
                "range": [float(min(values)), float(max(values))]}
+        if kind.startswith("batched") and name.endswith("tauto"):
+            limit = np.array(rates[f"{env_id} {mode} {regime} limit{kind[7:]}"])
+            row["of_limit"] = float(np.median(np.array(values) / limit))
         if kind != "sync64":
             sync = np.array(rates[f"{env_id} {mode} {regime} sync64"])
             row["x_sync64"] = float(np.median(np.array(values) / sync))
         rows.append(row)
     print("| id | mode | regime | SyncVectorEnv 64 | " + " | ".join(
-        f"batched {n}: 1 / 2 / chosen threads" for n in sizes) + " | chosen >= 1 thread |")
-    print("|---|---|---|---:|" + "---:|" * len(sizes) + "---:|")
+        f"batched {n}: 1 / 2 / chosen threads" for n in sizes) + " | chosen >= 1 thread | "
+        "chosen / compiled limit (" + " / ".join(map(str, sizes)) + ") |")
+    print("|---|---|---|---:|" + "---:|" * len(sizes) + "---:|---:|")
     by = {r["case"]: r for r in rows}
     for name in rates:
         if not name.endswith("sync64"):
             continue
         stem = name[: -len(" sync64")]
-        cells, wins, total = [], 0, 0
+        cells, shares, wins, total = [], [], 0, 0
         for n in sizes:
             one = by[f"{stem} batched{n} t1"]
             two = by.get(f"{stem} batched{n} t2", one)
             auto = by.get(f"{stem} batched{n} tauto", one)
             cells.append(f"{one['steps_per_s']:,.0f} / {two['steps_per_s']:,.0f} / "
                          f"{auto['steps_per_s']:,.0f}")
+            shares.append(f"{auto['of_limit']:.0%}" if "of_limit" in auto else "-")
             if auto is not one:
                 a = rates[f"{stem} batched{n} t1"]
                 b = rates[f"{stem} batched{n} tauto"]
@@ -139,7 +153,7 @@ def main(argv: list[str] | None = None) -> dict:
                 total += len(a)
         env_id, mode, regime = stem.split(" ")
         print(f"| `{env_id}` | {mode} | {regime} | {by[name]['steps_per_s']:,.0f} | "
-              + " | ".join(cells) + f" | {wins}/{total} |")
+              + " | ".join(cells) + f" | {wins}/{total} | {' / '.join(shares)} |")
     result = {"rows": rows, "rounds": args.rounds, "seconds": args.seconds,
               "threads": [t or "chosen" for t in threads], "with_torch": args.with_torch}
     if args.json:

@@ -72,16 +72,21 @@ def _lane_rhs_only(Bs, n_max, plant, mode, C, same_model, n_params):
                 lanes._crane_stage(B, mode, 0, C)
 
 
-def compiled_limit(envs, seconds: float) -> float:
+def compiled_limit(envs, seconds: float, batches: np.ndarray | None = None,
+                   seed: int | list[int] = 0, states: int = 4) -> float:
     """Env-steps/s if a step cost only its right-hand-side evaluations: the SIMD lane
-    right-hand side of the batched env, for the same states, blocks and substep counts."""
+    right-hand side of the batched env, for the same states, blocks and substep counts.
+
+    ``batches``: (k, N, n_act) actions of the regime measured (None: zero actions, from the
+    state after one zero step).  With them the limit is taken at ``states`` points of the
+    episode that the rate measurement steps through (the env reset with ``seed``, then the
+    batches cycled): after steps ``k / (2 states)``, ``3 k / (2 states)``, ..., each with the
+    substep counts and actions of its next step, and timed in turn."""
     base = envs.unwrapped
-    base.reset(seed=0)
-    a = np.zeros(envs.action_space.shape)
-    envs.step(a.astype(np.float32))
+    if batches is None:
+        batches, states = np.zeros((2, *envs.action_space.shape), dtype=np.float32), 1
     e0 = base.envs[0]
     n = base.num_envs
-    phys = a * base.action_scale
     act = e0.actuation
     if isinstance(act, DiskActuation):
         plant, rule, dist = lanes.DISK, DISK_SUBSTEP, np.zeros((n, 3))
@@ -89,25 +94,36 @@ def compiled_limit(envs, seconds: float) -> float:
     else:
         plant, rule, dist = lanes.CRANE, CRANE_SUBSTEP, np.zeros((n, 0))
         C = np.array([*act.u_max, *act.beta])
-    order, counts = lanes.order_by_substeps(plant, base._Y, np.ones(n, dtype=bool), base.dt,
-                                            control_interval(base.dt, rule))
-    n_blocks = (n + lanes.LANES - 1) // lanes.LANES
-    Bs = np.zeros((n_blocks, lanes._ROWS * lanes.LANES))
-    n_max = np.array([lanes.fill_block(Bs[b], base._Y, phys, base._P, base._PN, dist, order,
-                                       counts, b * lanes.LANES,
-                                       min(n, (b + 1) * lanes.LANES), base.dt)
-                      for b in range(n_blocks)])
+    k = len(batches)
+    at = sorted({max(1, (2 * j + 1) * k // (2 * states)) for j in range(states)})
+    envs.reset(seed=seed)
+    loads, done = [], 0
+    for stop in at:
+        while done < stop:
+            envs.step(batches[done % k])
+            done += 1
+        phys = batches[done % k].astype(np.float64) * base.action_scale
+        order, counts = lanes.order_by_substeps(plant, base._Y, np.ones(n, dtype=bool),
+                                                base.dt, control_interval(base.dt, rule))
+        n_blocks = (n + lanes.LANES - 1) // lanes.LANES
+        Bs = np.zeros((n_blocks, lanes._ROWS * lanes.LANES))
+        n_max = np.array([lanes.fill_block(Bs[b], base._Y, phys, base._P, base._PN, dist,
+                                           order, counts, b * lanes.LANES,
+                                           min(n, (b + 1) * lanes.LANES), base.dt)
+                          for b in range(n_blocks)])
+        loads.append((Bs, n_max))
 
     def call():
-        _lane_rhs_only(Bs, n_max, plant, act.mode, C, base._model == base._nominal_model,
-                       base._P.shape[1])
+        for Bs, n_max in loads:
+            _lane_rhs_only(Bs, n_max, plant, act.mode, C, base._model == base._nominal_model,
+                           base._P.shape[1])
 
     call()
     reps, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds or reps == 0:
         call()
         reps += 1
-    return reps * n / (time.perf_counter() - t0)
+    return reps * n * len(loads) / (time.perf_counter() - t0)
 
 
 def main() -> None:
