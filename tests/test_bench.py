@@ -64,18 +64,26 @@ def test_the_batched_bench_measures_the_newest_id_of_each_task():
 
 def test_the_compiled_limit_is_taken_in_the_regime_measured():
     """Under random torques the rotors spin up, so a step integrates more substeps than at
-    zero torque: the limit, taken on the states and substep counts of the same episode, is
-    lower (at zero actions the rotors stay at rest, at the taper's fewest substeps)."""
+    zero torque (where they stay near rest): the limit's work, taken on the states and
+    substep counts of the same episode, is larger, with the regime's own actions."""
     from nonholo_envs.bench.batched import action_batches
-    from nonholo_envs.bench.vector import compiled_limit
+    from nonholo_envs.bench.vector import compiled_limit, limit_blocks
 
     envs = gym.make_vec("nonholo/DiskTrack-v2", num_envs=64,
                         vectorization_mode="vector_entry_point", action_mode="torque")
     rand = action_batches(envs.single_action_space, "random", None, 64)
     zero = action_batches(envs.single_action_space, "zero", None, 64)
-    random_limit = compiled_limit(envs, 0.1, rand, 0)
-    assert random_limit < 0.9 * compiled_limit(envs, 0.1, zero, 0)
-    assert random_limit < 0.9 * compiled_limit(envs, 0.1)  # from the state after a zero step
+
+    def substeps(loads):  # the substeps the timed loop integrates, per state taken
+        return sum(int(n_max.sum()) for _, n_max in loads) / len(loads)
+
+    random_loads, zero_loads = limit_blocks(envs, rand)[2], limit_blocks(envs, zero)[2]
+    assert len(random_loads) == len(zero_loads) == 4  # four points of the episode
+    assert substeps(random_loads) > 1.2 * substeps(zero_loads)  # deterministic: seeded
+    assert substeps(random_loads) > 1.2 * substeps(limit_blocks(envs)[2])  # one zero step
+    # the blocks hold the regime's own actions: the random torques, not zeros
+    assert np.abs(random_loads[0][0]).sum() > np.abs(zero_loads[0][0]).sum()
+    assert compiled_limit(envs, 0.05, rand) > 0
 
 
 def test_the_batched_bench_reports_the_share_of_the_compiled_limit(capsys):

@@ -83,6 +83,27 @@ def compiled_limit(envs, seconds: float, batches: np.ndarray | None = None,
     batches cycled): after steps ``k / (2 states)``, ``3 k / (2 states)``, ..., each with the
     substep counts and actions of its next step, and timed in turn."""
     base = envs.unwrapped
+    act = base.envs[0].actuation
+    plant, C, loads = limit_blocks(envs, batches, seed, states)
+
+    def call():
+        for Bs, n_max in loads:
+            _lane_rhs_only(Bs, n_max, plant, act.mode, C, base._model == base._nominal_model,
+                           base._P.shape[1])
+
+    call()
+    reps, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds or reps == 0:
+        call()
+        reps += 1
+    return reps * base.num_envs * len(loads) / (time.perf_counter() - t0)
+
+
+def limit_blocks(envs, batches: np.ndarray | None = None, seed: int | list[int] = 0,
+                 states: int = 4) -> tuple[int, np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
+    """The work :func:`compiled_limit` times: (plant code, block constants, and per state
+    the filled lane blocks with each block's substep count)."""
+    base = envs.unwrapped
     if batches is None:
         batches, states = np.zeros((2, *envs.action_space.shape), dtype=np.float32), 1
     e0 = base.envs[0]
@@ -112,18 +133,7 @@ def compiled_limit(envs, seconds: float, batches: np.ndarray | None = None,
                                            min(n, (b + 1) * lanes.LANES), base.dt)
                           for b in range(n_blocks)])
         loads.append((Bs, n_max))
-
-    def call():
-        for Bs, n_max in loads:
-            _lane_rhs_only(Bs, n_max, plant, act.mode, C, base._model == base._nominal_model,
-                           base._P.shape[1])
-
-    call()
-    reps, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds or reps == 0:
-        call()
-        reps += 1
-    return reps * n * len(loads) / (time.perf_counter() - t0)
+    return plant, C, loads
 
 
 def main() -> None:
