@@ -658,7 +658,8 @@ def test_the_default_spec_is_held_out_and_over_five_seeds():
 
 def test_the_randomised_spec_evaluates_the_plants_it_did_not_train_on():
     """Trained with the disk radius randomised, evaluated without it: on the circle's own
-    plant, under Table 5.1 cases 5 and 6 (the plant alone off nominal) and disturbed."""
+    plant, under Table 5.1 cases 5 and 6 (the plant alone off nominal) and disturbed, and on
+    the references it was not trained on."""
     import gymnasium as gym
 
     from agents.benchmark import load_spec
@@ -673,10 +674,14 @@ def test_the_randomised_spec_evaluates_the_plants_it_did_not_train_on():
     for evalset in task.evaluate:
         base = gym.make(task.env, **eval_env_kwargs(learned, evalset)).unwrapped
         base.reset(seed=7000)
-        seen[evalset.scenario] = base.plant.params.a
-        assert base.reference_spec == "circle"
-    assert seen == {"nominal": 0.4, "table5.1-case5": 0.36, "table5.1-case6": 0.44,
-                    "disturbed": 0.4}
+        seen[evalset.name] = (base.reference_spec, evalset.scenario, base.plant.params.a)
+    assert seen == {"circle": ("circle", "nominal", 0.4),
+                    "circle_case5": ("circle", "table5.1-case5", 0.36),
+                    "circle_case6": ("circle", "table5.1-case6", 0.44),
+                    "circle_disturbed": ("circle", "disturbed", 0.4),
+                    "moderate_turns": ("moderate_turns", "nominal", 0.4),
+                    "moderate_case5": ("moderate_turns", "table5.1-case5", 0.36)}
+
 
 def _free_port() -> int:
     import socket
