@@ -125,8 +125,12 @@ class SubstepRule:
 
 #: Default rule for the disk-rod-rotors system: chosen from measured error (module doc).
 DISK_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.3, omega_ref=400.0, taper=0.22)
-#: Default rule for the crane (its rates are small; h_max governs).
-CRANE_SUBSTEP = SubstepRule(h_max=2e-3, angle_step=0.02)
+#: Default rule for the crane (its rates are small; h_max governs up to 10 rad/s): chosen
+#: from measured error.  Episodes of CraneTransport-v1 under uniform random actions (two
+#: seeds per mode, against DOP853 at rtol 1e-11, mixed norm) stay within 1.3e-8 (torque),
+#: 1.3e-10 (v) and 3.6e-8 (delta) of it at 5 ms, against 3e-10 at the former 2 ms (25
+#: substeps a 50 ms step, now 10); 10 ms would keep 6e-7.
+CRANE_SUBSTEP = SubstepRule(h_max=5e-3, angle_step=0.05)
 
 
 #: The most RK4 substeps one control interval of an environment may take: the bound on the

@@ -539,3 +539,31 @@ def test_episode_stays_within_1e_4_of_dop853_in_the_regimes_rl_visits(regime):
         assert peak >= 200.0 and len(acts) >= 50, (peak, len(acts))
     else:
         assert len(acts) == 1000 and peak < base._omega_max[0]  # no limit reached
+
+
+@pytest.mark.parametrize("mode", ["torque", "v", "delta"])
+def test_crane_episode_stays_within_1e_4_of_dop853_under_random_actions(mode):
+    """The integration contract for the crane's substep rule (5 ms, issue 16): a default
+    CraneTransport-v1 episode under uniform random full-range actions, run until it ends,
+    within 1e-4 of DOP853 (rtol 1e-11) on the same zero-order-hold closed loop, mixed norm
+    (measured: 1.3e-8 torque, 1.3e-10 v, 3.6e-8 delta on seeds 7001-7002)."""
+    env = gym.make("nonholo/CraneTransport-v1", action_mode=mode)
+    env.reset(seed=7002)
+    base = env.unwrapped
+    y0, rng, acts = base._y.copy(), np.random.default_rng(16), []
+    while True:
+        act = rng.uniform(-1, 1, 2).astype(np.float32)
+        acts.append(np.asarray(act, float))
+        _, _, term, trunc, info = env.step(act)
+        if term or trunc:
+            break
+    assert info["substeps"] == 10 and len(acts) >= 9
+
+    def derivative(z, act):
+        dy, _, status = st.crane_env_derivative(
+            z, act, st.plant_pair(base.plant, base.nominal), base.actuation)
+        assert status == st.OK
+        return dy
+
+    ref = _zoh_reference(derivative, y0, np.array(acts) * base.action_scale, base.dt)
+    assert _mixed(base._y, ref) <= 1e-4

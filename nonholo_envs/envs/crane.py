@@ -180,6 +180,12 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
       benchmark's held-out ones).  Same plant,
       actions, observation (x - x_f still over the CraneTask's 20 m) and reward.
     * v0: initial release.
+
+    Not a new version (v0 and v1 alike, December 24, 2026): the RK4 substep of
+    :data:`~nonholo_envs.sim.CRANE_SUBSTEP` went from 2 to 5 ms (10 substeps a 50 ms step,
+    not 25).  An episode moves by less than 4e-8 (mixed norm; uniform random actions in
+    every mode), inside the 1e-4 integration contract; the dynamics, task and spaces are
+    unchanged.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
