@@ -908,3 +908,25 @@ def test_a_task_reports_the_seeds_that_ran_on_it(tmp_path):
     assert per_task["a/nominal"]["ppo/torque"]["seeds"] == [0, 1]
     assert per_task["b/nominal"]["ppo/torque"] == {"iqm": 0.5, "ci": [0.5, 0.5],
                                                    "per_seed": [0.5], "seeds": [0]}
+
+
+def test_a_cells_command_quotes_the_env_kwargs_a_shell_would_split():
+    """A dict-valued env kwarg (``randomize: {a: 0.12}``) has a space in its text: the card's
+    command line quotes it, and the command line reads back the task's kwargs."""
+    import shlex
+
+    from agents.benchmark.run import cell_commands
+    from agents.train import parse_key_values
+    from nonholo_envs.cli import split_list
+
+    task = _spec()["tasks"][0]
+    task["env_kwargs"] = {"reference": "circle", "randomize": {"a": 0.12, "m_D": 0.1}}
+    spec = parse_spec(_spec(tasks=[task], algorithms=[{"name": "sac", "timesteps": 100}]))
+    cell = next(c for c in spec.cells() if c.kind == "learned")
+    (command,) = cell_commands(cell)
+    args = shlex.split(command)
+    given = args[args.index("--env-kwargs") + 1]
+    assert parse_key_values(split_list(given)) == task["env_kwargs"]
+    plain = parse_spec(_spec(algorithms=[{"name": "sac", "timesteps": 100}]))
+    (command,) = cell_commands(next(c for c in plain.cells() if c.kind == "learned"))
+    assert "--env-kwargs episode_seconds:1.0 " in command  # nothing to quote, left bare

@@ -23,6 +23,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -302,8 +304,12 @@ def cell_commands(cell: Cell, out: str = "runs") -> list[str]:
 
 
 def _key_values(values: dict[str, Any]) -> str:
-    """``KEY:VALUE,...`` as the command line's ``--hyperparams`` and ``--env-kwargs`` read."""
-    return ",".join(f"{k}:{v}" for k, v in values.items())
+    """``KEY:VALUE,...`` as the command line's ``--hyperparams`` and ``--env-kwargs`` read,
+    quoted for a POSIX shell where a value needs it (``randomize:{'a': 0.12}``)."""
+    text = ",".join(f"{k}:{v}" for k, v in values.items())
+    if re.fullmatch(r"[\w@%+=:,./-]*", text):
+        return text
+    return f'"{text}"' if not re.search(r'["$`\\!]', text) else shlex.quote(text)
 
 
 def _clone_cell(spec: BenchmarkSpec, cell: Cell, clone: Path, out: Path) -> Path:
