@@ -7,10 +7,13 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import gymnasium as gym
+import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from agents import compare
 from agents.train import algo_kwargs, load_hyperparams, make_vec_env
 
 
@@ -25,6 +28,19 @@ class NormalisedPolicy:
         action, state = self.model.predict(self.venv.normalize_obs(observation[None]),
                                            deterministic=deterministic)
         return action[0], state
+
+
+def tuning_episodes(env_id: str, action_mode: str, model, venv: VecNormalize, episodes: int,
+                    keys: tuple[str, ...], base: int = 9000) -> tuple[list, dict]:
+    """``agents.compare.evaluate``'s records of the model (deterministic) on the tuning
+    episodes ``base, base + 1, ...``, and the metrics ``keys`` of them as arrays (NaN where
+    a record lacks one)."""
+    env = gym.make(env_id, action_mode=action_mode)
+    records = compare.evaluate(NormalisedPolicy(model, venv), env,
+                               range(base, base + episodes), record_traces=False,
+                               what="tuning episodes")
+    return records, {key: np.array([r.metrics.get(key, np.nan) for r in records], dtype=float)
+                     for key in keys}
 
 
 def train_ppo(env_id: str, action_mode: str, seed: int, steps: float, eval_every: float,

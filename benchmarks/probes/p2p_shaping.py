@@ -28,14 +28,13 @@ import argparse
 import gymnasium as gym
 import numpy as np
 from _common import (  # this folder's (the script's own directory is on sys.path)
-    NormalisedPolicy,
     add_run_arguments,
     train_ppo,
+    tuning_episodes,
 )
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 import nonholo_envs  # noqa: F401  (registers the ids)
-from agents import compare
 
 ENV_ID = "nonholo/DiskPointToPoint-v1"
 #: the observation's entries of P2 - r_c (DiskPointToPointEnv's table)
@@ -79,12 +78,8 @@ def evaluate(model, venv, action_mode: str, episodes: int, base: int = 9000) -> 
     """The probe's figures on tuning episodes ``base, base + 1, ...`` (deterministic), from
     ``agents.compare.evaluate``'s records (a fall's final error is at least the start's
     distance from P2: no progress credited)."""
-    env = gym.make(ENV_ID, action_mode=action_mode)
-    records = compare.evaluate(NormalisedPolicy(model, venv), env,
-                               range(base, base + episodes), record_traces=False,
-                               what="tuning episodes")
-    m = {key: np.array([r.metrics.get(key, np.nan) for r in records], dtype=float)
-         for key in ("final_error", "final_velocity_error", "peak_rotor_speed", "cost")}
+    records, m = tuning_episodes(ENV_ID, action_mode, model, venv, episodes, (
+        "final_error", "final_velocity_error", "peak_rotor_speed", "cost"), base)
     v = m["final_velocity_error"]
     return {"success": float(np.mean([r.success for r in records])),
             "falls": sum(r.termination is not None for r in records),

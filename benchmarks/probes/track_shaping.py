@@ -21,17 +21,15 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
-import gymnasium as gym
 import numpy as np
 from _common import (  # this folder's (the script's own directory is on sys.path)
-    NormalisedPolicy,
     add_run_arguments,
     train_ppo,
+    tuning_episodes,
 )
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 import nonholo_envs  # noqa: F401  (registers the ids)
-from agents import compare
 
 ENV_ID = "nonholo/DiskTrack-v2"
 
@@ -57,12 +55,8 @@ class PrecisionTerm(VecEnvWrapper):
 def evaluate(model, venv, action_mode: str, episodes: int, base: int = 9000) -> dict:
     """The probe's figures on tuning episodes ``base, base + 1, ...`` (deterministic), from
     ``agents.compare.evaluate``'s records."""
-    env = gym.make(ENV_ID, action_mode=action_mode)
-    records = compare.evaluate(NormalisedPolicy(model, venv), env,
-                               range(base, base + episodes), record_traces=False,
-                               what="tuning episodes")
-    m = {key: np.array([r.metrics.get(key, np.nan) for r in records], dtype=float)
-         for key in ("tracking_rmse", "final_error", "peak_rotor_speed")}
+    records, m = tuning_episodes(ENV_ID, action_mode, model, venv, episodes,
+                                 ("tracking_rmse", "final_error", "peak_rotor_speed"), base)
     return {"success": float(np.mean([r.success for r in records])),
             "terminations": dict(Counter(str(r.termination) for r in records
                                          if r.termination is not None)),
