@@ -43,6 +43,11 @@ def numba_cache_dir(package_dir: Path | None = None) -> str | None:
     return path
 
 
+#: GNU OpenMP's spin count between parallel regions that the package sets (see
+#: :func:`_openmp_wait_policy`)
+OPENMP_SPIN = "10000"
+
+
 def _openmp_loaded() -> bool:
     """Whether a GNU OpenMP runtime is already loaded in this process (torch loads one)."""
     try:
@@ -53,16 +58,21 @@ def _openmp_loaded() -> bool:
 
 
 def _openmp_wait_policy() -> str:
-    """Let numba's OpenMP threads sleep, not spin, between the batched envs' parallel regions.
+    """Bound how long numba's OpenMP threads spin between the batched envs' parallel regions.
 
     GNU OpenMP's default keeps a thread that finished its share spinning for up to ~300,000
     iterations, waiting for the next region.  When another process holds the other core (a
     second training, Ray's concurrent trials) the spinning thread takes the time slice that
     the working thread or that process needs: two threads then ran 10-15x slower than one
     (DiskTrack-v1, 64 envs: 2.5k against 22-42k env-steps/s beside three busy processes).
-    Passive waiting removes the collapse (two threads 30-58k against 25-43k under the same
-    load).  Sets ``OMP_WAIT_POLICY=PASSIVE`` unless the user set it (or ``GOMP_SPINCOUNT``);
-    it must be set before the OpenMP runtime loads, hence at import.
+    Not spinning at all (``OMP_WAIT_POLICY=PASSIVE``, the package's choice until December
+    25, 2026) costs every region a wake-up of the sleeping thread: 45-90 us here, which
+    made two threads slower than one at 64 envs on an idle machine (a 64-env step's kernel
+    takes 250-500 us).  A spin of ``GOMP_SPINCOUNT=10000`` iterations (about 0.3-1 ms,
+    longer than the Python between two steps' regions) keeps the idle machine's regions
+    without wake-ups; under load the batched envs' thread choice (:mod:`nonholo_envs.envs.
+    _threads`) falls back to one thread.  Set unless the user set ``OMP_WAIT_POLICY`` or
+    ``GOMP_SPINCOUNT``; it must be set before the OpenMP runtime loads, hence at import.
 
     A runtime already loaded (``import torch`` before ``import nonholo_envs``, the usual
     order of a training script) has read its policy, and numba's threads share it: SAC on 16
@@ -75,9 +85,9 @@ def _openmp_wait_policy() -> str:
         spin = os.environ.get("GOMP_SPINCOUNT")
         return os.environ.get("OMP_WAIT_POLICY", f"(GOMP_SPINCOUNT={spin})")
     late = _openmp_loaded()
-    os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    os.environ["GOMP_SPINCOUNT"] = OPENMP_SPIN
     if not late or os.environ.get("NUMBA_THREADING_LAYER"):
-        return "PASSIVE"
+        return f"(GOMP_SPINCOUNT={OPENMP_SPIN})"
     # the environment, which numba's compiler re-reads (and child processes inherit), and
     # numba's config if numba is already imported; read when numba first starts its threads
     os.environ["NUMBA_THREADING_LAYER"] = "workqueue"

@@ -129,10 +129,11 @@ if numba.threading_layer() == "omp":
 
 
 @pytest.mark.parametrize("user", [None, "ACTIVE"])
-def test_numbas_openmp_threads_wait_passively_unless_the_user_chose(user):
-    """Spinning OpenMP threads collapse two-thread steps under load (see
-    ``nonholo_envs._openmp_wait_policy``): the package makes numba's runtime wait passively,
-    and keeps a user's own choice."""
+def test_numbas_openmp_threads_spin_briefly_unless_the_user_chose(user):
+    """OpenMP threads spinning for GNU's default 300,000 iterations collapse two-thread steps
+    under load, and threads that never spin pay a wake-up per region (see
+    ``nonholo_envs._openmp_wait_policy``): the package bounds numba's runtime's spin, and
+    keeps a user's own choice."""
     import os
     import subprocess
     import sys
@@ -145,11 +146,14 @@ def test_numbas_openmp_threads_wait_passively_unless_the_user_chose(user):
     assert out.returncode == 0, out.stderr
     if out.stdout.split()[0] != "omp":
         pytest.skip("numba's threading layer is not OpenMP")
-    # libgomp shows an unset policy as PASSIVE too: its spin count tells them apart (300,000
-    # by default, 0 when passive, 30 billion when active)
+    # libgomp shows an unset policy as PASSIVE: its spin count tells them apart (300,000 by
+    # default, 0 when passive, 30 billion when active)
     assert f"OMP_WAIT_POLICY = '{user or 'PASSIVE'}'" in out.stderr, out.stderr
     spin = out.stderr.split("GOMP_SPINCOUNT = '")[1].split("'")[0]
-    assert (int(spin) == 0) if user is None else (int(spin) > 300_000), out.stderr
+    if user is None:
+        assert int(spin) == int(nonholo_envs.OPENMP_SPIN), out.stderr
+    else:
+        assert int(spin) > 300_000, out.stderr
 
 
 @pytest.mark.parametrize(("first", "user", "layer"), [
@@ -174,3 +178,23 @@ def test_an_openmp_runtime_loaded_before_the_package_gets_numba_its_own_pool(fir
     if first == "nonholo_envs" and out.stdout.split()[0] != "omp":
         pytest.skip("numba's threading layer is not OpenMP here")
     assert out.stdout.split()[0] == layer, out.stdout + out.stderr
+
+
+@pytest.mark.skipif(not TWO, reason="one numba thread")
+def test_one_slow_first_step_does_not_decide_the_count():
+    """The env's first step loads the kernels and the first two-thread step starts OpenMP's
+    pool: timings far above a later step's.  With a running mean such an outlier kept one
+    thread "the slow count" for thousands of steps (two threads chosen in 1999 of 2000 steps
+    at 64 envs, where one was faster); the median of the recent timings sets it aside."""
+    chooser = ThreadChooser()
+    most = chooser.options[-1]
+    cost = {1: 1.0, most: 1.3}
+    first = True
+    used = {1: 0, most: 0}
+    for _ in range(500):
+        k = chooser.choose()
+        used[k] += 1
+        chooser.record(k, 100.0 if (first and k == 1) else cost[k])
+        first = first and k != 1
+    assert chooser.current == 1
+    assert used[most] <= WARMUP + 500 / PROBE_EVERY

@@ -2,21 +2,29 @@
 
 A numba parallel region with two threads waits for both: when another process (a second
 training, Ray's other trials, torch's own threads) holds a core, a step took 10-100 times as
-long as on one thread (measured here: 5.6k against 120k env-steps/s).  The main cause was
-OpenMP's spin-waiting, which the package turns off at import (``nonholo_envs.
-_openmp_wait_policy``: under load two threads are then about as fast as one or faster).
-Which count is faster still depends on the load of the moment, so each batched env times its
-steps under each count and uses the faster, probing the other now and then (the worse it
-was, the more rarely: the probes cost at most ``1 / PROBE_EVERY`` of the time).  A step's time
-is taken per unit of its work (the substeps it integrated): the work of a step changes with
-the state (the rotors' rates set the disk's substeps, and envs reset together drift
-together), and a probe compared per step would set one count's latest step against the
-other's older, cheaper or dearer ones.
+long as on one thread (measured here: 5.6k against 120k env-steps/s). The main cause was
+OpenMP's long spin-waiting, which the package bounds at import (``nonholo_envs.
+_openmp_wait_policy``); under load a bounded spin still makes two threads slower than one
+(at 64 envs beside one busy process: 27-37k against 69-93k env-steps/s). Which count is
+faster still depends on the load of the moment, so each batched env times its steps under
+each count and uses the faster, probing the other now and then (the worse it was, the more
+rarely: the probes cost at most ``1 / PROBE_EVERY`` of the time). A step's time is taken per
+unit of its work (the substeps it integrated): the work of a step changes with the state
+(the rotors' rates set the disk's substeps, and envs reset together drift together), and a
+probe compared per step would set one count's latest step against the other's older, cheaper
+or dearer ones. Each count's cost is the median of its last ``WINDOW`` timings, so that one
+outlier does not decide: the env's first step (kernels loaded from numba's cache) and the
+first step on two threads (OpenMP starting its pool) take far longer than later ones, and
+with a running mean their count stayed "the slow one" for thousands of steps (measured at N
+= 64: one thread's mean stood at 37 times its cost per substep after the warm-up, and two
+threads ran 1999 of 2000 steps, 12% slower than one).
 """
 
 from __future__ import annotations
 
+import statistics
 import time
+from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -27,15 +35,15 @@ import numba
 PROBE_EVERY = 32
 #: the longest interval between probes
 PROBE_MAX = 4096
-#: weight of a new timing in the running cost
-ALPHA = 0.25
-#: timings of each count taken before choosing
+#: timings per count whose median is its cost
+WINDOW = 5
+#: timings of each count taken (alternating) before choosing
 WARMUP = 3
 
 
 class ThreadChooser:
     """Chooses numba's thread count for each batched step (1 or the most numba has, or a
-    fixed ``threads``) from the running cost per step under each.
+    fixed ``threads``) from the recent cost per substep under each.
 
     Parameters
     ----------
@@ -54,6 +62,7 @@ class ThreadChooser:
             self.options = (1, most) if most > 1 else (1,)
         self.cost: dict[int, float | None] = {k: None for k in self.options}
         self.samples = {k: 0 for k in self.options}
+        self._recent = {k: deque(maxlen=WINDOW) for k in self.options}
         self.current = self.options[-1]
         self._next_probe = PROBE_EVERY
         self._steps = 0
@@ -63,9 +72,9 @@ class ThreadChooser:
         self._steps += 1
         if len(self.options) == 1:
             return self.options[0]
-        for k in self.options:  # warm-up: time each count a few times, alternating
-            if self.samples[k] < WARMUP:
-                return k
+        fewest = min(self.options, key=lambda k: self.samples[k])
+        if self.samples[fewest] < WARMUP:  # warm-up: time each count a few times, alternating
+            return fewest
         best = min(self.options, key=lambda k: self.cost[k])
         if self._steps >= self._next_probe:
             other = next(k for k in self.options if k != best)
@@ -75,13 +84,14 @@ class ThreadChooser:
         return best
 
     def record(self, threads: int, seconds: float, work: float = 1.0) -> None:
-        """Fold the duration of a step run with ``threads`` into that count's running cost
-        per unit of ``work`` (the step's substeps; a step without work is not counted)."""
+        """Take the duration of a step run with ``threads`` into that count's cost per unit
+        of ``work`` (the step's substeps; a step without work is not counted): the median of
+        its last ``WINDOW`` timings."""
         if not work > 0:
             return
-        rate = seconds / work
-        old = self.cost[threads]
-        self.cost[threads] = rate if old is None else (1 - ALPHA) * old + ALPHA * rate
+        recent = self._recent[threads]
+        recent.append(seconds / work)
+        self.cost[threads] = statistics.median(recent)
         self.samples[threads] += 1
         if all(self.samples[k] >= WARMUP for k in self.options):
             self.current = min(self.options, key=lambda k: self.cost[k])
