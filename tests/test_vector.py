@@ -199,22 +199,13 @@ def test_sb3_vec_env_matches_dummy_vec_env_and_trains():
     assert model.num_timesteps >= 256
 
 
-@pytest.mark.parametrize("plants", ["randomised", "nominal", "mixed"])
-@pytest.mark.parametrize("mode", [0, 1, 2])  # torque, u, nu
-def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode, plants):
-    """The SIMD lane kernel (envs/_lanes.py) against the scalar batch kernel it replaces:
-    identical states, statuses, torques and substep counts, over three blocks with mixed
-    substep counts, randomised plants (every env, none: the layer's M, h reused for the
-    plant, or some), disturbances, idle envs, and lanes that must be handed back (singular
-    layer, a NaN action)."""
+def _disk_rows(mode: int, plants: str):
+    """Disk kernel inputs over three blocks: mixed substep counts, randomised plants (every
+    env, none: the layer's M, h reused for the plant, or some), disturbances, idle envs, and
+    rows a lane must hand back (singular layer, a NaN action).  Returns (Y, act, dist,
+    PlantPair, DiskActuation, Interval, active)."""
     from nonholo_envs.envs import _lanes
-    from nonholo_envs.envs._stepping import (
-        BatchOutputs,
-        DiskActuation,
-        PlantPair,
-        control_interval,
-    )
-    from nonholo_envs.envs.vector import _disk_step_batch
+    from nonholo_envs.envs._stepping import DiskActuation, PlantPair, control_interval
     from nonholo_envs.plants import DiskRodRotors
     from nonholo_envs.sim import DISK_SUBSTEP
 
@@ -241,36 +232,16 @@ def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode, plants):
     Y[4, 0] = 1e-13  # sin(theta) ~ 0: the u and nu layers are singular
     act[5] = np.nan  # non-finite state
     active[3:6] = True
-    out = []
-    for kernel in (_disk_step_batch, _lanes.disk_step_lanes):
-        res = BatchOutputs(Y.copy(), np.full(n, -1), np.zeros((n, 3)),
-                           np.zeros(n, dtype=np.int64))
-        handed = kernel(Y, act, dist, PlantPair(P, 0, PN, 0),
-                        DiskActuation(mode, np.array([5.0, 5.0, 5.0]), np.array([400.0, 400.0]),
-                                      0.5), control_interval(0.02, DISK_SUBSTEP), active, res)
-        out.append((res, handed))
-    (scalar, _), (lanes, handed) = out
-    for a, b in zip(scalar, lanes):
-        np.testing.assert_array_equal(a, b)
-    status = scalar[1][active]
-    assert len(np.unique(scalar[3][active])) > 3  # blocks with mixed substep counts
-    assert np.count_nonzero(status != 0) == 1 + mode  # NaN; + sin(theta) ~ 0; + psi1'
-    # only the lanes the scalar kernel fails on, plus the few leaving the fast path, go back
-    assert np.count_nonzero(status != 0) <= handed <= 5
+    actuation = DiskActuation(mode, np.array([5.0, 5.0, 5.0]), np.array([400.0, 400.0]), 0.5)
+    return (Y, act, dist, PlantPair(P, 0, PN, 0), actuation,
+            control_interval(0.02, DISK_SUBSTEP), active)
 
 
-@pytest.mark.parametrize("mode", [0, 1, 2])  # torque, v, delta
-def test_crane_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
-    """As above for the crane: mixed substep counts, randomised plants, idle envs, and a lane
-    the scalar kernel fails on (a NaN action)."""
+def _crane_rows(mode: int):
+    """Crane kernel inputs: mixed substep counts, randomised plants, idle envs, and a row
+    the scalar kernel fails on (a NaN action); as :func:`_disk_rows` without ``dist``."""
     from nonholo_envs.envs import _lanes
-    from nonholo_envs.envs._stepping import (
-        BatchOutputs,
-        CraneActuation,
-        PlantPair,
-        control_interval,
-    )
-    from nonholo_envs.envs.vector import _crane_step_batch
+    from nonholo_envs.envs._stepping import CraneActuation, PlantPair, control_interval
     from nonholo_envs.plants import Crane
     from nonholo_envs.sim import CRANE_SUBSTEP
 
@@ -289,13 +260,52 @@ def test_crane_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
     active = rng.random(n) > 0.05
     act[7] = np.nan
     active[7] = True
+    actuation = CraneActuation(mode, np.array([3.0, 3.0]), np.array([0.2, 0.3]))
+    return (Y, act, PlantPair(P, 0, PN, 0), actuation, control_interval(0.05, CRANE_SUBSTEP),
+            active)
+
+
+@pytest.mark.parametrize("plants", ["randomised", "nominal", "mixed"])
+@pytest.mark.parametrize("mode", [0, 1, 2])  # torque, u, nu
+def test_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode, plants):
+    """The SIMD lane kernel (envs/_lanes.py) against the scalar batch kernel it replaces:
+    identical states, statuses, torques and substep counts on :func:`_disk_rows`."""
+    from nonholo_envs.envs import _lanes
+    from nonholo_envs.envs._stepping import BatchOutputs
+    from nonholo_envs.envs.vector import _disk_step_batch
+
+    Y, act, dist, plant_pair, actuation, interval, active = _disk_rows(mode, plants)
+    n = Y.shape[0]
+    out = []
+    for kernel in (_disk_step_batch, _lanes.disk_step_lanes):
+        res = BatchOutputs(Y.copy(), np.full(n, -1), np.zeros((n, 3)),
+                           np.zeros(n, dtype=np.int64))
+        handed = kernel(Y, act, dist, plant_pair, actuation, interval, active, res)
+        out.append((res, handed))
+    (scalar, _), (lanes, handed) = out
+    for a, b in zip(scalar, lanes):
+        np.testing.assert_array_equal(a, b)
+    status = scalar[1][active]
+    assert len(np.unique(scalar[3][active])) > 3  # blocks with mixed substep counts
+    assert np.count_nonzero(status != 0) == 1 + mode  # NaN; + sin(theta) ~ 0; + psi1'
+    # only the lanes the scalar kernel fails on, plus the few leaving the fast path, go back
+    assert np.count_nonzero(status != 0) <= handed <= 5
+
+
+@pytest.mark.parametrize("mode", [0, 1, 2])  # torque, v, delta
+def test_crane_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
+    """As above for the crane, on :func:`_crane_rows`."""
+    from nonholo_envs.envs import _lanes
+    from nonholo_envs.envs._stepping import BatchOutputs
+    from nonholo_envs.envs.vector import _crane_step_batch
+
+    Y, act, plant_pair, actuation, interval, active = _crane_rows(mode)
+    n = Y.shape[0]
     out = []
     for kernel in (_crane_step_batch, _lanes.crane_step_lanes):
         res = BatchOutputs(Y.copy(), np.full(n, -1), np.zeros((n, 2)),
                            np.zeros(n, dtype=np.int64))
-        handed = kernel(Y, act, np.zeros((n, 0)), PlantPair(P, 0, PN, 0),
-                        CraneActuation(mode, np.array([3.0, 3.0]), np.array([0.2, 0.3])),
-                        control_interval(0.05, CRANE_SUBSTEP), active, res)
+        handed = kernel(Y, act, np.zeros((n, 0)), plant_pair, actuation, interval, active, res)
         out.append((res, handed))
     (scalar, _), (lanes, handed) = out
     for a, b in zip(scalar, lanes):
@@ -304,6 +314,34 @@ def test_crane_simd_lanes_are_bit_for_bit_the_scalar_kernel(mode):
     assert len(np.unique(scalar[3][active])) > 3
     assert np.count_nonzero(status != 0) == 1
     assert 1 <= handed <= 3
+
+
+@pytest.mark.parametrize("model", [0, 1])  # exact, thesis (the scalar kernel's alone)
+@pytest.mark.parametrize("mode", [0, 1, 2])
+def test_the_single_envs_one_lane_step_is_bit_for_bit_the_scalar_kernel(mode, model):
+    """The single envs' control interval (``disk_step_one``, ``crane_step_one``: the lanes'
+    arithmetic on one lane) against the scalar kernel, row by row on the rows above: the
+    same state, status, torque and substeps, the rows a lane would hand back and the
+    thesis model (which only the scalar kernel has) included."""
+    from nonholo_envs.envs import _lanes
+    from nonholo_envs.envs import _stepping as st
+
+    Y, act, dist, plant_pair, actuation, interval, _ = _disk_rows(mode, "mixed")
+    statuses = set()
+    for i in range(Y.shape[0]):
+        row = (plant_pair.params[i], model, plant_pair.nominal_params[i], model)
+        args = (Y[i], act[i], dist[i], row, tuple(actuation), tuple(interval))
+        one, scalar = _lanes.disk_step_one(*args), st.disk_env_step(*args)
+        for a, b in zip(one, scalar):
+            np.testing.assert_array_equal(a, b)
+        statuses.add(int(scalar[1]))
+    assert len(statuses) == (2 if mode == 0 else 3) or model == 1
+    Y, act, plant_pair, actuation, interval, _ = _crane_rows(mode)
+    for i in range(Y.shape[0]):
+        row = (plant_pair.params[i], model, plant_pair.nominal_params[i], model)
+        args = (Y[i], act[i], row, tuple(actuation), tuple(interval))
+        for a, b in zip(_lanes.crane_step_one(*args), st.crane_env_step(*args)):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_batched_info_merge_equals_gymnasiums_add_info():

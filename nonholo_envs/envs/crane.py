@@ -27,6 +27,7 @@ from nonholo_envs.envs._common import (
     randomized_params,
     reject_unknown_kwargs,
 )
+from nonholo_envs.envs._lanes import crane_step_one
 from nonholo_envs.plants import SECTION_6_7_THETA, Crane, CraneParams, model_code
 from nonholo_envs.sim import CRANE_SUBSTEP, crane_omega_max
 from nonholo_envs.tasks import OBS_BOUND, TaskSpec, spec
@@ -313,7 +314,7 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
             raise_reset_needed(self._needs_reset)
         a = check_action(action, 2)
         phys = a * self.action_scale
-        y, status, torque, n_sub = stepping.crane_env_step(self._y, phys, *self._stepping)
+        y, status, torque, n_sub = crane_step_one(self._y, phys, *self._stepping)
         if status == stepping.OK:
             self._y, self._torque = y, torque
             self._t += self.dt

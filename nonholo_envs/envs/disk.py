@@ -28,6 +28,7 @@ from nonholo_envs.envs._common import (
     randomized_params,
     reject_unknown_kwargs,
 )
+from nonholo_envs.envs._lanes import disk_step_one
 from nonholo_envs.envs.references import make_reference
 from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3_3_state
 from nonholo_envs.sim import DISK_SUBSTEP, disk_omega_max
@@ -217,7 +218,7 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         phys = a * self.action_scale
         if self._disturbed:
             self._dist = self.np_random.normal(0.0, 1.0, 3) * self.torque_disturbance
-        y, status, torque, n_sub = stepping.disk_env_step(
+        y, status, torque, n_sub = disk_step_one(
             self._y, phys, self._dist, *self._stepping)
         if status == stepping.OK:
             self._y = y
