@@ -324,6 +324,26 @@ def test_termination_reasons():
     assert "termination" not in info
 
 
+def test_tracking_scale_sets_the_sharp_tracking_term():
+    """``tracking_scale`` s: r_track = 0.5 exp(-(e/s)^2) + 0.5 exp(-e/5 m), s = 0.5 m by
+    default; the observation, termination and success do not depend on it."""
+    runs = {}
+    for scale in (0.5, 0.05):
+        env = gym.make("nonholo/DiskTrack-v2", action_mode="torque", tracking_scale=scale)
+        obs, _ = env.reset(seed=3)
+        out = env.step(np.array([0.3, -0.1, 0.2], dtype=np.float32))
+        e = out[4]["tracking_error"]
+        assert out[4]["reward_track"] == pytest.approx(
+            0.5 * math.exp(-((e / scale) ** 2)) + 0.5 * math.exp(-e / 5.0), rel=1e-12)
+        assert env.unwrapped.task_spec["tracking_scale"] == scale
+        runs[scale] = out
+    np.testing.assert_array_equal(runs[0.5][0], runs[0.05][0])
+    assert runs[0.5][1] > runs[0.05][1]  # e > 0: the sharper term pays less
+    assert runs[0.5][4]["is_success"] == runs[0.05][4]["is_success"]
+    with pytest.raises(ValueError, match="tracking_scale must be a finite number > 0"):
+        gym.make("nonholo/DiskTrack-v2", tracking_scale=0.0)
+
+
 def test_thesis_setting_runs_unbounded():
     env = gym.make("nonholo/DiskTrack-v0", action_mode="u", limits=None, model="thesis")
     obs, _ = env.reset(seed=0, options={"initial_state": "thesis"})

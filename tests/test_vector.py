@@ -21,7 +21,8 @@ CASES = [
     ("nonholo/DiskPointToPoint-v0", {"action_mode": "nu", "t_f": 1.0}),
     ("nonholo/CraneTransport-v0", {"action_mode": "delta", "t_f": 2.0}),
     ("nonholo/CraneTransport-v0", {"action_mode": "torque", "randomize": {"m": 0.2}}),
-    ("nonholo/DiskTrack-v1", {"action_mode": "torque", "episode_seconds": 1.5}),
+    ("nonholo/DiskTrack-v1", {"action_mode": "torque", "episode_seconds": 1.5,
+                              "tracking_scale": 0.05}),
     ("nonholo/CraneTransport-v1", {"action_mode": "delta", "t_f": 2.0}),
     ("nonholo/DiskPointToPoint-v1", {"action_mode": "nu", "t_f_range": (0.6, 1.2)}),
 ]

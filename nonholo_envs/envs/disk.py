@@ -365,8 +365,11 @@ class DiskTrackEnv(_DiskEnv):
 
     ## Rewards
     ``r = (0.7 r_track + 0.3 r_lean) (1 - 0.1 mean(a^2))`` in [0, 1], so ending early never
-    pays, with ``r_track = 0.5 exp(-(|e|/0.5 m)^2) + 0.5 exp(-|e|/5 m)`` (sharp near the
-    reference, still informative far from it) and ``r_lean = exp(-((theta - theta_t)/0.2)^2)``.
+    pays, with ``r_track = 0.5 exp(-(|e|/s)^2) + 0.5 exp(-|e|/5 m)`` (sharp near the
+    reference, still informative far from it; s = ``tracking_scale``, 0.5 m by default: a
+    smaller s is a training option that pays for tracking closer than the 0.25 m success
+    bar, which the default changes little, 0.09 between 0.1 and 0.25 m) and
+    ``r_lean = exp(-((theta - theta_t)/0.2)^2)``.
     The lean target theta_t is, by default (``lean_target="steady_turn"``), the lean of the
     steady turn of the reference's current curvature and speed
     (:meth:`~nonholo_envs.plants.DiskRodRotors.balance_lean`: 23.3 deg on the default circle,
@@ -419,7 +422,7 @@ class DiskTrackEnv(_DiskEnv):
     nominal_params=None, model="exact", nominal_model=None, limits=DiskLimits(), dt=0.02,
     lean_limit=pi/4, randomize=None, action_scale=None, episode_seconds=20.0,
     torque_disturbance=None, lean_target="steady_turn", max_tracking_error=None,
-    rotor_penalty=None, render_mode=None)``.
+    rotor_penalty=None, tracking_scale=0.5, render_mode=None)``.
 
     ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``, ``"random"``,
     ``"random_turns"`` or ``"moderate_turns"`` (random smooth curves, a new one per reset
@@ -458,9 +461,11 @@ class DiskTrackEnv(_DiskEnv):
 
     def __init__(self, reference="circle", lean_target: str = "steady_turn",
                  max_tracking_error: float | None = None,
-                 rotor_penalty: tuple[float, float] | None = None, **kwargs) -> None:
+                 rotor_penalty: tuple[float, float] | None = None,
+                 tracking_scale: float = 0.5, **kwargs) -> None:
         super().__init__(**kwargs)
         self.rotor_penalty = _check_rotor_penalty(rotor_penalty)
+        self.tracking_scale = check_positive("tracking_scale", tracking_scale)
         self._rotor_scales = (
             np.array(self.limits.torque[1:3] if self.limits else (5.0, 5.0), dtype=np.float64),
             self._omega_scale)
@@ -480,7 +485,8 @@ class DiskTrackEnv(_DiskEnv):
             self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
             math.inf if self.max_tracking_error is None else self.max_tracking_error,
             self.lean_target == "upright", self.rotor_penalty is not None, w[0], w[1],
-            float(rotor_torque[0]), float(rotor_torque[1]), *self.safety_bounds())
+            float(rotor_torque[0]), float(rotor_torque[1]), *self.safety_bounds(),
+            self.tracking_scale)
 
     @property
     def task_spec(self) -> TaskSpec:
@@ -488,7 +494,8 @@ class DiskTrackEnv(_DiskEnv):
         return self._spec(spec.track_observation(self._omega_scale),
                           {"max_tracking_error": self.max_tracking_error,
                            "lean_target": self.lean_target,
-                           "rotor_penalty": self.rotor_penalty})
+                           "rotor_penalty": self.rotor_penalty,
+                           "tracking_scale": self.tracking_scale})
 
     def _task_reset(self, options):
         self.reference = make_reference(self.reference_spec, self.np_random)

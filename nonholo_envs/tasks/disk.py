@@ -102,6 +102,7 @@ class TrackArgs(NamedTuple):
     cost_rotor1: float
     cost_rotor2: float
     cost_lean: float
+    tracking_scale: float = 0.5  # m, the length scale of r_track's sharp term
 
 
 class PointToPointArgs(NamedTuple):
@@ -243,7 +244,8 @@ def track_outcome(model, y, torque, p, status, action, ref, task, lean_cache, wo
     (:data:`TRACK_TERMS`); returns (reward, termination code, success).
 
     Reward ``(0.7 r_track + 0.3 r_lean) (1 - 0.1 mean(a^2))`` minus the rotor penalty if
-    set; success: not terminated and tracking error < 0.25 m.  ``task``: the
+    set, ``r_track = 0.5 exp(-(e / tracking_scale)^2) + 0.5 exp(-e / 5 m)``; success: not
+    terminated and tracking error < 0.25 m.  ``task``: the
     :class:`TrackArgs`, or the plain tuple of their fields (what the single env passes:
     numba's dispatcher types a plain tuple in C, a NamedTuple in Python)."""
     task = TrackArgs(*task)
@@ -252,7 +254,7 @@ def track_outcome(model, y, torque, p, status, action, ref, task, lean_cache, wo
     err = math.hypot(kin[0, 0] - ref[0, 0], kin[0, 1] - ref[0, 1])
     if code == NONE and err > task.max_tracking_error:
         code = LOST_REFERENCE
-    track = 0.5 * math.exp(-((err / 0.5) ** 2)) + 0.5 * math.exp(-err / 5.0)
+    track = 0.5 * math.exp(-((err / task.tracking_scale) ** 2)) + 0.5 * math.exp(-err / 5.0)
     target = steady_turn_target(model, p, ref, task.upright, lean_cache)
     lean = math.exp(-(((y[0] - target) / 0.2) ** 2))
     eff = effort_factor(action)
