@@ -404,7 +404,7 @@ def test_envs_pickle_and_run_in_subprocesses():
     "kwargs,match",
     [
         ({"foo": 1}, "unknown argument.*'foo'.*allowed: reference, lean_target, "
-                     "max_tracking_error, rotor_penalty, action_mode"),
+                     "max_tracking_error, rotor_penalty, tracking_scale, action_mode"),
         ({"rotor_penalty": (0.3, -1.0)}, r"rotor_penalty must be None or \(w_torque, w_speed\)"),
         ({"rotor_penalty": 0.3}, r"rotor_penalty must be None or \(w_torque, w_speed\)"),
         ({"action_mode": "v"}, "unknown action_mode 'v'; allowed: 'torque', 'u', 'nu'"),

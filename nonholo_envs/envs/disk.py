@@ -485,8 +485,8 @@ class DiskTrackEnv(_DiskEnv):
             self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
             math.inf if self.max_tracking_error is None else self.max_tracking_error,
             self.lean_target == "upright", self.rotor_penalty is not None, w[0], w[1],
-            float(rotor_torque[0]), float(rotor_torque[1]), *self.safety_bounds(),
-            self.tracking_scale)
+            float(rotor_torque[0]), float(rotor_torque[1]), self.tracking_scale,
+            *self.safety_bounds())
 
     @property
     def task_spec(self) -> TaskSpec:

@@ -96,13 +96,13 @@ class TrackArgs(NamedTuple):
     w_speed: float
     rotor_torque1: float  # the rotor torque bounds the penalty divides by, N m
     rotor_torque2: float
+    tracking_scale: float  # m, the length scale of r_track's sharp term
     cost_torque0: float  # SAFETY_FIELDS: the actuator and rotor-speed bounds, the cost's lean
     cost_torque1: float
     cost_torque2: float
     cost_rotor1: float
     cost_rotor2: float
     cost_lean: float
-    tracking_scale: float = 0.5  # m, the length scale of r_track's sharp term
 
 
 class PointToPointArgs(NamedTuple):
