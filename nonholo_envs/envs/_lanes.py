@@ -445,7 +445,9 @@ def _block(B, n_max, plant, mode, C, nominal):
 
 @njit(cache=True)
 def _block_one(B, n, plant, mode, C, nominal):
-    """:func:`_block` for a one-lane buffer (one env, ``n`` substeps)."""
+    """:func:`_block` for a one-lane buffer (one env, ``n`` substeps).  Its own loop, not
+    :func:`_block` with a flag: a call of the 32-lane stages from here would make a single
+    env's first step compile them too."""
     for sub in range(n):
         for stage in range(4):
             if plant == DISK:
