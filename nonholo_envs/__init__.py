@@ -71,8 +71,9 @@ def _openmp_wait_policy() -> str:
     takes 250-500 us).  A spin of ``GOMP_SPINCOUNT=10000`` iterations (here it covered gaps of
     300 us between regions, not of 1 ms: longer than the Python between two steps' regions
     at 64 envs) keeps the idle machine's regions without wake-ups; under load the batched
-    envs' thread choice (:mod:`nonholo_envs.envs._threads`) falls back to one thread.  Set unless the user set ``OMP_WAIT_POLICY`` or
-    ``GOMP_SPINCOUNT``; it must be set before the OpenMP runtime loads, hence at import.
+    envs' thread choice (:mod:`nonholo_envs.envs._threads`) falls back to one thread.  Set
+    unless the user set ``OMP_WAIT_POLICY`` or ``GOMP_SPINCOUNT``; it must be set before the
+    OpenMP runtime loads, hence at import.
 
     A runtime already loaded (``import torch`` before ``import nonholo_envs``, the usual
     order of a training script) has read its policy, and numba's threads share it: SAC on 16
