@@ -639,7 +639,7 @@ def disk_step_one(y, act, dist, plants, actuation, interval):
     """Drop-in for :func:`~nonholo_envs.envs._stepping.disk_env_step` (same arguments, plain
     tuples or the bundles, and returns): the single env's control interval.  For the exact
     plant and nominal model it runs the lanes' arithmetic on one lane (scalars in registers
-    and the structured solve: 2-3x cheaper a substep than the scalar kernel's arrays), so a
+    and the structured solve: a control interval 3.4-3.5x cheaper than the scalar kernel's), so a
     single env's step is bit for bit a batched env's; otherwise, and where a lane would be
     handed back, the scalar kernel decides."""
     pp = stepping.PlantPair(*plants)
