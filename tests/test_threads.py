@@ -188,13 +188,8 @@ def test_one_slow_first_step_does_not_decide_the_count():
     at 64 envs, where one was faster); the median of the recent timings sets it aside."""
     chooser = ThreadChooser()
     most = chooser.options[-1]
-    cost = {1: 1.0, most: 1.3}
-    first = True
-    used = {1: 0, most: 0}
-    for _ in range(500):
-        k = chooser.choose()
-        used[k] += 1
-        chooser.record(k, 100.0 if (first and k == 1) else cost[k])
-        first = first and k != 1
+    assert chooser.choose() == 1  # the warm-up starts with one thread
+    chooser.record(1, 100.0)  # ... whose first step is the slow one
+    used = _drive(chooser, {1: 1.0, most: 1.3}, 500)
     assert chooser.current == 1
     assert used[most] <= WARMUP + 500 / PROBE_EVERY

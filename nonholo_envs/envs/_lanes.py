@@ -569,15 +569,35 @@ def _store(out, i, y_new, s, last, n):
 
 
 @njit(cache=True)
+def has_lanes(model, nominal_model):
+    """Whether the lane kernels handle this plant model and nominal model (both exact); the
+    scalar kernels of :mod:`~nonholo_envs.envs._stepping` handle every pair."""
+    return model == kernels.EXACT and nominal_model == kernels.EXACT
+
+
+@njit(cache=True, inline="always")
+def _disk_constants(actuation):
+    """The disk stages' ``C``: (tau_max (3), omega_max (2), psi_min)."""
+    tm = actuation.tau_max
+    om = actuation.omega_max
+    return np.array([tm[0], tm[1], tm[2], om[0], om[1], actuation.psi_min])
+
+
+@njit(cache=True, inline="always")
+def _crane_constants(actuation):
+    """The crane stages' ``C``: (u_max (2), beta (2))."""
+    return np.array([actuation.u_max[0], actuation.u_max[1], actuation.beta[0],
+                     actuation.beta[1]])
+
+
+@njit(cache=True)
 def disk_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out, n_threads=1):
     """Drop-in for the disk's scalar batch kernel of :mod:`nonholo_envs.envs.vector` (same
     arguments and outputs; ``n_threads``: numba's thread count for the call, whose shares of
     the blocks it balances) for exact plant and nominal models.  Returns how many envs were
     handed to the scalar kernel (rare: a singular layer, a solve off the fast path, a
     non-finite state), which then decides them exactly as a single env does."""
-    tm = actuation.tau_max
-    om = actuation.omega_max
-    C = np.array([tm[0], tm[1], tm[2], om[0], om[1], actuation.psi_min])
+    C = _disk_constants(actuation)
     handed = np.zeros(Y.shape[0], dtype=np.bool_)
     _step_lanes(DISK, Y, ACT, DIST, plants, actuation.mode, C, interval, active, out, handed,
                 n_threads)
@@ -593,7 +613,7 @@ def disk_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out, n_th
 @njit(cache=True)
 def crane_step_lanes(Y, ACT, DIST, plants, actuation, interval, active, out, n_threads=1):
     """Drop-in for the crane's scalar batch kernel (see :func:`disk_step_lanes`)."""
-    C = np.array([actuation.u_max[0], actuation.u_max[1], actuation.beta[0], actuation.beta[1]])
+    C = _crane_constants(actuation)
     handed = np.zeros(Y.shape[0], dtype=np.bool_)
     _step_lanes(CRANE, Y, ACT, DIST, plants, actuation.mode, C, interval, active, out, handed,
                 n_threads)
@@ -644,10 +664,8 @@ def disk_step_one(y, act, dist, plants, actuation, interval):
     handed back, the scalar kernel decides."""
     pp = stepping.PlantPair(*plants)
     ac = stepping.DiskActuation(*actuation)
-    if pp.model == kernels.EXACT and pp.nominal_model == kernels.EXACT:
-        tm, om = ac.tau_max, ac.omega_max
-        C = np.array([tm[0], tm[1], tm[2], om[0], om[1], ac.psi_min])
-        ok, y_new, tau, n = _step_one(DISK, y, act, dist, pp, ac.mode, C,
+    if has_lanes(pp.model, pp.nominal_model):
+        ok, y_new, tau, n = _step_one(DISK, y, act, dist, pp, ac.mode, _disk_constants(ac),
                                       stepping.Interval(*interval), 3)
         if ok:
             return y_new, stepping.OK, tau, n
@@ -660,9 +678,9 @@ def crane_step_one(y, act, plants, actuation, interval):
     :func:`disk_step_one`)."""
     pp = stepping.PlantPair(*plants)
     ac = stepping.CraneActuation(*actuation)
-    if pp.model == kernels.EXACT and pp.nominal_model == kernels.EXACT:
-        C = np.array([ac.u_max[0], ac.u_max[1], ac.beta[0], ac.beta[1]])
-        ok, y_new, tau, n = _step_one(CRANE, y, act, np.zeros(0), pp, ac.mode, C,
+    if has_lanes(pp.model, pp.nominal_model):
+        ok, y_new, tau, n = _step_one(CRANE, y, act, np.zeros(0), pp, ac.mode,
+                                      _crane_constants(ac),
                                       stepping.Interval(*interval), 2)
         if ok:
             return y_new, stepping.OK, tau, n

@@ -45,12 +45,11 @@ from nonholo_envs.envs._common import (
     raise_reset_needed,
     randomized_params,
 )
-from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes
+from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes, has_lanes
 from nonholo_envs.envs._threads import ThreadChooser
 from nonholo_envs.envs.crane import CraneTransportEnv, near_thesis_start
 from nonholo_envs.envs.disk import DiskPointToPointEnv, DiskTrackEnv
 from nonholo_envs.envs.references import make_reference, reference_batch
-from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.sim import CRANE_SUBSTEP, DISK_SUBSTEP
 from nonholo_envs.tasks import crane as crane_task
 from nonholo_envs.tasks import disk as disk_task
@@ -399,7 +398,7 @@ class _DiskVectorEnv(_BatchedVectorEnv):
             for i in np.nonzero(active)[0]:
                 env = self.envs[i]
                 dist[i] = env.np_random.normal(0.0, 1.0, 3) * env.torque_disturbance
-        lanes = self._model == kernels.EXACT and self._nominal_model == kernels.EXACT
+        lanes = has_lanes(self._model, self._nominal_model)
         kernel = disk_step_lanes if lanes else _disk_step_batch
         return self._integrate(kernel, active, phys, dist, DISK_SUBSTEP)
 
@@ -600,7 +599,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
     def _advance(self, active, a):
         n = self.num_envs
         phys = a * self.action_scale
-        lanes = self._model == kernels.EXACT and self._nominal_model == kernels.EXACT
+        lanes = has_lanes(self._model, self._nominal_model)
         kernel = crane_step_lanes if lanes else _crane_step_batch
         status, nsub = self._integrate(kernel, active, phys, np.zeros((n, 0)), CRANE_SUBSTEP)
         ok = active & (status == stepping.OK)
