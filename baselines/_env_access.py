@@ -22,15 +22,17 @@ def env_attribute_getter(env) -> Callable[[str], Any]:
     return lambda name: getattr(base, name)
 
 
-def predict_batch(observation, state, episode_start, size: int, env_id: str):
+def predict_batch(observation, state, episode_start, size: int | tuple[int, ...],
+                  env_id: str):
     """(observations (N, size) as float64, single?, episode starts (N,)) of an SB3-style
     ``predict`` call; every env starts when there is no recurrent ``state`` yet.  ValueError
-    naming ``env_id`` unless each observation has ``size`` entries."""
+    naming ``env_id`` unless each observation has ``size`` entries (or one of the sizes)."""
     obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
     single = np.ndim(observation) == 1
-    if obs.shape[1] != size:
-        raise ValueError(f"observation must have {size} entries ({env_id}), got "
-                         f"{obs.shape[1]}")
+    sizes = (size,) if isinstance(size, int) else size
+    if obs.shape[1] not in sizes:
+        raise ValueError(f"observation must have {' or '.join(map(str, sizes))} entries "
+                         f"({env_id}), got {obs.shape[1]}")
     n = obs.shape[0]
     starts = np.ones(n, bool) if state is None else np.asarray(
         episode_start if episode_start is not None else np.zeros(n), bool).reshape(n)

@@ -26,21 +26,16 @@ import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
 from baselines._env_access import one_blas_thread, predict_batch
-from baselines.point_to_point import (
-    Horizon,
-    gramian_plan,
-    point_to_point_batch,
-    point_to_point_settings,
-)
+from baselines.point_to_point import Horizon, point_to_point_batch, point_to_point_settings
 from baselines.tracking import (
     disk_task_spec,
     observed_disk_state,
-    polynomial_reference,
     rotor_rate_scale,
     set_disk_policy_settings,
 )
 from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.plants import DiskParams, DiskRodRotors
+from nonholo_envs.tasks.plan import gramian_plan, polynomial_reference
 from nonholo_envs.tasks.spec import point_to_point_observation
 
 _LEAK = 0.01  # 1/s, see design_steady_turn
@@ -300,7 +295,7 @@ class LeanAwarePointToPointController:
 
     At each episode start it plans the Gramian path (4.10)-(4.17) from the observed contact
     point to the env's target, final velocity and acceleration in t_f
-    (:func:`baselines.point_to_point.gramian_plan`, as :class:`PointToPointController` does), and
+    (:func:`nonholo_envs.tasks.plan.gramian_plan`, as :class:`PointToPointController` does), and
     then tracks the planned path with :class:`LeanAwareTrackingController` - the closed-loop
     variant of section 4.6 with the lean scheduled from the path's curvature and speed, so it
     works within the default actuator limits.  Time is read from the observation's last entry

@@ -20,46 +20,14 @@ from baselines.tracking import (
     _simulate,
     disk_task_spec,
     mode_action,
-    polynomial_reference,
     rotor_rate_scale,
     thesis_initial_state,
     tracking_law,
 )
 from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.plants import DiskParams, DiskRodRotors
+from nonholo_envs.tasks.plan import contact_q, gramian_plan, polynomial_reference
 from nonholo_envs.tasks.spec import point_to_point_observation
-
-
-def gramian_inverse(t_f: float) -> np.ndarray:
-    """(C')^{-1} of (4.15) as printed."""
-    T = t_f
-    return 3.0 / T**5 * np.array([
-        [240.0, -120.0 * T, 20.0 * T**2],
-        [-120.0 * T, 64.0 * T**2, -12.0 * T**3],
-        [20.0 * T**2, -12.0 * T**3, 3.0 * T**4],
-    ])
-
-
-def gramian_plan(q1: np.ndarray, q2: np.ndarray, t_f: float) -> np.ndarray:
-    """Polynomial coefficients (6, 2) of the path steered by nu^c of (4.10), (4.16)-(4.17).
-
-    ``q1``, ``q2``: (3, 2) arrays of (position, velocity, acceleration) x (x, y) at 0 and t_f
-    (the Q1 of (4.8) and Q2 of (4.9)).  Row k multiplies t^k.
-    """
-    q1 = np.asarray(q1, dtype=np.float64)
-    q2 = np.asarray(q2, dtype=np.float64)
-    if q1.shape != (3, 2) or q2.shape != (3, 2):
-        raise ValueError("q1 and q2 must be (3, 2): position, velocity, acceleration x (x, y)")
-    if not (math.isfinite(t_f) and t_f > 0):
-        raise ValueError(f"t_f must be finite and > 0, got {t_f!r}")
-    T = t_f
-    alpha = np.array([[1.0, T, T**2 / 2], [0.0, 1.0, T], [0.0, 0.0, 1.0]])  # (4.13)
-    c = gramian_inverse(T) @ (q2 - alpha @ q1)  # (4.16)-(4.17): nu = gamma(t) c
-    # nu(t) = c0 (T - t)^2 / 2 + c1 (T - t) + c2 = A0 + A1 t + A2 t^2
-    A0 = c[0] * T**2 / 2 + c[1] * T + c[2]
-    A1 = -c[0] * T - c[1]
-    A2 = c[0] / 2
-    return np.array([q1[0], q1[1], q1[2] / 2, A0 / 6, A1 / 24, A2 / 60])
 
 
 def nu_c(plan: np.ndarray, t: float) -> np.ndarray:
@@ -85,16 +53,6 @@ class PointToPointRun:
         for i, t in enumerate(self.t):
             polynomial_reference(t, self.plan, out[i])
         return out
-
-
-def contact_q(y: np.ndarray, a: float) -> np.ndarray:
-    """(position, velocity, acceleration) of the contact point with u3 for psi1'', (2.73)."""
-    sp, cp = math.sin(y[1]), math.cos(y[1])
-    return np.array([
-        y[10:12],
-        [a * y[7] * sp, -a * y[7] * cp],
-        [a * (y[12] * sp + y[7] * y[6] * cp), a * (-y[12] * cp + y[7] * y[6] * sp)],
-    ])
 
 
 def simulate_point_to_point(
@@ -169,8 +127,11 @@ class Horizon:
 
 def point_to_point_batch(observation, state, episode_start):
     """(observations (N, 20), single?, episode starts (N,)) of an SB3-style ``predict`` call;
-    every env starts when there is no recurrent ``state`` yet."""
-    return predict_batch(observation, state, episode_start, 20, "DiskPointToPoint-v0")
+    every env starts when there is no recurrent ``state`` yet.  A guided env's observations
+    (32: ``guide="gramian"``) are taken too; the policies read their first 20 entries."""
+    obs, single, starts = predict_batch(observation, state, episode_start, (20, 32),
+                                        "DiskPointToPoint-v0")
+    return obs[:, :20], single, starts
 
 
 class PointToPointController:

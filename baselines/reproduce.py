@@ -21,17 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.point_to_point import contact_q, simulate_point_to_point
+from baselines.point_to_point import simulate_point_to_point
 from baselines.tracking import (
     TrackingGains,
     TrackingRun,
     circle_reference,
-    polynomial_reference,
     simulate_tracking,
     tracking_law,
 )
 from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.plants import TABLE_5_1, DiskParams, DiskRodRotors, table_5_1
+from nonholo_envs.tasks.plan import contact_q, polynomial_reference
 
 DEFAULT_ANGLE_STEP = 0.2
 _DT_OUT = 0.002

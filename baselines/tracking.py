@@ -27,6 +27,7 @@ from nonholo_envs.codes import FAILED, OK
 from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3_3_state
 from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.sim import disk_omega_max, rk4_substeps, substep_count
+from nonholo_envs.tasks.plan import polynomial_reference
 from nonholo_envs.tasks.spec import ObservationLayout, TaskSpec, track_observation
 
 
@@ -83,20 +84,6 @@ def circle_reference(t, R, w, out):
     out[2, 1] = -R * w * w * s
     out[3, 0] = R * w * w * w * s
     out[3, 1] = -R * w * w * w * c
-
-
-@njit(cache=True, inline="always")
-def polynomial_reference(t, coeffs, out):
-    """Reference from polynomial coefficients: coeffs[k, j] multiplies t^k in coordinate j."""
-    for j in range(2):
-        for d in range(4):
-            acc = 0.0
-            for kk in range(d, coeffs.shape[0]):
-                f = 1.0
-                for m in range(d):
-                    f *= kk - m
-                acc += f * coeffs[kk, j] * t ** (kk - d)
-            out[d, j] = acc
 
 
 @njit(cache=True, inline="always")
@@ -307,14 +294,16 @@ def disk_task_spec(env, task: str, controller: str) -> TaskSpec:
     (``"DiskTrack"`` or ``"DiskPointToPoint"``, any version), told by its observation."""
     from nonholo_envs.tasks import spec as task_spec
 
-    layouts = {"DiskTrack": task_spec.track_observation,
-               "DiskPointToPoint": lambda w: task_spec.point_to_point_observation(w, 1.0)}
+    layouts = {"DiskTrack": [task_spec.track_observation(1.0)],
+               "DiskPointToPoint": [task_spec.point_to_point_observation(1.0, 1.0, guided)
+                                    for guided in (False, True)]}  # guide=None, "gramian"
     try:
         spec = env_attribute_getter(env)("task_spec")
     except AttributeError:
         spec = None
-    names = layouts[task](1.0).names
-    if not isinstance(spec, TaskSpec) or spec.observation.names != names:
+    names = layouts[task][0].names
+    if not isinstance(spec, TaskSpec) or spec.observation.names not in [
+            layout.names for layout in layouts[task]]:
         raise ValueError(f"{controller} needs a nonholo/{task} environment (its observation: "
                          f"{len(names)} entries)")
     return spec

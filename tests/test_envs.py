@@ -34,9 +34,12 @@ TERMINATIONS = {"fallen", "singular_lean", "singular_rolling", "integration_fail
                 "out_of_range", "singular", "lost_reference", "substep_limit"}
 
 
-@pytest.mark.parametrize("env_id,mode", ENV_MODES)
-def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id, mode):
-    env = gym.make(env_id, action_mode=mode, render_mode="rgb_array")
+@pytest.mark.parametrize("env_id,mode,kwargs", [
+    *((env_id, mode, {}) for env_id, mode in ENV_MODES),
+    ("nonholo/DiskPointToPoint-v1", "torque", {"guide": "gramian"}),
+    ("nonholo/DiskPointToPoint-v1", "nu", {"guide": "gramian"})])
+def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id, mode, kwargs):
+    env = gym.make(env_id, action_mode=mode, render_mode="rgb_array", **kwargs)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped, skip_render_check=False)
@@ -322,6 +325,75 @@ def test_termination_reasons():
             break
     assert trunc and not term and n == 200 and info["is_success"] is False
     assert "termination" not in info
+
+
+def test_the_guided_point_to_point_task_is_disktrack_on_the_gramian_plan():
+    """DiskPointToPoint(guide="gramian") plans (4.10)-(4.17) from the episode's initial state
+    to Q2 in its t_f, observes the errors against the plan as DiskTrack's entries 13-24 do
+    (entries 20-31) and pays DiskTrack's reward for tracking it; its end (bonus, success)
+    is the unguided task's.  The lean tracker of DiskTrack, reading those entries, reaches
+    P2."""
+    from baselines.lean_tracking import (
+        LeanAwarePointToPointController,
+        LeanAwareTrackingController,
+    )
+    from nonholo_envs.tasks.plan import polynomial_reference
+
+    env = gym.make("nonholo/DiskPointToPoint-v1", action_mode="torque", guide="gramian",
+                   tracking_scale=0.15, rotor_penalty=(0.3, 0.5))
+    base = env.unwrapped
+    names = base.task_spec.observation.names
+    assert env.observation_space.shape == (32,)
+    assert names[20:] == gym.make("nonholo/DiskTrack-v2").unwrapped.task_spec.observation.names[13:]
+    tracker = LeanAwareTrackingController(base.dt, base.action_scale, "torque",
+                                          base.omega_scale, base.limits.torque)
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed)
+        ref = np.empty((4, 2))
+        polynomial_reference(0.0, base.plan, ref)  # the plan starts at the initial state
+        np.testing.assert_allclose(ref[0], base.physical_state()["contact"], atol=1e-12)
+        polynomial_reference(base.horizon, base.plan, ref)  # and ends at Q2
+        np.testing.assert_allclose(ref[:3], [base.target, base.final_velocity,
+                                             base.final_acceleration], atol=1e-9)
+        ret, final = 0.0, None
+        while True:
+            action, _ = tracker.predict(np.concatenate([obs[:13], obs[20:]]))
+            obs, r, term, trunc, info = env.step(action)
+            t = min(base.physical_state()["t"], base.horizon)  # the plan ends at t_f
+            polynomial_reference(t, base.plan, ref)
+            e = float(np.hypot(*(base.physical_state()["contact"] - ref[0])))
+            assert info["tracking_error"] == pytest.approx(e, abs=1e-12)
+            np.testing.assert_allclose(obs[20:22], base.physical_state()["contact"] - ref[0],
+                                       atol=1e-6)
+            track = 0.5 * math.exp(-((e / 0.15) ** 2)) + 0.5 * math.exp(-e / 5.0)
+            assert info["reward_track"] == pytest.approx(track, rel=1e-12)
+            ret += r
+            if term or trunc:
+                final = info
+                break
+        assert trunc and not term and final["is_success"], final
+        assert final["final_position_error"] < 0.1 and "penalty_rotor" in final
+        assert final["distance"] == final["final_position_error"]
+    # the point-to-point controllers read the guided observation's first 20 entries
+    lean = LeanAwarePointToPointController.for_env(env)
+    obs, _ = env.reset(seed=2)
+    state, start = None, np.array([True])
+    while True:
+        action, state = lean.predict(obs, state, start)
+        start = np.array([False])
+        obs, _, term, trunc, info = env.step(action)
+        if term or trunc:
+            break
+    assert info["is_success"], info
+    with pytest.raises(ValueError, match="unknown guide 'spline'; allowed: 'gramian'"):
+        gym.make("nonholo/DiskPointToPoint-v1", guide="spline")
+    with pytest.raises(ValueError, match="need guide='gramian'"):
+        gym.make("nonholo/DiskPointToPoint-v1", tracking_scale=0.15)
+    unguided = gym.make("nonholo/DiskPointToPoint-v1")
+    assert unguided.observation_space.shape == (20,)
+    unguided.reset(seed=0)
+    info = unguided.step(np.zeros(3, dtype=np.float32))[4]
+    assert "reward_progress" in info and "reward_track" not in info
 
 
 def test_tracking_scale_sets_the_sharp_tracking_term():

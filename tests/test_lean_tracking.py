@@ -244,7 +244,7 @@ def test_lean_aware_point_to_point_errors():
     with pytest.raises(ValueError, match="needs a nonholo/DiskPointToPoint environment"):
         LeanAwarePointToPointController.for_env(gym.make("nonholo/CraneTransport-v0"))
     ctrl = LeanAwarePointToPointController.for_env(gym.make("nonholo/DiskPointToPoint-v0"))
-    with pytest.raises(ValueError, match="20 entries"):
+    with pytest.raises(ValueError, match="20 or 32 entries"):
         ctrl.predict(np.zeros(25))
 
 
@@ -252,8 +252,7 @@ def test_the_gramian_plan_is_time_consistent():
     """Planned again from a state on it over the time left, the Gramian path (4.10)-(4.17)
     is the same path: what lets LeanAwarePointToPointController(replan_until=...) plan at
     every step without changing an on-path episode."""
-    from baselines.point_to_point import gramian_plan
-    from baselines.tracking import polynomial_reference
+    from nonholo_envs.tasks.plan import gramian_plan, polynomial_reference
 
     q1 = np.array([[0.0, 0.0], [2.0, 0.5], [0.3, -0.2]])
     q2 = np.array([[12.0, 5.0], [0.0, 1.5], [0.0, 0.0]])

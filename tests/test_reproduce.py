@@ -93,7 +93,7 @@ def test_gains_and_cli_validation(tmp_path):
 
 
 def test_gramian_inverse_as_printed_is_the_inverse():
-    from baselines.point_to_point import gramian_inverse
+    from nonholo_envs.tasks.plan import gramian_inverse
 
     for T in (0.5, 3.0, 10.0):
         C = np.array([[T**5 / 20, T**4 / 8, T**3 / 6], [T**4 / 8, T**3 / 3, T**2 / 2],
@@ -102,8 +102,7 @@ def test_gramian_inverse_as_printed_is_the_inverse():
 
 
 def test_gramian_plan_meets_both_ends():
-    from baselines.point_to_point import gramian_plan
-    from baselines.tracking import polynomial_reference
+    from nonholo_envs.tasks.plan import gramian_plan, polynomial_reference
 
     q1 = np.array([[0.0, 0.0], [1.6, 0.0], [0.0, 0.0]])
     q2 = np.array([[10.0, 10.0], [0.0, 1.6], [0.0, 0.0]])

@@ -25,6 +25,11 @@ CASES = [
                               "tracking_scale": 0.05}),
     ("nonholo/CraneTransport-v1", {"action_mode": "delta", "t_f": 2.0}),
     ("nonholo/DiskPointToPoint-v1", {"action_mode": "nu", "t_f_range": (0.6, 1.2)}),
+    ("nonholo/DiskPointToPoint-v1", {"action_mode": "torque", "t_f_range": (0.6, 1.2),
+                                     "guide": "gramian", "rotor_penalty": (0.3, 0.5)}),
+    ("nonholo/DiskPointToPoint-v1", {"action_mode": "nu", "t_f_range": (0.6, 1.2),
+                                     "guide": "gramian", "max_tracking_error": 0.2,
+                                     "randomize": {"a": 0.1}}),
 ]
 
 

@@ -34,8 +34,11 @@ from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3
 from nonholo_envs.sim import DISK_SUBSTEP, disk_omega_max
 from nonholo_envs.tasks import OBS_BOUND, TaskSpec, spec
 from nonholo_envs.tasks import disk as disk_task
+from nonholo_envs.tasks.plan import contact_q, gramian_plan
 
 ACTION_MODES = ("torque", "u", "nu")
+#: DiskPointToPoint's guides: the plan it observes and pays for tracking
+GUIDES = ("gramian",)
 _MODE_CODE = {"torque": stepping.DISK_TORQUE, "u": stepping.DISK_U, "nu": stepping.DISK_NU}
 
 #: Physical value of action = +1 per mode (per component), documented in the class docstrings.
@@ -196,6 +199,7 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         self._task_reset(options)
         self._y = check_substeps(self._initial_state(options), self.dt, DISK_SUBSTEP,
                                  disk_omega_max)
+        self._task_start()
         self._needs_reset = None
         self._torque = np.zeros(3)
         self._trace = [self._y[10:12].copy()]
@@ -296,6 +300,9 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
     def _near_start(self) -> np.ndarray:  # pragma: no cover - overridden
         raise NotImplementedError
 
+    def _task_start(self) -> None:
+        """What the task sets up from the episode's initial state (``self._y``)."""
+
     def task_args(self):  # pragma: no cover - overridden
         """The task's parameters as its compiled functions take them (read at each reset)."""
         raise NotImplementedError
@@ -321,7 +328,35 @@ def _check_rotor_penalty(weights) -> tuple[float, float] | None:
     return float(w[0]), float(w[1])
 
 
-class DiskTrackEnv(_DiskEnv):
+class _Tracking:
+    """The settings of DiskTrack's reward for tracking a reference, shared by DiskTrack and
+    the guided DiskPointToPoint (which tracks its plan): ``max_tracking_error``,
+    ``rotor_penalty``, ``tracking_scale``."""
+
+    def _tracking_settings(self, max_tracking_error, rotor_penalty, tracking_scale) -> None:
+        self.rotor_penalty = _check_rotor_penalty(rotor_penalty)
+        self.tracking_scale = check_positive("tracking_scale", tracking_scale)
+        self.max_tracking_error = (None if max_tracking_error is None
+                                   else check_positive("max_tracking_error", max_tracking_error))
+
+    def _track_args(self, upright: bool) -> disk_task.TrackArgs:
+        """The settings as :func:`nonholo_envs.tasks.disk.track_reward` takes them."""
+        w = self.rotor_penalty or (0.0, 0.0)
+        rotor_torque = self.limits.torque[1:3] if self.limits else (5.0, 5.0)
+        return disk_task.TrackArgs(
+            self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
+            math.inf if self.max_tracking_error is None else self.max_tracking_error,
+            upright, self.rotor_penalty is not None, w[0], w[1],
+            float(rotor_torque[0]), float(rotor_torque[1]), self.tracking_scale,
+            *self.safety_bounds())
+
+    def _tracking_parameters(self) -> dict:
+        """The settings as the task spec's parameters."""
+        return {"max_tracking_error": self.max_tracking_error,
+                "rotor_penalty": self.rotor_penalty, "tracking_scale": self.tracking_scale}
+
+
+class DiskTrackEnv(_Tracking, _DiskEnv):
     """Chapter 3's task: the contact point tracks a ground reference, the disk kept balanced.
 
     The plant is the exact disk-rod-rotors system (2.60), (2.73) (``model="thesis"`` for the
@@ -464,13 +499,7 @@ class DiskTrackEnv(_DiskEnv):
                  rotor_penalty: tuple[float, float] | None = None,
                  tracking_scale: float = 0.5, **kwargs) -> None:
         super().__init__(**kwargs)
-        self.rotor_penalty = _check_rotor_penalty(rotor_penalty)
-        self.tracking_scale = check_positive("tracking_scale", tracking_scale)
-        self._rotor_scales = (
-            np.array(self.limits.torque[1:3] if self.limits else (5.0, 5.0), dtype=np.float64),
-            self._omega_scale)
-        self.max_tracking_error = (None if max_tracking_error is None
-                                   else check_positive("max_tracking_error", max_tracking_error))
+        self._tracking_settings(max_tracking_error, rotor_penalty, tracking_scale)
         make_reference(reference, np.random.default_rng(0))  # validate now
         self.reference_spec = reference
         self.reference = None
@@ -479,23 +508,13 @@ class DiskTrackEnv(_DiskEnv):
     def task_args(self) -> disk_task.TrackArgs:
         """DiskTrack's parameters as :func:`nonholo_envs.tasks.disk.track_outcome` takes
         them (read at each reset)."""
-        w = self.rotor_penalty or (0.0, 0.0)
-        rotor_torque = self.limits.torque[1:3] if self.limits else (5.0, 5.0)
-        return disk_task.TrackArgs(
-            self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
-            math.inf if self.max_tracking_error is None else self.max_tracking_error,
-            self.lean_target == "upright", self.rotor_penalty is not None, w[0], w[1],
-            float(rotor_torque[0]), float(rotor_torque[1]), self.tracking_scale,
-            *self.safety_bounds())
+        return self._track_args(self.lean_target == "upright")
 
     @property
     def task_spec(self) -> TaskSpec:
         """The public description of the task (observation entries, action, limits, dt)."""
         return self._spec(spec.track_observation(self._omega_scale),
-                          {"max_tracking_error": self.max_tracking_error,
-                           "lean_target": self.lean_target,
-                           "rotor_penalty": self.rotor_penalty,
-                           "tracking_scale": self.tracking_scale})
+                          {**self._tracking_parameters(), "lean_target": self.lean_target})
 
     def _task_reset(self, options):
         self.reference = make_reference(self.reference_spec, self.np_random)
@@ -533,7 +552,7 @@ class DiskTrackEnv(_DiskEnv):
         ax.legend(loc="upper right", fontsize=7)
 
 
-class DiskPointToPointEnv(_DiskEnv):
+class DiskPointToPointEnv(_Tracking, _DiskEnv):
     """Chapter 4's task: move the contact point from P1 to P2 in the fixed time t_f, arriving
     with the prescribed velocity and acceleration (the Q2 of (4.9)), disk upright.
 
@@ -547,6 +566,18 @@ class DiskPointToPointEnv(_DiskEnv):
     each reset: ``env.unwrapped.horizon``).  ``nonholo/DiskPointToPoint-v1`` defaults to
     ``target_range=4.0`` and ``t_f_range=(8, 12)`` (600 steps at most).
 
+    ``guide="gramian"`` (default None) gives the task chapter 4's plan: at each reset the
+    env plans the Gramian path (4.10)-(4.17) (:func:`~nonholo_envs.tasks.plan.gramian_plan`)
+    from the initial state's contact point (position, velocity and acceleration, Q1 of
+    (4.8)) to Q2 of (4.9) in the episode's t_f (``env.unwrapped.plan``: its coefficients),
+    observes the contact point against the plan as DiskTrack observes it against its
+    reference (entries 20-31) and pays DiskTrack's reward for tracking it.  The plan is what
+    ``lean`` tracks; the guide lets a plain network learn the task (no controller acts in
+    training or evaluation: the plan is part of the observation and the reward).  With it, ``tracking_scale`` (0.5 m),
+    ``rotor_penalty`` (None) and ``max_tracking_error`` (None: no bound) set that reward as
+    in :class:`DiskTrackEnv`; without it they are refused.  Success and the bonus at t_f are
+    the same with and without the guide.
+
     ## Observation space
     ``Box(-100, 100, (20,), float32)`` (entries clipped to [-100, 100]; NaN -> 0).
     ``env.unwrapped.task_spec`` (:class:`~nonholo_envs.tasks.TaskSpec`) names each entry
@@ -559,6 +590,7 @@ class DiskPointToPointEnv(_DiskEnv):
     | 15,16 | final velocity - contact velocity                             | m/s    |
     | 17,18 | final acceleration - contact acceleration (last torque)       | m/s^2  |
     | 19    | (t_f - t) / t_f (over the top of ``t_f_range`` if drawn)      |        |
+    | 20-31 | ``guide="gramian"`` only (32 entries): DiskTrack's 13-24, the plan as reference |  |
 
     ## Rewards
     Per step ``0.5 dt/t_f [exp(-|P2 - r_c| / |P2 - P1|) + exp(-((theta - pi/2)/0.2)^2)]
@@ -566,7 +598,12 @@ class DiskPointToPointEnv(_DiskEnv):
     ``10 exp(-(|e_p|/0.5)^2) + 5 exp(-(|e_v|/0.5)^2)``; all terms >= 0.
     ``info``: ``reward_progress``, ``reward_lean``, ``effort_factor``,
     ``distance``, ``cost`` (as in :class:`DiskTrackEnv`) and at t_f ``final_position_error``,
-    ``final_velocity_error``.
+    ``final_velocity_error``.  With ``guide="gramian"`` the per-step reward is instead
+    DiskTrack's for tracking the plan (evaluated at min(t, t_f); lean target: the plan's
+    steady turn), plus the same bonus at t_f; ``info`` holds DiskTrack's terms,
+    ``distance`` and the final errors (:data:`~nonholo_envs.tasks.disk.GUIDED_P2P_TERMS`),
+    and a plan lost by more than ``max_tracking_error`` ends the episode
+    (``"lost_reference"``).
 
     ## Starting state
     ``"near_reference"``: at P1 = (0, 0) (noise 0.05 m) rolling towards +x at 1.6 m/s (the
@@ -578,6 +615,7 @@ class DiskPointToPointEnv(_DiskEnv):
     ``info["is_success"]`` at t_f: final position error < 0.2 m and velocity error < 0.3 m/s.
 
     ## Version History
+    * ``guide`` (December 25, 2026) is an option: no default changed, so no version bump.
     * v1: a task distribution: P2 drawn in the square of half-side 4 m around (10, 10)
       (``target_range=4.0``, 8.5-19.8 m from P1) and the horizon t_f from U(8, 12) s
       (``t_f_range``) at each reset.  The analytic controllers read both from the
@@ -590,9 +628,26 @@ class DiskPointToPointEnv(_DiskEnv):
 
     def __init__(self, target=(10.0, 10.0), final_velocity=(0.0, 1.6),
                  final_acceleration=(0.0, 0.0), t_f: float = 10.0, target_range=None,
-                 t_f_range: tuple[float, float] | None = None, **kwargs) -> None:
+                 t_f_range: tuple[float, float] | None = None, guide: str | None = None,
+                 max_tracking_error: float | None = None,
+                 rotor_penalty: tuple[float, float] | None = None,
+                 tracking_scale: float = 0.5, **kwargs) -> None:
+        if guide is not None:
+            check_choice("guide", guide, GUIDES)
+        elif max_tracking_error is not None or rotor_penalty is not None or (
+                tracking_scale != 0.5):
+            raise ValueError("max_tracking_error, rotor_penalty and tracking_scale set the "
+                             "reward for tracking the plan: they need guide='gramian'")
+        self.guide = guide
+        self.n_task_obs = 7 + 12 * (guide is not None)
         kwargs.setdefault("episode_seconds", t_f)
         super().__init__(**kwargs)
+        self._tracking_settings(max_tracking_error, rotor_penalty, tracking_scale)
+        if guide is not None:
+            self._terms = np.zeros(len(disk_task.GUIDED_P2P_TERMS))
+            self._ref = np.empty((4, 2))
+        self.plan = np.zeros((6, 2))  # the episode's Gramian plan (guide="gramian")
+        self._lean_cache = np.full(3, np.nan)
         self.t_f = check_positive("t_f", t_f)
         self.episode_seconds = self.t_f
         vals = {}
@@ -631,6 +686,18 @@ class DiskPointToPointEnv(_DiskEnv):
         y[10:12] = self.np_random.normal(0, 0.05, 2)
         return y
 
+    def _task_start(self) -> None:
+        if self.guide is not None:  # (4.10)-(4.17) from the initial state's Q1 to Q2 in t_f
+            q2 = np.array([self.target, self.final_velocity, self.final_acceleration])
+            self.plan = gramian_plan(contact_q(self._y, self.plant.params.a), q2, self.horizon)
+            self._lean_cache = np.full(3, np.nan)  # a new plant: no steady turn solved for it
+            self._guide = tuple(self.guide_args())  # a plain tuple, as self._args
+
+    def guide_args(self) -> disk_task.TrackArgs:
+        """The guided reward's settings as :func:`nonholo_envs.tasks.disk.guided_p2p_outcome`
+        takes them (read at each reset; lean target: the steady turn of the plan)."""
+        return self._track_args(False)
+
     def task_args(self) -> disk_task.PointToPointArgs:
         """DiskPointToPoint's parameters as :func:`nonholo_envs.tasks.disk.p2p_outcome` takes
         them (read at each reset)."""
@@ -644,25 +711,48 @@ class DiskPointToPointEnv(_DiskEnv):
     def task_spec(self) -> TaskSpec:
         """The public description of the task (observation entries, action, limits, dt)."""
         t_scale = self.t_f if self.t_f_range is None else self.t_f_range[1]
-        return self._spec(spec.point_to_point_observation(self._omega_scale, t_scale),
+        guided = self.guide is not None
+        return self._spec(spec.point_to_point_observation(self._omega_scale, t_scale, guided),
                           {"t_f": self.t_f, "target": self.target.copy(),
                            "target_range": self.target_range, "t_f_range": self.t_f_range,
                            "final_velocity": self.final_velocity.copy(),
-                           "final_acceleration": self.final_acceleration.copy()})
+                           "final_acceleration": self.final_acceleration.copy(),
+                           "guide": self.guide,
+                           **(self._tracking_parameters() if guided else {})})
 
     def _observe(self, obs):
+        if self.guide is not None:
+            disk_task.guided_p2p_observe(
+                self.plant.kernel_model, self._y, self._torque, self.plant.kernel_params,
+                self._t, self.horizon, self.target, self.plan, self._args, self._work,
+                self._kin, self._ref, obs)
+            return
         disk_task.p2p_observe(self.plant.kernel_model, self._y, self._torque,
                               self.plant.kernel_params, self._t, self.horizon, self.target,
                               self._args, self._work, self._kin, obs)
 
     def _outcome(self, status, a, obs):
-        reward, code, success, final = disk_task.p2p_outcome(
-            self.plant.kernel_model, self._y, self._torque, self.plant.kernel_params, status,
-            self._t, self.horizon, a, self.target, self.start, self._args, self._work,
-            self._kin, obs, self._terms)
-        n = len(disk_task.P2P_TERMS) if final else 5
-        terms = dict(zip(disk_task.P2P_TERMS[:n], self._terms[:n].tolist()))
-        return reward, code, success, terms
+        if self.guide is not None:
+            reward, code, success, final = disk_task.guided_p2p_outcome(
+                self.plant.kernel_model, self._y, self._torque, self.plant.kernel_params,
+                status, self._t, self.horizon, a, self.target, self.plan, self._args,
+                self._guide, self._lean_cache, self._work, self._kin,
+                self._ref, obs, self._terms)
+        else:
+            reward, code, success, final = disk_task.p2p_outcome(
+                self.plant.kernel_model, self._y, self._torque, self.plant.kernel_params,
+                status, self._t, self.horizon, a, self.target, self.start, self._args,
+                self._work, self._kin, obs, self._terms)
+        values = self._terms.tolist()
+        return reward, code, success, {name: values[j] for j, name in self.info_terms(final)}
+
+    def info_terms(self, final: bool) -> list[tuple[int, str]]:
+        """The ``info`` reward terms of a step (``final``: at t_f) as (index in the terms
+        array, name): :data:`~nonholo_envs.tasks.disk.P2P_TERMS`, or with a guide
+        :data:`~nonholo_envs.tasks.disk.GUIDED_P2P_TERMS` (the rotor penalty only if set)."""
+        names = disk_task.P2P_TERMS if self.guide is None else disk_task.GUIDED_P2P_TERMS
+        return [(j, name) for j, name in enumerate(names[:len(names) - 2 * (not final)])
+                if name != "penalty_rotor" or self.rotor_penalty is not None]
 
     def _draw_top(self, ax):
         tr = np.array(self._trace)

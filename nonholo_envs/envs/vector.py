@@ -486,12 +486,24 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
         self._target = np.zeros((self.num_envs, 2))
         self._start = np.zeros((self.num_envs, 2))
         self._horizon = np.zeros(self.num_envs)  # each env's t_f this episode
+        e0 = self.envs[0]
+        self._guided = e0.guide is not None
+        self._plan = np.zeros((self.num_envs, 6, 2))  # each env's plan (guide="gramian")
+        self._lean_cache = np.full((self.num_envs, 3), np.nan)
+        self._guide_args = e0.guide_args()
 
     def _load(self, i: int) -> None:
         super()._load(i)
-        self._target[i] = self.envs[i].target
-        self._start[i] = self.envs[i].start
-        self._horizon[i] = self.envs[i].horizon
+        env = self.envs[i]
+        self._target[i] = env.target
+        self._start[i] = env.start
+        self._horizon[i] = env.horizon
+        self._plan[i] = env.plan
+        self._lean_cache[i] = np.nan  # as the template's at its reset
+
+    def templates_changed(self) -> None:
+        super().templates_changed()
+        self._guide_args = self.envs[0].guide_args()
 
     def settable_attrs(self) -> tuple[str, ...]:
         return (*super().settable_attrs(), "target0", "target_range")
@@ -505,17 +517,26 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
 
     def _advance(self, active, a):
         status, nsub = self._physics(active, a * self.action_scale)
-        terms, reward, codes, success = self._outputs(len(disk_task.P2P_TERMS))
+        e0 = self.envs[0]
+        names = disk_task.GUIDED_P2P_TERMS if self._guided else disk_task.P2P_TERMS
+        terms, reward, codes, success = self._outputs(len(names))
         final = np.zeros(self.num_envs, dtype=np.bool_)
-        disk_task.p2p_outcome_batch(self._model, self._Y, self._torque, self._P, status,
-                                    self._t, self._horizon, a, self._target, self._start,
-                                    self._task_args, active, self._obs, terms, reward, codes,
-                                    success, final)
+        if self._guided:
+            disk_task.guided_p2p_outcome_batch(
+                self._model, self._Y, self._torque, self._P, status, self._t, self._horizon,
+                a, self._target, self._plan, self._task_args, self._guide_args,
+                self._lean_cache, active, self._obs, terms, reward, codes, success, final)
+        else:
+            disk_task.p2p_outcome_batch(self._model, self._Y, self._torque, self._P, status,
+                                        self._t, self._horizon, a, self._target, self._start,
+                                        self._task_args, active, self._obs, terms, reward,
+                                        codes, success, final)
         truncated = (codes == 0) & (self._t >= self._horizon - 1e-9)
-        out = self._result(active, nsub, reward, codes, truncated, terms,
-                           disk_task.P2P_TERMS[:5], success)
+        every, at_end = e0.info_terms(False), e0.info_terms(True)[len(e0.info_terms(False)):]
+        out = self._result(active, nsub, reward, codes, truncated, terms[:, [j for j, _ in every]],
+                           tuple(name for _, name in every), success)
         if np.any(final):
-            for j, key in enumerate(disk_task.P2P_TERMS[5:], start=5):
+            for j, key in at_end:
                 out["info"][key] = (terms[:, j].copy(), final)
         return out
 

@@ -25,6 +25,7 @@ from nonholo_envs._chunks import CHUNKS, chunk
 from nonholo_envs.codes import FAILED, SINGULAR_LAYER, SUBSTEP_LIMIT
 from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.plants.disk import _balance_lean
+from nonholo_envs.tasks.plan import polynomial_reference
 from nonholo_envs.tasks.spec import OBS_BOUND
 
 #: termination codes of the disk tasks (index into :data:`TERMINATIONS`; 0: none)
@@ -41,6 +42,9 @@ TRACK_TERMS = ("reward_track", "reward_lean", "effort_factor", "tracking_error",
 #: ``info`` reward terms of DiskPointToPoint (the last two at t_f only)
 P2P_TERMS = ("reward_progress", "reward_lean", "effort_factor", "distance", "cost",
              "final_position_error", "final_velocity_error")
+#: ``info`` reward terms of DiskPointToPoint with ``guide="gramian"``: DiskTrack's against
+#: the plan, then as DiskPointToPoint's (the last two at t_f only)
+GUIDED_P2P_TERMS = (*TRACK_TERMS, "distance", "final_position_error", "final_velocity_error")
 #: a rotor's step costs (:func:`safety_cost`) from this fraction of its speed bound
 ROTOR_COST_FRACTION = 0.95
 #: the lean's step costs beyond this fraction of ``lean_limit`` (30 deg of the default 45)
@@ -228,13 +232,21 @@ def track_observe(model, y, torque, p, ref, omega_scale, work, kin, obs):
     (position, velocity, acceleration, jerk) at the state's time."""
     contact_kinematics(model, y, torque, p, work, kin)
     physical_observation(y, omega_scale, obs)
+    tracking_entries(kin, ref, obs, 13)
+
+
+@njit(cache=True, inline="always")
+def tracking_entries(kin, ref, obs, at):
+    """``obs[at:at + 12]``: the contact point's errors against the reference ``ref`` (4, 2)
+    (position, velocity, acceleration; ``kin`` of :func:`contact_kinematics`) and the
+    reference's velocity, acceleration and jerk (DiskTrack's entries 13-24)."""
     for j in range(2):
-        obs[13 + j] = bounded(kin[0, j] - ref[0, j])
-        obs[15 + j] = bounded(kin[1, j] - ref[1, j])
-        obs[17 + j] = bounded(kin[2, j] - ref[2, j])
-        obs[19 + j] = bounded(ref[1, j])
-        obs[21 + j] = bounded(ref[2, j])
-        obs[23 + j] = bounded(ref[3, j])
+        obs[at + j] = bounded(kin[0, j] - ref[0, j])
+        obs[at + 2 + j] = bounded(kin[1, j] - ref[1, j])
+        obs[at + 4 + j] = bounded(kin[2, j] - ref[2, j])
+        obs[at + 6 + j] = bounded(ref[1, j])
+        obs[at + 8 + j] = bounded(ref[2, j])
+        obs[at + 10 + j] = bounded(ref[3, j])
 
 
 @njit(cache=True)
@@ -250,10 +262,27 @@ def track_outcome(model, y, torque, p, status, action, ref, task, lean_cache, wo
     numba's dispatcher types a plain tuple in C, a NamedTuple in Python)."""
     task = TrackArgs(*task)
     track_observe(model, y, torque, p, ref, task.omega_scale, work, kin, obs)
+    code, err = tracking_termination(status, y, kin, ref, task)
+    reward = track_reward(model, y, torque, p, action, ref, err, task, lean_cache, terms)
+    return reward, code, code == NONE and err < 0.25
+
+
+@njit(cache=True, inline="always")
+def tracking_termination(status, y, kin, ref, task):
+    """(termination code, tracking error |r_c - ref|) of a tracking task (``task``: a
+    :class:`TrackArgs`): :func:`termination`, and ``"lost_reference"`` beyond
+    ``max_tracking_error``."""
     code = termination(status, y, task.nu_mode, task.psi_min, task.lean_limit)
     err = math.hypot(kin[0, 0] - ref[0, 0], kin[0, 1] - ref[0, 1])
     if code == NONE and err > task.max_tracking_error:
         code = LOST_REFERENCE
+    return code, err
+
+
+@njit(cache=True, inline="always")
+def track_reward(model, y, torque, p, action, ref, err, task, lean_cache, terms):
+    """DiskTrack's reward at tracking error ``err`` against ``ref`` (``task``: a
+    :class:`TrackArgs`; see :func:`track_outcome`); writes :data:`TRACK_TERMS` to ``terms``."""
     track = 0.5 * math.exp(-((err / task.tracking_scale) ** 2)) + 0.5 * math.exp(-err / 5.0)
     target = steady_turn_target(model, p, ref, task.upright, lean_cache)
     lean = math.exp(-(((y[0] - target) / 0.2) ** 2))
@@ -272,7 +301,7 @@ def track_outcome(model, y, torque, p, status, action, ref, task, lean_cache, wo
         terms[6] = (task.w_torque * ((t1 * t1 + t2 * t2) / 2.0)
                     + task.w_speed * ((r1 * r1 + r2 * r2) / 2.0))
         reward -= terms[6]
-    return reward, code, code == NONE and err < 0.25
+    return reward
 
 
 @njit(cache=True, parallel=True)
@@ -330,13 +359,24 @@ def p2p_outcome(model, y, torque, p, status, t, t_f, action, target, start, task
     terms[2] = eff
     terms[3] = dist
     terms[4] = safety_cost(y, torque, task)
+    bonus, success, final = arrival(code, t, t_f, dist, kin, task, terms, 5)
+    return reward + bonus, code, success, final
+
+
+@njit(cache=True, inline="always")
+def arrival(code, t, t_f, dist, kin, task, terms, at):
+    """DiskPointToPoint's end: (bonus, success, at t_f).  At t_f (not terminated) the bonus
+    ``10 exp(-(|e_p|/0.5)^2) + 5 exp(-(|e_v|/0.5)^2)`` and success |e_p| < 0.2 m and
+    |e_v| < 0.3 m/s, with ``dist`` = |e_p| = |P2 - r_c| and e_v the final velocity minus the
+    contact point's; ``terms[at]``, ``terms[at + 1]`` = |e_p|, |e_v| at t_f, else NaN."""
     final = code == NONE and t >= t_f - 1e-9
     ev = math.hypot(task.final_vx - kin[1, 0], task.final_vy - kin[1, 1])
-    terms[5] = dist if final else math.nan
-    terms[6] = ev if final else math.nan
+    terms[at] = dist if final else math.nan
+    terms[at + 1] = ev if final else math.nan
+    bonus = 0.0
     if final:
-        reward += 10 * math.exp(-((dist / 0.5) ** 2)) + 5 * math.exp(-((ev / 0.5) ** 2))
-    return reward, code, final and dist < 0.2 and ev < 0.3, final
+        bonus = 10 * math.exp(-((dist / 0.5) ** 2)) + 5 * math.exp(-((ev / 0.5) ** 2))
+    return bonus, final and dist < 0.2 and ev < 0.3, final
 
 
 @njit(cache=True, parallel=True)
@@ -351,3 +391,54 @@ def p2p_outcome_batch(model, Y, TORQUE, P, STATUS, T, T_F, A, TARGET, START, tas
                 REWARD[i], CODE[i], SUCCESS[i], FINAL[i] = p2p_outcome(
                     model, Y[i], TORQUE[i], P[i], STATUS[i], T[i], T_F[i], A[i], TARGET[i],
                     START[i], task, work, kin, OBS[i], TERMS[i])
+
+
+# -- DiskPointToPoint(guide="gramian") --------------------------------------------------------
+@njit(cache=True)
+def guided_p2p_observe(model, y, torque, p, t, t_f, target, plan, task, work, kin, ref, obs):
+    """The guided DiskPointToPoint's observation: :func:`p2p_observe`'s entries 0-19, then
+    :func:`tracking_entries` against the episode's plan (``plan``: the coefficients (6, 2)
+    of :func:`~nonholo_envs.tasks.plan.gramian_plan`, evaluated at min(t, t_f) into ``ref``
+    (4, 2)) as entries 20-31."""
+    p2p_observe(model, y, torque, p, t, t_f, target, task, work, kin, obs)
+    polynomial_reference(min(t, t_f), plan, ref)
+    tracking_entries(kin, ref, obs, 20)
+
+
+@njit(cache=True)
+def guided_p2p_outcome(model, y, torque, p, status, t, t_f, action, target, plan, task,
+                       guide, lean_cache, work, kin, ref, obs, terms):
+    """The guided DiskPointToPoint after a control interval: writes the observation
+    (:func:`guided_p2p_observe`) and the reward terms (:data:`GUIDED_P2P_TERMS`); returns
+    (reward, termination code, success, at t_f).
+
+    Per step DiskTrack's reward for tracking the plan (:func:`track_reward` with ``guide``,
+    the :class:`TrackArgs` of the tracking settings), its ``"lost_reference"`` if the plan
+    is lost by more than their ``max_tracking_error``, and at t_f the unguided task's bonus
+    and success (:func:`arrival`).  ``task``: the :class:`PointToPointArgs` (or their plain
+    tuple, as ``guide``)."""
+    task = PointToPointArgs(*task)
+    guide = TrackArgs(*guide)
+    guided_p2p_observe(model, y, torque, p, t, t_f, target, plan, task, work, kin, ref, obs)
+    code, err = tracking_termination(status, y, kin, ref, guide)
+    reward = track_reward(model, y, torque, p, action, ref, err, guide, lean_cache, terms)
+    dist = math.hypot(target[0] - kin[0, 0], target[1] - kin[0, 1])
+    terms[7] = dist
+    bonus, success, final = arrival(code, t, t_f, dist, kin, task, terms, 8)
+    return reward + bonus, code, success, final
+
+
+@njit(cache=True, parallel=True)
+def guided_p2p_outcome_batch(model, Y, TORQUE, P, STATUS, T, T_F, A, TARGET, PLAN, task,
+                             guide, LEAN_CACHE, active, OBS, TERMS, REWARD, CODE, SUCCESS,
+                             FINAL):
+    """:func:`guided_p2p_outcome` of every active env of a batch (rows of the arrays)."""
+    for c in prange(CHUNKS):
+        work, kin = new_scratch()
+        ref = np.empty((4, 2))
+        lo, hi = chunk(c, Y.shape[0])
+        for i in range(lo, hi):
+            if active[i]:
+                REWARD[i], CODE[i], SUCCESS[i], FINAL[i] = guided_p2p_outcome(
+                    model, Y[i], TORQUE[i], P[i], STATUS[i], T[i], T_F[i], A[i], TARGET[i],
+                    PLAN[i], task, guide, LEAN_CACHE[i], work, kin, ref, OBS[i], TERMS[i])

@@ -151,23 +151,31 @@ def disk_observation(omega_scale: float) -> ObservationLayout:
 def track_observation(omega_scale: float) -> ObservationLayout:
     """DiskTrack-v0's observation: the plant's state, then the errors of the contact point
     against the reference and the reference's velocity, acceleration and jerk."""
+    return ObservationLayout((*disk_observation(omega_scale).entries, *_tracking_entries()))
+
+
+def _tracking_entries() -> tuple[ObservationEntry, ...]:
+    """The entries of tracking a reference (DiskTrack's 13-24)."""
     E = ObservationEntry
     task = [E(f"{quantity}_{axis} error", unit) for quantity, unit in
             (("x_c", "m"), ("v_c", "m/s"), ("a_c", "m/s^2")) for axis in "xy"]
     task += [E(f"reference {quantity}_{axis}", unit) for quantity, unit in
              (("v", "m/s"), ("a", "m/s^2"), ("j", "m/s^3")) for axis in "xy"]
-    return ObservationLayout((*disk_observation(omega_scale).entries, *task))
+    return tuple(task)
 
 
-def point_to_point_observation(omega_scale: float, t_f: float) -> ObservationLayout:
+def point_to_point_observation(omega_scale: float, t_f: float,
+                               guided: bool = False) -> ObservationLayout:
     """DiskPointToPoint-v0's observation: the plant's state, then P2 - r_c, the final
-    velocity and acceleration minus the contact point's, and the time left over t_f."""
+    velocity and acceleration minus the contact point's, and the time left over t_f; with
+    ``guided``, then the entries of tracking the episode's plan, named as DiskTrack's
+    (:func:`track_observation`: the plan is the reference)."""
     E = ObservationEntry
     return ObservationLayout((
         *disk_observation(omega_scale).entries, E("P2_x - x_c", "m"), E("P2_y - y_c", "m"),
         E("final v_x - v_c,x", "m/s"), E("final v_y - v_c,y", "m/s"),
         E("final a_x - a_c,x", "m/s^2"), E("final a_y - a_c,y", "m/s^2"),
-        E("t_f - t", "s", t_f)))
+        E("t_f - t", "s", t_f), *(_tracking_entries() if guided else ())))
 
 
 def crane_observation(x_f: float, gamma1: float, gamma2: float, v_scale,
