@@ -98,14 +98,16 @@ def test_compile_steps_every_env_and_says_so(capsys, monkeypatch):
     real = compile_module.gym.make
 
     def make(env_id, **kwargs):
-        made.append((env_id, kwargs["action_mode"]))
-        return real(env_id, **kwargs)
+        made.append((env_id, kwargs.pop("action_mode"), kwargs))
+        return real(env_id, action_mode=made[-1][1], **kwargs)
 
     monkeypatch.setattr(compile_module.gym, "make", make)
     assert main(["compile"]) == 0
     import nonholo_envs
 
-    assert made == [(i, m) for i in nonholo_envs.ENV_IDS
-                    for m in nonholo_envs.env_class(i).ACTION_MODES]
+    assert made == [(i, m, kw) for i in nonholo_envs.ENV_IDS
+                    for m in nonholo_envs.env_class(i).ACTION_MODES
+                    for kw in ({}, *compile_module.OPTION_KERNELS.get(i, ()))]
+    assert ("nonholo/DiskPointToPoint-v1", "torque", {"guide": "gramian"}) in made
     err = capsys.readouterr().err
     assert err.startswith("compile: making") and "compile: done in" in err

@@ -573,10 +573,10 @@ class DiskPointToPointEnv(_Tracking, _DiskEnv):
     observes the contact point against the plan as DiskTrack observes it against its
     reference (entries 20-31) and pays DiskTrack's reward for tracking it.  The plan is what
     ``lean`` tracks; the guide lets a plain network learn the task (no controller acts in
-    training or evaluation: the plan is part of the observation and the reward).  With it, ``tracking_scale`` (0.5 m),
-    ``rotor_penalty`` (None) and ``max_tracking_error`` (None: no bound) set that reward as
-    in :class:`DiskTrackEnv`; without it they are refused.  Success and the bonus at t_f are
-    the same with and without the guide.
+    training or evaluation: the plan is part of the observation and the reward).  With it,
+    ``tracking_scale`` (0.5 m), ``rotor_penalty`` (None) and ``max_tracking_error`` (None:
+    no bound) set that reward as in :class:`DiskTrackEnv`; without it they are refused.
+    Success and the bonus at t_f are the same with and without the guide.
 
     ## Observation space
     ``Box(-100, 100, (20,), float32)`` (entries clipped to [-100, 100]; NaN -> 0).
