@@ -1,0 +1,36 @@
+# Plain PPO on DiskPointToPoint-v1 with the Gramian guide (issue 18).  Without it plain PPO
+# and SAC arrive in none of the held-out episodes (docs/benchmark.md): the per-step reward
+# sums to at most 1 over an episode and the bonus at t_f pays only within about 1 m of P2,
+# so PPO learns to stay up.  guide="gramian" plans chapter 4's path (4.10)-(4.17) at each
+# reset, puts the contact point's errors against it in the observation (entries 20-31) and
+# pays DiskTrack's reward for tracking it; success is unchanged (within 0.2 m and 0.3 m/s
+# of P2's position and velocity at t_f).  No controller acts: the network is plain.  The
+# recipe is ppo.yml's DiskTrack-v2 entry (64 batched envs, lin_1e-3, gamma 0.99, the rotor
+# penalty), with tracking_scale 0.15 m, 4M steps (the issue's 15-minute budget).  Evaluated
+# on held-out episodes 7100-7149 beside lean on the same episodes.  Run:
+#   nonholo benchmark run agents/benchmark/guided.yml --out benchmarks/results/guided
+#   nonholo benchmark report benchmarks/results/guided
+seeds: [0, 1, 2, 3, 4]
+episodes: 50
+eval_seed: 7100
+cpus_per_trial: 1
+tasks:
+  - name: p2p_guided
+    env: nonholo/DiskPointToPoint-v1
+    env_kwargs: {guide: gramian, tracking_scale: 0.15, max_tracking_error: 5.0}
+    action_modes: [torque, nu]
+    controllers: [lean]
+    evaluate:
+      - name: nominal
+      - name: case5                 # Table 5.1 case 5 plant, nominal policies
+        scenario: table5.1-case5
+      - name: disturbed
+        scenario: disturbed
+algorithms:
+  - name: ppo                       # DiskTrack-v2's recipe of agents/hyperparams/ppo.yml
+    timesteps: 4000000
+    hyperparams: {n_envs: 64, n_steps: 128, batch_size: 2048, gamma: 0.99, n_epochs: 5,
+                  learning_rate: lin_1e-3,
+                  env_kwargs: {max_tracking_error: 5.0, rotor_penalty: [0.3, 0.5]}}
+    eval_freq: 500000
+    checkpoint_freq: 500000
