@@ -333,10 +333,7 @@ def test_the_guided_point_to_point_task_is_disktrack_on_the_gramian_plan():
     (entries 20-31) and pays DiskTrack's reward for tracking it; its end (bonus, success)
     is the unguided task's.  The lean tracker of DiskTrack, reading those entries, reaches
     P2."""
-    from baselines.lean_tracking import (
-        LeanAwarePointToPointController,
-        LeanAwareTrackingController,
-    )
+    from baselines.lean_tracking import LeanAwareTrackingController
     from nonholo_envs.tasks.plan import polynomial_reference
 
     env = gym.make("nonholo/DiskPointToPoint-v1", action_mode="torque", guide="gramian",
@@ -374,17 +371,6 @@ def test_the_guided_point_to_point_task_is_disktrack_on_the_gramian_plan():
         assert trunc and not term and final["is_success"], final
         assert final["final_position_error"] < 0.1 and "penalty_rotor" in final
         assert final["distance"] == final["final_position_error"]
-    # the point-to-point controllers read the guided observation's first 20 entries
-    lean = LeanAwarePointToPointController.for_env(env)
-    obs, _ = env.reset(seed=2)
-    state, start = None, np.array([True])
-    while True:
-        action, state = lean.predict(obs, state, start)
-        start = np.array([False])
-        obs, _, term, trunc, info = env.step(action)
-        if term or trunc:
-            break
-    assert info["is_success"], info
     with pytest.raises(ValueError, match="unknown guide 'spline'; allowed: 'gramian'"):
         gym.make("nonholo/DiskPointToPoint-v1", guide="spline")
     with pytest.raises(ValueError, match="need guide='gramian'"):

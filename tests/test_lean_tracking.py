@@ -216,6 +216,14 @@ def test_lean_aware_point_to_point_within_default_limits(mode):
         assert info["termination"] == "fallen" and peak >= 400.0
 
 
+def test_point_to_point_controllers_read_the_guided_observations_first_20_entries():
+    from baselines.lean_tracking import LeanAwarePointToPointController
+
+    env = gym.make("nonholo/DiskPointToPoint-v1", guide="gramian")
+    info, _ = _episode(env, LeanAwarePointToPointController.for_env(env), 2)
+    assert info["is_success"] and info["final_position_error"] < 0.1, info
+
+
 def test_point_to_point_controllers_read_a_drawn_target_and_horizon():
     """DiskPointToPoint-v1 draws P2 and t_f per episode: the controllers plan for the
     episode's horizon (read from the first observation) towards its target (in the frame of
