@@ -6,8 +6,9 @@
 # pays DiskTrack's reward for tracking it; success is unchanged (within 0.2 m and 0.3 m/s
 # of P2's position and velocity at t_f).  No controller acts: the network is plain.  The
 # recipe is ppo.yml's DiskTrack-v2 entry (64 batched envs, lin_1e-3, gamma 0.99, the rotor
-# penalty), with tracking_scale 0.15 m, 4M steps (the issue's 15-minute budget).  Evaluated
-# on held-out episodes 7100-7149 beside lean on the same episodes.  Run:
+# penalty, the default tracking_scale 0.5 m), 6M steps instead of 12M (sharp.yml's 4M steps
+# with tracking_scale 0.15 m left DiskTrack-v2 at 1-2 of 50).  Evaluated on held-out
+# episodes 7100-7149 beside lean on the same episodes.  Run:
 #   nonholo benchmark run agents/benchmark/guided.yml --out benchmarks/results/guided
 #   nonholo benchmark report benchmarks/results/guided
 seeds: [0, 1, 2, 3, 4]
@@ -17,8 +18,8 @@ cpus_per_trial: 1
 tasks:
   - name: p2p_guided
     env: nonholo/DiskPointToPoint-v1
-    env_kwargs: {guide: gramian, tracking_scale: 0.15, max_tracking_error: 5.0}
-    action_modes: [torque, nu]
+    env_kwargs: {guide: gramian, max_tracking_error: 5.0}
+    action_modes: [torque, nu]        # torque's cells run first
     controllers: [lean]
     evaluate:
       - name: nominal
@@ -28,7 +29,7 @@ tasks:
         scenario: disturbed
 algorithms:
   - name: ppo                       # DiskTrack-v2's recipe of agents/hyperparams/ppo.yml
-    timesteps: 4000000
+    timesteps: 6000000
     hyperparams: {n_envs: 64, n_steps: 128, batch_size: 2048, gamma: 0.99, n_epochs: 5,
                   learning_rate: lin_1e-3,
                   env_kwargs: {max_tracking_error: 5.0, rotor_penalty: [0.3, 0.5]}}
