@@ -9,6 +9,8 @@
 # tuned on, beside lean on the same episodes.  Run:
 #   nonholo benchmark run agents/benchmark/sharp.yml --out benchmarks/results/sharp
 #   nonholo benchmark report benchmarks/results/sharp
+# Stopped after torque seeds 0 and 1 (December 25, 2026; a rerun continues it): 2 and 1 of
+# 50 on moderate_turns, tracking errors of about 1 m (benchmarks/results/sharp).
 seeds: [0, 1, 2, 3, 4]
 episodes: 50
 eval_seed: 7100
