@@ -21,15 +21,24 @@ tasks:
     env_kwargs: {guide: gramian, max_tracking_error: 5.0}
     action_modes: [torque, nu]        # torque's cells run first
     controllers: [lean]
-    evaluate:
+    evaluate: &eval_sets
       - name: nominal
       - name: case5                 # Table 5.1 case 5 plant, nominal policies
         scenario: table5.1-case5
       - name: disturbed
         scenario: disturbed
+  # the 6M-step cells took 5 minutes a seed and missed by little (final errors 0.2-0.33 m
+  # against the 0.2 m bar): twice the steps, and the sharper tracking term that pays for
+  # closing 0.2 m to 0.1 m 4.5 times as much as the default (0.17 against 0.037 a step)
+  - name: p2p_guided_sharp
+    env: nonholo/DiskPointToPoint-v1
+    env_kwargs: {guide: gramian, max_tracking_error: 5.0, tracking_scale: 0.15}
+    action_modes: [torque]
+    controllers: [lean]
+    evaluate: *eval_sets
 algorithms:
   - name: ppo                       # DiskTrack-v2's recipe of agents/hyperparams/ppo.yml
-    timesteps: 6000000
+    timesteps: {p2p_guided: 6000000, p2p_guided_sharp: 12000000}
     hyperparams: {n_envs: 64, n_steps: 128, batch_size: 2048, gamma: 0.99, n_epochs: 5,
                   learning_rate: lin_1e-3,
                   env_kwargs: {max_tracking_error: 5.0, rotor_penalty: [0.3, 0.5]}}
