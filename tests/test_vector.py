@@ -186,8 +186,17 @@ def test_sb3_vec_env_matches_dummy_vec_env_and_trains():
         np.testing.assert_allclose(rb, rs, atol=1e-6)
         np.testing.assert_array_equal(db, ds)
         for x, y in zip(ib, is_):
-            assert x["TimeLimit.truncated"] == y["TimeLimit.truncated"]
-            assert x["is_success"] == y["is_success"]
+            assert set(x) == set(y)  # every entry, of the single env's type
+            for key in y:
+                if key == "episode":
+                    assert x[key]["l"] == y[key]["l"]
+                    assert x[key]["r"] == pytest.approx(y[key]["r"], abs=1e-4)
+                    continue
+                assert type(x[key]) is type(y[key]), key
+                if isinstance(y[key], (float, np.ndarray)):
+                    np.testing.assert_allclose(x[key], y[key], atol=1e-12, err_msg=key)
+                else:
+                    assert x[key] == y[key], key
             if "terminal_observation" in y:
                 dones_seen += 1
                 np.testing.assert_allclose(x["terminal_observation"],

@@ -62,16 +62,14 @@ class SB3VecEnv(VecEnv):
     def step_wait(self):
         obs, rewards, terms, truncs, infos = self.venv.step(self._actions)
         dones = terms | truncs
-        out = []
-        for i in range(self.num_envs):
-            if dones[i]:
-                info = _entry(infos["final_info"], i)
-                info["terminal_observation"] = infos["final_obs"][i]
-                self.reset_infos[i] = _entry(infos, i)
-            else:
-                info = _entry(infos, i)
-            info["TimeLimit.truncated"] = bool(truncs[i] and not terms[i])
-            out.append(info)
+        out = _entries(infos, self.num_envs)
+        timeouts = (truncs & ~terms).tolist()
+        for i in np.nonzero(dones)[0]:
+            self.reset_infos[i] = out[i]
+            out[i] = _entry(infos["final_info"], i)
+            out[i]["terminal_observation"] = infos["final_obs"][i]
+        for i, info in enumerate(out):
+            info["TimeLimit.truncated"] = timeouts[i]
         return obs, rewards.astype(np.float32), dones, out
 
     def close(self) -> None:
@@ -104,9 +102,30 @@ class SB3VecEnv(VecEnv):
 
 def _entry(infos: dict[str, Any], i: int) -> dict[str, Any]:
     """Env i's entries of a Gymnasium vector info dict (values with their ``_key`` mask)."""
-    return {key: vals[i] for key, vals in infos.items()
+    return {key: _plain(vals[i]) for key, vals in infos.items()
             if not key.startswith("_") and key not in ("final_obs", "final_info")
             and infos["_" + key][i]}
+
+
+def _entries(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
+    """``[_entry(infos, i) for i in range(n)]``, a column at a time: the numbers of a column
+    become Python's in one ``tolist`` (as a single env's info holds them)."""
+    columns = []
+    for key, vals in infos.items():
+        if key.startswith("_") or key in ("final_obs", "final_info"):
+            continue
+        mask = infos["_" + key]
+        if not mask.any():
+            continue
+        if isinstance(vals, np.ndarray) and vals.ndim == 1 and vals.dtype != object:
+            vals = vals.tolist()
+        columns.append((key, vals, mask.tolist()))
+    return [{key: vals[i] for key, vals, mask in columns if mask[i]} for i in range(n)]
+
+
+def _plain(value: Any) -> Any:
+    """A NumPy scalar as Python's number (what ``_entries``' ``tolist`` gives)."""
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def make_sb3_vec_env(env_id: str, n_envs: int = 1, seed: int | None = None,
