@@ -33,7 +33,7 @@ tasks:
   - name: p2p_guided_sharp
     env: nonholo/DiskPointToPoint-v1
     env_kwargs: {guide: gramian, max_tracking_error: 5.0, tracking_scale: 0.15}
-    action_modes: [torque]
+    action_modes: [torque, nu]
     controllers: [lean]
     evaluate: *eval_sets
 algorithms:
