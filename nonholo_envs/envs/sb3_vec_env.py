@@ -51,7 +51,7 @@ class SB3VecEnv(VecEnv):
     def reset(self):
         options = self._options[0] if self._options and self._options[0] else None
         obs, infos = self.venv.reset(seed=list(self._seeds), options=options)
-        self.reset_infos = [_entry(infos, i) for i in range(self.num_envs)]
+        self.reset_infos = _entries(infos, self.num_envs)
         self._reset_seeds()
         self._reset_options()
         return obs
@@ -64,9 +64,11 @@ class SB3VecEnv(VecEnv):
         dones = terms | truncs
         out = _entries(infos, self.num_envs)
         timeouts = (truncs & ~terms).tolist()
-        for i in np.nonzero(dones)[0]:
+        ended = np.nonzero(dones)[0]
+        finals = _entries(infos["final_info"], self.num_envs) if len(ended) else []
+        for i in ended:
             self.reset_infos[i] = out[i]
-            out[i] = _entry(infos["final_info"], i)
+            out[i] = finals[i]
             out[i]["terminal_observation"] = infos["final_obs"][i]
         for i, info in enumerate(out):
             info["TimeLimit.truncated"] = timeouts[i]
@@ -100,16 +102,10 @@ class SB3VecEnv(VecEnv):
         return [None for _ in range(self.num_envs)]
 
 
-def _entry(infos: dict[str, Any], i: int) -> dict[str, Any]:
-    """Env i's entries of a Gymnasium vector info dict (values with their ``_key`` mask)."""
-    return {key: _plain(vals[i]) for key, vals in infos.items()
-            if not key.startswith("_") and key not in ("final_obs", "final_info")
-            and infos["_" + key][i]}
-
-
 def _entries(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
-    """``[_entry(infos, i) for i in range(n)]``, a column at a time: the numbers of a column
-    become Python's in one ``tolist`` (as a single env's info holds them)."""
+    """Each of the ``n`` envs' entries of a Gymnasium vector info dict (the values with their
+    ``_key`` mask), built a column at a time: the numbers of a column become Python's in one
+    ``tolist``, as a single env's info holds them."""
     columns = []
     for key, vals in infos.items():
         if key.startswith("_") or key in ("final_obs", "final_info"):
@@ -117,15 +113,11 @@ def _entries(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
         mask = infos["_" + key]
         if not mask.any():
             continue
-        if isinstance(vals, np.ndarray) and vals.ndim == 1 and vals.dtype != object:
-            vals = vals.tolist()
+        if isinstance(vals, np.ndarray) and vals.ndim == 1:
+            # numbers as Python's; an object column (the final infos') holds NumPy scalars
+            vals = vals.tolist() if vals.dtype != object else [_plain(v) for v in vals]
         columns.append((key, vals, mask.tolist()))
     return [{key: vals[i] for key, vals, mask in columns if mask[i]} for i in range(n)]
-
-
-def _plain(value: Any) -> Any:
-    """A NumPy scalar as Python's number (what ``_entries``' ``tolist`` gives)."""
-    return value.item() if isinstance(value, np.generic) else value
 
 
 def make_sb3_vec_env(env_id: str, n_envs: int = 1, seed: int | None = None,
@@ -135,3 +127,8 @@ def make_sb3_vec_env(env_id: str, n_envs: int = 1, seed: int | None = None,
     if seed is not None:
         venv.seed(seed)
     return VecMonitor(venv)
+
+
+def _plain(value: Any) -> Any:
+    """A NumPy scalar as Python's number (what ``tolist`` makes of a numeric column)."""
+    return value.item() if isinstance(value, np.generic) else value
