@@ -125,13 +125,17 @@ class Horizon:
         return t_f - float(entry) * self.scale
 
 
+#: the observation sizes of DiskPointToPoint: unguided, and with ``guide="gramian"``
+_SIZES = tuple(len(point_to_point_observation(1.0, 1.0, guided)) for guided in (False, True))
+
+
 def point_to_point_batch(observation, state, episode_start):
     """(observations (N, 20), single?, episode starts (N,)) of an SB3-style ``predict`` call;
     every env starts when there is no recurrent ``state`` yet.  A guided env's observations
     (32: ``guide="gramian"``) are taken too; the policies read their first 20 entries."""
-    obs, single, starts = predict_batch(observation, state, episode_start, (20, 32),
+    obs, single, starts = predict_batch(observation, state, episode_start, _SIZES,
                                         "DiskPointToPoint-v0")
-    return obs[:, :20], single, starts
+    return obs[:, :_SIZES[0]], single, starts
 
 
 class PointToPointController:

@@ -639,15 +639,19 @@ class DiskPointToPointEnv(_Tracking, _DiskEnv):
             raise ValueError("max_tracking_error, rotor_penalty and tracking_scale set the "
                              "reward for tracking the plan: they need guide='gramian'")
         self.guide = guide
-        self.n_task_obs = 7 + 12 * (guide is not None)
+        self.n_task_obs = len(spec.point_to_point_observation(
+            1.0, 1.0, guide is not None)) - disk_task.N_PHYSICAL
         kwargs.setdefault("episode_seconds", t_f)
         super().__init__(**kwargs)
         self._tracking_settings(max_tracking_error, rotor_penalty, tracking_scale)
-        if guide is not None:
-            self._terms = np.zeros(len(disk_task.GUIDED_P2P_TERMS))
-            self._ref = np.empty((4, 2))
+        names = disk_task.P2P_TERMS if guide is None else disk_task.GUIDED_P2P_TERMS
+        self._terms = np.zeros(len(names))
+        self._ref = np.empty((4, 2))  # the plan at the step's time (guide="gramian")
         self.plan = np.zeros((6, 2))  # the episode's Gramian plan (guide="gramian")
-        self._lean_cache = np.full(3, np.nan)
+        self._info_terms = {final: [  # (index in the terms array, name) of a step's info
+            (j, name) for j, name in enumerate(names[:len(names) - 2 * (not final)])
+            if name != "penalty_rotor" or self.rotor_penalty is not None]
+            for final in (False, True)}
         self.t_f = check_positive("t_f", t_f)
         self.episode_seconds = self.t_f
         vals = {}
@@ -750,9 +754,7 @@ class DiskPointToPointEnv(_Tracking, _DiskEnv):
         """The ``info`` reward terms of a step (``final``: at t_f) as (index in the terms
         array, name): :data:`~nonholo_envs.tasks.disk.P2P_TERMS`, or with a guide
         :data:`~nonholo_envs.tasks.disk.GUIDED_P2P_TERMS` (the rotor penalty only if set)."""
-        names = disk_task.P2P_TERMS if self.guide is None else disk_task.GUIDED_P2P_TERMS
-        return [(j, name) for j, name in enumerate(names[:len(names) - 2 * (not final)])
-                if name != "penalty_rotor" or self.rotor_penalty is not None]
+        return self._info_terms[final]
 
     def _draw_top(self, ax):
         tr = np.array(self._trace)

@@ -491,6 +491,11 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
         self._plan = np.zeros((self.num_envs, 6, 2))  # each env's plan (guide="gramian")
         self._lean_cache = np.full((self.num_envs, 3), np.nan)
         self._guide_args = e0.guide_args()
+        self._n_terms = len(disk_task.GUIDED_P2P_TERMS if self._guided
+                            else disk_task.P2P_TERMS)
+        every = e0.info_terms(False)  # (index, name) of every step's info terms, then t_f's
+        self._every_terms = (np.array([j for j, _ in every]), tuple(n for _, n in every))
+        self._end_terms = e0.info_terms(True)[len(every):]
 
     def _load(self, i: int) -> None:
         super()._load(i)
@@ -517,9 +522,7 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
 
     def _advance(self, active, a):
         status, nsub = self._physics(active, a * self.action_scale)
-        e0 = self.envs[0]
-        names = disk_task.GUIDED_P2P_TERMS if self._guided else disk_task.P2P_TERMS
-        terms, reward, codes, success = self._outputs(len(names))
+        terms, reward, codes, success = self._outputs(self._n_terms)
         final = np.zeros(self.num_envs, dtype=np.bool_)
         if self._guided:
             disk_task.guided_p2p_outcome_batch(
@@ -532,11 +535,11 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
                                         self._task_args, active, self._obs, terms, reward,
                                         codes, success, final)
         truncated = (codes == 0) & (self._t >= self._horizon - 1e-9)
-        every, at_end = e0.info_terms(False), e0.info_terms(True)[len(e0.info_terms(False)):]
-        out = self._result(active, nsub, reward, codes, truncated, terms[:, [j for j, _ in every]],
-                           tuple(name for _, name in every), success)
+        columns, names = self._every_terms
+        out = self._result(active, nsub, reward, codes, truncated, terms[:, columns], names,
+                           success)
         if np.any(final):
-            for j, key in at_end:
+            for j, key in self._end_terms:
                 out["info"][key] = (terms[:, j].copy(), final)
         return out
 
