@@ -44,3 +44,11 @@ algorithms:
                   env_kwargs: {max_tracking_error: 5.0, rotor_penalty: [0.3, 0.5]}}
     eval_freq: 500000
     checkpoint_freq: 500000
+  # plain SAC on the default-scale guided task: agents/hyperparams/sac.yml's DiskTrack-v2
+  # recipe (gamma 0.98: the guided reward is DiskTrack's tracking reward), in the default
+  # spec's SAC set-up (16 batched envs, 2 gradient steps a vector step) and its point-to-point
+  # budget of 300k steps
+  - name: sac
+    tasks: [p2p_guided]
+    timesteps: 300000
+    hyperparams: {n_envs: 16, train_freq: 1, gradient_steps: 2, gamma: 0.98}
