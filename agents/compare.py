@@ -301,6 +301,12 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+#: the env kwargs a learned policy is evaluated with as it was trained, unless the caller sets
+#: them: its action mode and scale, its step, DiskTrack's reference, and DiskPointToPoint's
+#: ``guide`` (which adds the plan's entries to the observation the network reads)
+TRAINED_KWARGS = ("action_mode", "reference", "dt", "action_scale", "guide")
+
+
 def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
             scenario: str = "nominal", out: str | Path | None = None,
             env_kwargs: dict[str, Any] | None = None,
@@ -342,7 +348,7 @@ def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,
         else:
             path = zoo_path(spec[4:], zoo_dir) if spec.startswith("zoo:") else Path(spec)
             trained = LearnedPolicy(path).env_kwargs
-            for key in ("action_mode", "reference", "dt", "action_scale"):
+            for key in TRAINED_KWARGS:
                 if key in trained:
                     kwargs.setdefault(key, trained[key])
             notice = kwargs_notice(spec, trained, kwargs)

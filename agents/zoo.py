@@ -51,12 +51,15 @@ def evaluate_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
                   zoo_dir: str | Path | None = None) -> dict[str, Any]:
     """Evaluate the shipped agent ``name`` (in :func:`agents.policies.zoo_dirs`) beside the
     analytic controllers of its task, every policy on the agent's training reference if it
-    was trained on one (DiskTrack's ``reference``), so that all track the same paths."""
+    was trained on one (DiskTrack's ``reference``), so that all track the same paths, and in
+    the agent's guided observation if it was trained with one (DiskPointToPoint's
+    ``guide``)."""
     run = json.loads((agent_dir(name, zoo_dir) / layout.RUN_RECORD).read_text())
     env_id = run["env_id"]
     policies = [f"zoo:{name}", *natural_modes(env_id)]
-    shared = ({"reference": run["env_kwargs"]["reference"]}
-              if "reference" in run["env_kwargs"] else None)
+    # the agent's training reference (DiskTrack) and guide (DiskPointToPoint) for every policy
+    shared = {key: run["env_kwargs"][key] for key in ("reference", "guide")
+              if key in run["env_kwargs"]} or None
     rows, table = compare(env_id, policies, episodes=episodes, seed=seed, scenario=scenario,
                           env_kwargs=shared, zoo_dir=zoo_dir)
     return {"env_id": env_id, "rows": rows, "table": table, "episodes": episodes, "seed": seed,

@@ -128,6 +128,21 @@ def test_every_model_file_loads_on_its_own(tmp_path):
                 episodes=1)
 
 
+def test_a_guided_model_is_evaluated_in_its_guided_observation(tmp_path):
+    """compare and the cards give a model trained with DiskPointToPoint's ``guide`` the
+    guided env (32 observation entries, not 20) without being told."""
+    from agents.compare import compare
+
+    train("nonholo/DiskPointToPoint-v1", "ppo", tmp_path, timesteps=ROLLOUT,
+          action_mode="torque", hyperparams=SMALL, env_kwargs={"guide": "gramian"},
+          progress_bar=False)
+    model = str(tmp_path / "nonholo-DiskPointToPoint-v1.zip")
+    rows, _ = compare("nonholo/DiskPointToPoint-v1", ["lean", model], episodes=1, out=tmp_path)
+    assert [r["policy"] for r in rows] == ["lean", model]
+    used = json.loads((tmp_path / "report.json").read_text())["policy_env_kwargs"]
+    assert used[model]["guide"] == "gramian" and "guide" not in used["lean"]
+
+
 def _enjoy(folder: Path, exp_id: int, *extra: str, steps: int = 60) -> str:
     """``python -m rl_zoo3.enjoy`` on a run folder; its output."""
     done = subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env",
