@@ -156,6 +156,24 @@ def test_seeded_determinism(env_id, mode):
     assert not np.array_equal(other, runs[0][0])
 
 
+def test_draws_are_numpys_uniform_bit_for_bit():
+    """The resets' scalar draws (``uniform``: the randomised plants, the crane's goal) are
+    Generator.uniform's numbers, so that a seed draws the episode it drew before."""
+    from nonholo_envs.envs._common import randomized_params, uniform
+
+    for lo, hi in [(0.8, 1.2), (10.0, 20.0), (8.0, 12.0), (-math.pi, math.pi)]:
+        a, b = np.random.default_rng(3), np.random.default_rng(3)
+        assert ([uniform(a, lo, hi) for _ in range(2000)]
+                == [float(b.uniform(lo, hi)) for _ in range(2000)])
+    base = CraneParams()
+    drawn = [randomized_params(base, {"M": 0.2, "l": 0.05}, np.random.default_rng(s))
+             for s in (5, 6)]
+    rng = np.random.default_rng(5)
+    m, l = base.M * float(rng.uniform(0.8, 1.2)), base.l * float(rng.uniform(0.95, 1.05))
+    assert drawn[0] == CraneParams(M=m, l=l)  # I_R = m l^2 / 12 follows the drawn l
+    assert drawn[1] != drawn[0] and base == CraneParams()
+
+
 def _u_mode_run(**kwargs):
     """50 steps of a constant u action, unbounded; returns (start state, end state, u)."""
     env = gym.make("nonholo/DiskTrack-v0", action_mode="u", limits=None, **kwargs).unwrapped

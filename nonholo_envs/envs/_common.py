@@ -6,6 +6,7 @@ import dataclasses
 import functools
 import itertools
 import math
+from typing import Any
 
 import numpy as np
 
@@ -142,14 +143,22 @@ def check_randomize(randomize, params_cls, base=None) -> dict[str, float]:
 
 
 class _Corner:
-    """Stands in for ``np_random`` in :func:`randomized_params`: each ``uniform(lo, hi)``
-    gives ``lo`` or ``hi`` as the next bit says (a corner of the randomisation box)."""
+    """Stands in for ``np_random`` in :func:`randomized_params`: each ``random()`` gives 0
+    or 1 as the next bit says, so that each :func:`uniform` draw is its range's low or high
+    end (a corner of the randomisation box)."""
 
     def __init__(self, bits) -> None:
         self._bits = iter(bits)
 
-    def uniform(self, lo: float, hi: float) -> float:
-        return hi if next(self._bits) else lo
+    def random(self) -> float:
+        return 1.0 if next(self._bits) else 0.0
+
+
+def uniform(rng, low: float, high: float) -> float:
+    """``float(rng.uniform(low, high))`` bit for bit (NumPy's Generator draws ``low + (high -
+    low) * random()``), at a third of its cost: one scalar draw, no argument broadcasting.
+    ``rng``: a NumPy Generator (or anything with its ``random()``)."""
+    return low + (high - low) * rng.random()
 
 
 @functools.lru_cache(maxsize=64)
@@ -177,13 +186,21 @@ def randomized_params(base, spread: dict[str, float], rng: np.random.Generator):
     """
     if not spread:
         return base
-    values = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
-    for name in _sized_by_default(base):  # inertias the user did not override follow the sizes
-        if name not in spread:
-            values[name] = None
+    values = dict(_draw_template(base, tuple(spread)))
     for name, r in spread.items():
-        values[name] = values[name] * float(rng.uniform(1.0 - r, 1.0 + r))
+        values[name] = values[name] * uniform(rng, 1.0 - r, 1.0 + r)
     return type(base)(**values)
+
+
+@functools.lru_cache(maxsize=256)
+def _draw_template(base, drawn: tuple[str, ...]) -> dict[str, Any]:
+    """``base``'s field values for :func:`randomized_params`, the inertias the user did not
+    override and that are not ``drawn`` set to None (so that they follow the drawn sizes)."""
+    values = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+    for name in _sized_by_default(base):
+        if name not in drawn:
+            values[name] = None
+    return values
 
 
 @functools.lru_cache(maxsize=256)

@@ -26,6 +26,7 @@ from nonholo_envs.envs._common import (
     raise_reset_needed,
     randomized_params,
     reject_unknown_kwargs,
+    uniform,
 )
 from nonholo_envs.envs._lanes import crane_step_one
 from nonholo_envs.plants import SECTION_6_7_THETA, Crane, CraneParams, model_code
@@ -289,7 +290,7 @@ class CraneTransportEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
             y[: arr.shape[0]] = arr
         self._y = check_substeps(y, self.dt, CRANE_SUBSTEP, crane_omega_max)
         self.x_f = (self.task.x_f if self.x_f_range is None
-                    else float(self.np_random.uniform(*self.x_f_range)))
+                    else uniform(self.np_random, *self.x_f_range))
         self._needs_reset = None
         self._t = 0.0
         self._torque = np.zeros(2)

@@ -44,6 +44,7 @@ from nonholo_envs.envs._common import (
     check_vector,
     raise_reset_needed,
     randomized_params,
+    uniform,
 )
 from nonholo_envs.envs._lanes import crane_step_lanes, disk_step_lanes, has_lanes
 from nonholo_envs.envs._threads import ThreadChooser
@@ -558,6 +559,7 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         self._violations = np.zeros(self.num_envs, dtype=np.int64)
         self._theta_range = np.zeros((self.num_envs, 2))
         self._params: list = [None] * self.num_envs  # the CraneParams of each row of _P
+        self._near_thesis = self._fast_resets()
 
     def _load(self, i: int) -> None:
         super()._load(i)
@@ -582,9 +584,10 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         plant rows, observation and infos are set for all of them at once (the templates,
         which the batch never steps, are left as they are).  Other templates reset
         themselves."""
-        fast = [i for i in idx if self._resets_near_thesis(i)]
-        if len(fast) < len(idx):
-            infos = super()._reset_ended(np.setdiff1d(idx, fast), infos)
+        near = self._near_thesis[idx]
+        if not np.all(near):
+            infos = super()._reset_ended(idx[~near], infos)
+        fast = idx[near].tolist()
         if not fast:
             return infos
         rows = np.array(fast)
@@ -592,10 +595,11 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         params = []
         for k, i in enumerate(fast):
             env = self.envs[i]
-            p = randomized_params(env.base_params, env.randomize, env.np_random)
-            z[k] = env.np_random.standard_normal(2)
+            rng = env.np_random
+            p = randomized_params(env.base_params, env.randomize, rng)
+            z[k] = rng.standard_normal(2)
             if env.x_f_range is not None:  # (the template's x_f follows: get_attr reads it)
-                self._x_f[i] = env.x_f = float(env.np_random.uniform(*env.x_f_range))
+                self._x_f[i] = env.x_f = uniform(rng, *env.x_f_range)
             if p is not self._params[i]:  # a new plant: its row of the kernels' parameters
                 self._plants[i] = None  # (so that a template's reset reloads its own)
                 self._P[i] = p.as_array()
@@ -615,10 +619,16 @@ class CraneTransportVectorEnv(_BatchedVectorEnv):
         self._add_info_column(infos, "params", rows, params)
         return infos
 
-    def _resets_near_thesis(self, i: int) -> bool:
-        env = self.envs[i]
-        return (type(env) is CraneTransportEnv and env.start_std == self.envs[0].start_std
-                and env.model == self.envs[0].model)
+    def _fast_resets(self) -> np.ndarray:
+        """Which templates' ``reset()`` :meth:`_reset_ended` may do for them in batch (those
+        that draw a "near_thesis" start as env 0 does)."""
+        e0 = self.envs[0]
+        return np.array([type(env) is CraneTransportEnv and env.start_std == e0.start_std
+                         and env.model == e0.model for env in self.envs])
+
+    def templates_changed(self) -> None:
+        super().templates_changed()
+        self._near_thesis = self._fast_resets()
 
     def _advance(self, active, a):
         n = self.num_envs

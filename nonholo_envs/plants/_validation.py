@@ -59,7 +59,7 @@ def check_positive_fields(obj, names: tuple[str, ...]) -> None:
     """Raise ValueError naming the first field of ``names`` that is not finite and > 0."""
     for name in names:
         v = getattr(obj, name)
-        if v is None:
+        if v is None or (type(v) is float and 0.0 < v < math.inf):  # (the common case, fast)
             continue
         if not isinstance(v, (int, float, np.floating, np.integer)) or isinstance(v, bool):
             raise ValueError(f"{type(obj).__name__}.{name} must be a real number, got {v!r}")
