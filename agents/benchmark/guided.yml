@@ -47,8 +47,11 @@ algorithms:
   # plain SAC on the default-scale guided task: agents/hyperparams/sac.yml's DiskTrack-v2
   # recipe (gamma 0.98: the guided reward is DiskTrack's tracking reward), in the default
   # spec's SAC set-up (16 batched envs, 2 gradient steps a vector step) and its point-to-point
-  # budget of 300k steps
+  # budget of 300k steps (20 min a seed beside another).  Torque mode only: its five seeds
+  # arrived in none of the held-out episodes (returns still rising, 290-400 against lean's
+  # 512), and the nu cells would have held both cores for another 50 minutes
   - name: sac
     tasks: [p2p_guided]
+    action_modes: [torque]
     timesteps: 300000
     hyperparams: {n_envs: 16, train_freq: 1, gradient_steps: 2, gamma: 0.98}
