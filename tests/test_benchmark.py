@@ -96,6 +96,11 @@ def _spec(**over) -> dict:
      "action_modes must be a non-empty list of distinct action modes, got []"),
     ({"algorithms": [{"name": "ppo", "timesteps": 10, "action_modes": "torque"}]},
      "action_modes must be a non-empty list"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 10, "model": "worst"}]},
+     "model must be one of final, best, got 'worst'"),
+    ({"algorithms": [{"name": "ppo", "timesteps": 0, "model": "best",
+                      "pretrain": {"teacher": "lean"}}]},
+     "model 'best' needs RL steps: a clone alone (timesteps 0) has no evaluations"),
 ])
 def test_a_bad_spec_is_refused_naming_what_is_wrong(change, message):
     with pytest.raises(ValueError) as err:
@@ -335,6 +340,45 @@ def test_a_new_evaluation_set_evaluates_the_kept_model_and_only_the_new_set(tmp_
     assert model.stat().st_mtime_ns != before[1]
     assert json.loads((here / "run" / "run.json").read_text())["env_kwargs"][
         "episode_seconds"] == 0.5
+
+
+def test_model_best_evaluates_the_runs_best_model_on_every_set_without_training(
+        tmp_path, monkeypatch):
+    """``model: best`` is an evaluation choice: the kept run's best_model.zip is evaluated
+    on every set again (none of the final model's episodes kept), the run is not redone;
+    the default leaves the definitions of cells stored before the key as they were."""
+    import agents.policies
+    from agents.benchmark.run import run_cell, stored_change
+
+    algos = [{"name": "ppo", "timesteps": 256, "hyperparams": TINY_PPO, "eval_freq": 128,
+              "eval_episodes": 1, "checkpoint_freq": 128}]
+    spec = parse_spec(_spec(algorithms=algos))
+    cell = spec.cells()[0]
+    assert "model" not in cell.definition(spec)["algorithm"]
+    run_cell(spec, cell, tmp_path)
+    here = cell_dir(tmp_path, cell)
+    model = here / "run" / "nonholo-DiskTrack-v0.zip"
+    before = model.stat().st_mtime_ns
+    best = parse_spec(_spec(algorithms=[{**algos[0], "model": "best"}]))
+    new = best.cells()[0]
+    assert new.id == cell.id and new.definition(best)["algorithm"]["model"] == "best"
+    assert stored_change(here, new.definition(best)) == "evaluation"
+    loaded = []
+    real = agents.policies.load_policy
+
+    def recording(spec_or_path, env, *args, **kw):
+        loaded.append(Path(spec_or_path).name)
+        return real(spec_or_path, env, *args, **kw)
+
+    monkeypatch.setattr(agents.policies, "load_policy", recording)
+    result = run_cell(best, new, tmp_path)
+    assert loaded == ["best_model.zip", "best_model.zip"]  # both sets, again
+    assert result["model"] == "best" and result["episodes"] == 4
+    assert model.stat().st_mtime_ns == before  # not trained again
+    (here / "run" / "best_model.zip").unlink()
+    (here / "result.json").unlink()
+    with pytest.raises(ValueError, match="holds no best_model.zip"):
+        run_cell(best, new, tmp_path)
 
 
 def test_a_budget_per_task_is_each_cells_and_only_its_definition():

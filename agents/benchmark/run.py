@@ -59,13 +59,33 @@ def model_folder(here: Path, clone_only: bool | None = None,
     return Path(here) / ("clone" if clone_only else "run")
 
 
+def evaluated_model(here: Path, cell: Cell) -> Path:
+    """The model file the learned ``cell`` (in the folder ``here``) evaluates: its run's final
+    model, or with the algorithm's ``model: best`` the run's best model by its evaluations
+    during training (ValueError if the run made none)."""
+    from agents.layout import BEST_MODEL, final_model
+
+    folder = model_folder(here, cell.algorithm.clone_only)
+    if cell.algorithm.model != "best":
+        return final_model(folder, cell.task.env)
+    best = folder / BEST_MODEL
+    if not best.is_file():
+        raise ValueError(f"cell {cell.id} evaluates its best model, but its run {folder} "
+                         f"holds no {BEST_MODEL} (no evaluation during training: set the "
+                         f"algorithm's eval_freq below its timesteps)")
+    return best
+
+
 def training_definition(definition: dict[str, Any]) -> dict[str, Any]:
     """A cell's definition (:meth:`Cell.definition`) without what only its evaluation
-    depends on: the episodes and the task's evaluation sets, controllers and action modes.
-    A cell whose definition changed in these alone keeps its trained model."""
+    depends on: the episodes, the task's evaluation sets, controllers and action modes, and
+    the algorithm's ``model``.  A cell whose definition changed in these alone keeps its
+    trained run."""
     kept = {k: v for k, v in definition.items() if k not in ("episodes", "eval_seed")}
     kept["task"] = {k: v for k, v in definition["task"].items()
                     if k not in ("evaluate", "controllers", "action_modes")}
+    if kept.get("algorithm"):  # which of the run's models is evaluated
+        kept["algorithm"] = {k: v for k, v in kept["algorithm"].items() if k != "model"}
     return kept
 
 
@@ -88,10 +108,13 @@ def stored_change(here: Path, definition: dict[str, Any]) -> str | None:
 def _reusable_rows(here: Path, old: dict[str, Any], new: dict[str, Any]
                    ) -> dict[str, list[dict[str, Any]]]:
     """The stored episodes of ``here`` (a cell evaluated under the definition ``old``) per
-    evaluation set that ``new`` evaluates in the same way: the same set, episodes and seed."""
+    evaluation set that ``new`` evaluates in the same way: the same set, episodes, seed and
+    model of the run."""
     path = here / "episodes.jsonl"
     if not path.is_file() or any(old[k] != new[k] for k in ("episodes", "eval_seed")):
         return {}
+    if (old.get("algorithm") or {}).get("model") != (new.get("algorithm") or {}).get("model"):
+        return {}  # another of the run's models: every set again
     same = [e["name"] for e in new["task"]["evaluate"] if e in old["task"]["evaluate"]]
     rows: dict[str, list[dict[str, Any]]] = {name: [] for name in same}
     for line in path.read_text().splitlines():
@@ -354,7 +377,6 @@ def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]
 
     import nonholo_envs  # noqa: F401
     from agents.compare import evaluate
-    from agents.layout import final_model
     from agents.policies import load_policy
 
     here = cell_dir(Path(out), cell)
@@ -384,7 +406,9 @@ def run_cell(spec: BenchmarkSpec, cell: Cell, out: str | Path) -> dict[str, Any]
         record = _train_cell(spec, cell, here / "run", Path(out))
         result["train_wall_time_s"] = record.get("wall_time_s")
         result["timesteps"] = 0 if cell.algorithm.clone_only else record.get("timesteps")
-        model = final_model(model_folder(here, cell.algorithm.clone_only), cell.task.env)
+        model = evaluated_model(here, cell)
+        if cell.algorithm.model != "final":
+            result["model"] = cell.algorithm.model
     rows = []
     for evalset in cell.task.evaluate:
         if evalset.name in reused:

@@ -37,6 +37,10 @@ controllers and the evaluation::
         eval_freq: 20000            # nonholo train's schedule (optional; its defaults)
         eval_episodes: 5
         checkpoint_freq: 50000
+        model: final                # the model evaluated: the run's final one (default) or
+                                    # best: the best by the run's own evaluations during
+                                    # training (envs seeded from seed + 10000, never the
+                                    # held-out episodes); a change re-evaluates, keeps the run
 
 A learned cell is (task, action mode, algorithm, seed): a training run and its evaluation on
 every evaluation set.  An analytic cell is (task, controller) and a ``random`` cell (uniform
@@ -55,6 +59,9 @@ from typing import Any
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 #: the training schedule keys an algorithm entry may set (``nonholo train``'s options)
 _SCHEDULE = ("eval_freq", "eval_episodes", "checkpoint_freq")
+#: the models a learned cell may evaluate: the run's final model, or the best one by the
+#: run's evaluations during training (``best_model.zip``, rl-zoo3's ``--load-best``)
+MODELS = ("final", "best")
 
 
 def _fail(where: str, what: str) -> None:
@@ -134,6 +141,7 @@ class Algorithm:
     pretrain: dict[str, Any] | None = None  # imitate's options; "teacher": str or per task
     tasks: tuple[str, ...] | None = None  # the tasks it runs on (None: every task)
     action_modes: tuple[str, ...] | None = None  # the modes it runs in (None: each task's)
+    model: str = "final"  # the model evaluated: MODELS
 
     def runs_on(self, task: str, action_mode: str | None = None) -> bool:
         """Whether the algorithm has cells on the task named ``task`` (in ``action_mode``,
@@ -199,6 +207,8 @@ class Cell:
                          "recipe": load_hyperparams(self.algorithm.name, self.task.env)}
             # which other tasks and modes it runs in is not this cell's
             del algorithm["tasks"], algorithm["action_modes"]
+            if algorithm["model"] == "final":
+                del algorithm["model"]  # the default: the definition of cells before the key
             if algorithm["pretrain"] is None:
                 del algorithm["pretrain"]  # unset: the definition of cells before the key
             else:
@@ -334,7 +344,8 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
     for i, a in enumerate(_entries(data, "algorithms")):
         where = f"algorithms[{i}]"
         _check_keys(where, a, {"name", "timesteps", "hyperparams", "residual", "pretrain",
-                               "tasks", "action_modes", *_SCHEDULE}, {"name", "timesteps"})
+                               "tasks", "action_modes", "model", *_SCHEDULE},
+                    {"name", "timesteps"})
         if a["name"] not in ALGOS:
             _fail(where, f"unknown algorithm {a['name']!r}; allowed: {', '.join(ALGOS)}")
         steps = a["timesteps"]
@@ -387,9 +398,16 @@ def parse_spec(data: Any, source: str = "") -> BenchmarkSpec:
                 if not _is_int(v) or v <= 0:
                     _fail(where, f"{key} must be a positive integer, got {v!r}")
                 schedule[key] = v
-        algos.append(Algorithm(a["name"], steps, dict(hp), residual, schedule, pretrain,
-                               None if only is None else tuple(only),
-                               None if modes is None else tuple(modes)))
+        model = a.get("model", "final")
+        if model not in MODELS:
+            _fail(where, f"model must be one of {', '.join(MODELS)}, got {model!r}")
+        algo = Algorithm(a["name"], steps, dict(hp), residual, schedule, pretrain,
+                         None if only is None else tuple(only),
+                         None if modes is None else tuple(modes), model)
+        if model == "best" and algo.clone_only:
+            _fail(where, "model 'best' needs RL steps: a clone alone (timesteps 0) has no "
+                         "evaluations during training to pick a best model from")
+        algos.append(algo)
     for t in tasks:  # a label names one cell folder per task: entries may split the tasks
         for mode in t.action_modes:
             here = [a.label for a in algos if a.runs_on(t.name, mode)]
