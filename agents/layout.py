@@ -50,6 +50,14 @@ def final_model(run_dir: str | Path, env_id: str) -> Path:
     return Path(run_dir) / f"{env_name(env_id)}.zip"
 
 
+def run_model(run_dir: str | Path, env_id: str, which: str = "final") -> Path:
+    """The run's ``"final"`` model (:func:`final_model`) or its ``"best"`` one
+    (``RUN_DIR/best_model.zip``: the best by the run's evaluations during training)."""
+    if which not in ("final", "best"):
+        raise ValueError(f"which must be 'final' or 'best', got {which!r}")
+    return final_model(run_dir, env_id) if which == "final" else Path(run_dir) / BEST_MODEL
+
+
 def params_dir(run_dir: str | Path, env_id: str) -> Path:
     """``RUN_DIR/ENV_NAME``: rl-zoo3's folder of the final statistics and the run's
     configuration."""

@@ -100,6 +100,10 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
              + (f", residual on the `{run['residual']['controller']}` controller (scale "
                 f"{run['residual']['scale']})" if run.get("residual") else "") + ".", "",
              "## Training", "", *_training_commands(run, figures), "",
+             *(["The agent is the run's best model by its own evaluations during "
+                "training (`best_model.zip`, as rl-zoo3's `--load-best` picks it), the "
+                "one the benchmark evaluated, not its final model.", ""]
+               if run.get("shipped_model") == "best" else []),
              f"seed {run['seed']}, {run['timesteps']:,} timesteps, {run['n_envs']} envs, "
              f"wall time {run['wall_time_s'] / 60:.1f} min on this machine (2 cores)"
              + (f" from step {timed_from:,} on (earlier steps untimed)"
@@ -125,7 +129,8 @@ def write_card(name: str, episodes: int = 100, seed: int = CARD_SEED,
 def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_SEED,
          scenarios: tuple[str, ...] = ("nominal",), notes: str = "",
          zoo_dir: str | Path | None = None, benchmark: str | Path | None = None) -> Path:
-    """Copy a run's final model into the shipped agent ``name`` of the zoo ``zoo_dir``
+    """Copy a run's final model (from a benchmark cell: the model the cell evaluated, its
+    final or its best one) into the shipped agent ``name`` of the zoo ``zoo_dir``
     (default :func:`agents.policies.user_zoo_dir`; ``name`` is a name, never a path; a new
     name gets rl-zoo3's next folder ``ZOO/ALGO/ENV_NAME_ID``, one shipped in that zoo is
     replaced in its folder, one shipped in another zoo is refused), write its checksum
@@ -143,20 +148,22 @@ def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_S
     if not record.is_file():
         raise ValueError(f"{run_dir} has no {layout.RUN_RECORD}: not a `nonholo train` run")
     run = json.loads(record.read_text())
-    model = layout.final_model(run_dir, run["env_id"])
+    figures = None
+    if benchmark is not None:
+        from agents.benchmark.report import agent_figures
+
+        figures = agent_figures(benchmark, run_dir)
+    which = figures["model"] if figures else "final"  # the model the benchmark measured
+    model = layout.run_model(run_dir, run["env_id"], which)
     if not model.is_file():
-        raise ValueError(f"{run_dir} has no final model {model.name}")
+        raise ValueError(f"{run_dir} has no {which} model {model.name}")
     if run.get("status", "finished") != "finished":
         raise ValueError(f"{run_dir} is unfinished (status {run['status']}): finish it with "
                          f"`nonholo train ... --resume {run_dir}` before shipping it")
     stats = layout.stats_path(model)
     if run.get("normalize") and not stats.is_file():
         raise ValueError(f"{run_dir} normalised its observations but has no {stats}")
-    figures = None
-    if benchmark is not None:
-        from agents.benchmark.report import agent_figures
-
-        figures = agent_figures(benchmark, run_dir)
+    if figures is not None:
         figures["model_sha256"] = sha256(model)
     dest = elsewhere or layout.next_run_dir(zoo, run["algo"], run["env_id"])
     _check_writable(zoo, name)
@@ -171,6 +178,8 @@ def ship(run_dir: str | Path, name: str, episodes: int = 100, seed: int = CARD_S
     if stats.is_file():
         write_bytes(layout.stats_path(shipped), stats.read_bytes())
     run["agent"] = name
+    if which != "final":
+        run["shipped_model"] = which
     write_json(dest / layout.RUN_RECORD, run)
     layout.write_zoo_config(dest, run)
     write_manifest(dest)
@@ -193,7 +202,7 @@ def _refreshed_figures(name: str, where: Path, benchmark: Path) -> dict[str, Any
     figures = agent_figures(benchmark, run_dir)
     env_id = json.loads((where / layout.RUN_RECORD).read_text())["env_id"]
     figures["model_sha256"] = sha256(layout.final_model(where, env_id))
-    if sha256(layout.final_model(run_dir, env_id)) != figures["model_sha256"]:
+    if sha256(layout.run_model(run_dir, env_id, figures["model"])) != figures["model_sha256"]:
         raise ValueError(f"agent {name!r}: the model of cell {cell} in {benchmark} is not the "
                          f"shipped one (the cell ran again): ship it anew with `nonholo ship "
                          f"{run_dir} {name} --benchmark {benchmark}`")

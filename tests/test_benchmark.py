@@ -939,6 +939,39 @@ def test_an_agent_shipped_from_a_benchmark_cell_reports_every_training_seed(tmp_
         write_card("bench-agent", episodes=1, zoo_dir=zoo, benchmark=out)
 
 
+def test_an_agent_shipped_from_a_best_model_cell_is_the_best_model(tmp_path):
+    """A cell evaluated with ``model: best`` ships the model it evaluated (the run's
+    best_model.zip and its statistics), and its card says so; without a benchmark the
+    final model ships."""
+    from agents.benchmark.run import run_cell
+    from agents.zoo import ship, write_card
+
+    spec = parse_spec(_spec(algorithms=[{
+        "name": "ppo", "timesteps": 256, "hyperparams": TINY_PPO, "eval_freq": 128,
+        "eval_episodes": 1, "checkpoint_freq": 128, "model": "best"}]))
+    out = tmp_path / "bench"
+    out.mkdir()
+    (out / "spec.json").write_text(json.dumps(spec.to_dict()))
+    for cell in spec.cells():
+        if cell.id != "track/torque/random":
+            run_cell(spec, cell, out)
+    run0 = cell_dir(out, spec.cells()[0]) / "run"
+    best, final = run0 / "best_model.zip", run0 / "nonholo-DiskTrack-v0.zip"
+    assert best.read_bytes() != final.read_bytes()
+    zoo = tmp_path / "zoo"
+    card = ship(run0, "best-agent", episodes=1, zoo_dir=zoo, benchmark=out).read_text()
+    where = zoo / "ppo" / "nonholo-DiskTrack-v0_1"
+    assert (where / "nonholo-DiskTrack-v0.zip").read_bytes() == best.read_bytes()
+    assert ((where / "nonholo-DiskTrack-v0" / "vecnormalize.pkl").read_bytes()
+            == (run0 / "best_model_vecnormalize.pkl").read_bytes())
+    assert "the run's best model by its own evaluations during training" in card
+    assert "per seed (0)" in write_card("best-agent", episodes=1, zoo_dir=zoo,
+                                       benchmark=out).read_text()
+    ship(run0, "final-agent", episodes=1, zoo_dir=zoo)
+    assert ((zoo / "ppo" / "nonholo-DiskTrack-v0_2" / "nonholo-DiskTrack-v0.zip").read_bytes()
+            == final.read_bytes())
+
+
 def test_a_task_reports_the_seeds_that_ran_on_it(tmp_path):
     """An agent (algorithm, mode) with seeds 0-1 on one task and seed 0 on another: each
     task's IQM is over its own seeds, neither left out as incomplete."""

@@ -140,7 +140,8 @@ def _agent_figures(out: Path, run_dir: Path, reps: int) -> dict[str, Any]:
     cell = next((c for c in spec.cells() if c.id == mine["cell"]), None) if spec else None
     figures: dict[str, Any] = {
         "benchmark": str(out), "cell": mine["cell"], "task": mine["task"],
-        "env_id": mine["env"], "agent": agent, "seeds": m["seeds"][agent],
+        "env_id": mine["env"], "agent": agent, "model": mine.get("model", "final"),
+        "seeds": m["seeds"][agent],
         "episode_seeds": sorted({r["episode_seed"] for r in rows}),
         "timesteps": {str(records[p]["train_seed"]): records[p].get("timesteps")
                       for p in same if records[p]["kind"] == "learned"},

@@ -63,17 +63,15 @@ def evaluated_model(here: Path, cell: Cell) -> Path:
     """The model file the learned ``cell`` (in the folder ``here``) evaluates: its run's final
     model, or with the algorithm's ``model: best`` the run's best model by its evaluations
     during training (ValueError if the run made none)."""
-    from agents.layout import BEST_MODEL, final_model
+    from agents.layout import BEST_MODEL, run_model
 
     folder = model_folder(here, cell.algorithm.clone_only)
-    if cell.algorithm.model != "best":
-        return final_model(folder, cell.task.env)
-    best = folder / BEST_MODEL
-    if not best.is_file():
+    model = run_model(folder, cell.task.env, cell.algorithm.model)
+    if cell.algorithm.model == "best" and not model.is_file():
         raise ValueError(f"cell {cell.id} evaluates its best model, but its run {folder} "
                          f"holds no {BEST_MODEL} (no evaluation during training: set the "
                          f"algorithm's eval_freq below its timesteps)")
-    return best
+    return model
 
 
 def training_definition(definition: dict[str, Any]) -> dict[str, Any]:
