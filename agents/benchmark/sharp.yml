@@ -16,12 +16,14 @@ episodes: 50
 eval_seed: 7100
 cpus_per_trial: 1
 tasks:
-  - name: track_sharp
+  # the 4M-step cells learned to stay up, not to track: the same term with the default
+  # recipe's 12M steps (8.8 minutes alone on the 2 cores), torque mode; its cells run first
+  - name: track_sharp12
     env: nonholo/DiskTrack-v2
     env_kwargs: {tracking_scale: 0.15}
-    action_modes: [torque, nu]
+    action_modes: [torque]
     controllers: [lean]
-    evaluate:                       # an eval set's env_kwargs win over the task's
+    evaluate: &sharp_sets           # an eval set's env_kwargs win over the task's
       - name: moderate_turns        # the training family
         env_kwargs: {tracking_scale: 0.5}
       - name: random_turns          # v1's wider family
@@ -35,8 +37,14 @@ tasks:
       - name: disturbed
         env_kwargs: {tracking_scale: 0.5}
         scenario: disturbed
+  - name: track_sharp
+    env: nonholo/DiskTrack-v2
+    env_kwargs: {tracking_scale: 0.15}
+    action_modes: [torque, nu]
+    controllers: [lean]
+    evaluate: *sharp_sets
 algorithms:
   - name: ppo                       # agents/hyperparams/ppo.yml's DiskTrack-v2 recipe
-    timesteps: 4000000
+    timesteps: {track_sharp12: 12000000, track_sharp: 4000000}
     eval_freq: 500000
     checkpoint_freq: 500000
