@@ -50,11 +50,16 @@ def final_model(run_dir: str | Path, env_id: str) -> Path:
     return Path(run_dir) / f"{env_name(env_id)}.zip"
 
 
+#: a run's models: its final one, and the best by its evaluations during training
+#: (``best_model.zip``, rl-zoo3's ``--load-best``)
+MODELS = ("final", "best")
+
+
 def run_model(run_dir: str | Path, env_id: str, which: str = "final") -> Path:
     """The run's ``"final"`` model (:func:`final_model`) or its ``"best"`` one
     (``RUN_DIR/best_model.zip``: the best by the run's evaluations during training)."""
-    if which not in ("final", "best"):
-        raise ValueError(f"which must be 'final' or 'best', got {which!r}")
+    if which not in MODELS:
+        raise ValueError(f"which must be one of {', '.join(MODELS)}, got {which!r}")
     return final_model(run_dir, env_id) if which == "final" else Path(run_dir) / BEST_MODEL
 
 

@@ -56,12 +56,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from agents.layout import MODELS  # the models a learned cell may evaluate
+
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 #: the training schedule keys an algorithm entry may set (``nonholo train``'s options)
 _SCHEDULE = ("eval_freq", "eval_episodes", "checkpoint_freq")
-#: the models a learned cell may evaluate: the run's final model, or the best one by the
-#: run's evaluations during training (``best_model.zip``, rl-zoo3's ``--load-best``)
-MODELS = ("final", "best")
 
 
 def _fail(where: str, what: str) -> None:
@@ -141,7 +140,7 @@ class Algorithm:
     pretrain: dict[str, Any] | None = None  # imitate's options; "teacher": str or per task
     tasks: tuple[str, ...] | None = None  # the tasks it runs on (None: every task)
     action_modes: tuple[str, ...] | None = None  # the modes it runs in (None: each task's)
-    model: str = "final"  # the model evaluated: MODELS
+    model: str = "final"  # the model evaluated: one of agents.layout.MODELS
 
     def runs_on(self, task: str, action_mode: str | None = None) -> bool:
         """Whether the algorithm has cells on the task named ``task`` (in ``action_mode``,

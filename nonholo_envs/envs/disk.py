@@ -27,6 +27,7 @@ from nonholo_envs.envs._common import (
     raise_reset_needed,
     randomized_params,
     reject_unknown_kwargs,
+    uniform,
 )
 from nonholo_envs.envs._lanes import disk_step_one
 from nonholo_envs.envs.references import make_reference
@@ -682,7 +683,7 @@ class DiskPointToPointEnv(_Tracking, _DiskEnv):
         if self.target_range is not None:
             self.target = self.target + self.np_random.uniform(-1, 1, 2) * self.target_range
         self.horizon = (self.t_f if self.t_f_range is None
-                        else float(self.np_random.uniform(*self.t_f_range)))
+                        else uniform(self.np_random, *self.t_f_range))
         self.episode_seconds = self.horizon
 
     def _near_start(self):
