@@ -302,9 +302,11 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 
 #: the env kwargs a learned policy is evaluated with as it was trained, unless the caller sets
-#: them: its action mode and scale, its step, DiskTrack's reference, and DiskPointToPoint's
-#: ``guide`` (which adds the plan's entries to the observation the network reads)
-TRAINED_KWARGS = ("action_mode", "reference", "dt", "action_scale", "guide")
+#: them: its action mode and scale, its step, DiskTrack's reference, DiskPointToPoint's
+#: ``guide`` (which adds the plan's entries to the observation the network reads) and the disk
+#: tasks' ``observation_frame`` (the frame of the planar entries it reads)
+TRAINED_KWARGS = ("action_mode", "reference", "dt", "action_scale", "guide",
+                  "observation_frame")
 
 
 def compare(env_id: str, policies: list[str], episodes: int = 10, seed: int = 0,

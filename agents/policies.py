@@ -172,9 +172,9 @@ class LearnedPolicy:
         return dict(self.run.get("env_kwargs") or {})
 
     def check_env(self, env) -> None:
-        """ValueError unless ``env``'s observation and action spaces, action mode and
-        action scale are the model's (``run.json``; no ``action_scale`` there means the
-        mode's default)."""
+        """ValueError unless ``env``'s observation and action spaces, action mode, action
+        scale and observation frame are the model's (``run.json``; no ``action_scale`` there
+        means the mode's default, no ``observation_frame`` the ground frame)."""
         get = env.get_attr if hasattr(env, "get_attr") else None
         obs_space = get("observation_space")[0] if get else env.observation_space
         act_space = get("action_space")[0] if get else env.action_space
@@ -201,6 +201,15 @@ class LearnedPolicy:
                              f"{tuple(trained.tolist())} (the physical value of action +1); "
                              f"this env uses {tuple(env_scale.tolist())}: make it with "
                              f"action_scale={tuple(trained.tolist())}")
+        frame = self.env_kwargs.get("observation_frame", "world")
+        try:
+            env_frame = get("observation_frame")[0] if get else env.unwrapped.observation_frame
+        except AttributeError:  # the crane: no frame to choose
+            env_frame = "world"
+        if env_frame != frame:
+            raise ValueError(f"{self.path} was trained with observation_frame {frame!r}; this "
+                             f"env uses {env_frame!r}: make it with "
+                             f"observation_frame={frame!r}")
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style, on raw (un-normalised) observations."""

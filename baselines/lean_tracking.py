@@ -28,7 +28,9 @@ from scipy.linalg import expm, solve_discrete_are
 from baselines._env_access import one_blas_thread, predict_batch
 from baselines.point_to_point import Horizon, point_to_point_batch, point_to_point_settings
 from baselines.tracking import (
+    checked_frame,
     disk_task_spec,
+    in_world_frame,
     observed_disk_state,
     rotor_rate_scale,
     set_disk_policy_settings,
@@ -219,6 +221,8 @@ class LeanAwareTrackingController:
         LQR weights.
     model : str
         The controller's model ("exact" or "thesis").
+    observation_frame : str
+        The env's ``observation_frame`` ("world" or "heading"; :meth:`for_env` reads it).
     """
 
     modes = ("torque", "u", "nu")
@@ -226,8 +230,10 @@ class LeanAwareTrackingController:
     def __init__(self, dt: float, action_scale, action_mode: str = "torque",
                  omega_scale: float = 400.0, torque_limits=(20.0, 5.0, 5.0),
                  nominal_params: DiskParams | None = None,
-                 weights: LeanTrackingWeights | None = None, model: str = "exact") -> None:
-        set_disk_policy_settings(self, dt, action_scale, action_mode, omega_scale)
+                 weights: LeanTrackingWeights | None = None, model: str = "exact",
+                 observation_frame: str = "world") -> None:
+        set_disk_policy_settings(self, dt, action_scale, action_mode, omega_scale,
+                                 observation_frame)
         lay = self.layout
         self._ref_v, self._ref_a = (lay.span(f"reference {d}_x", f"reference {d}_y")
                                     for d in "va")
@@ -245,7 +251,8 @@ class LeanAwareTrackingController:
         Gymnasium vector env of them."""
         spec = disk_task_spec(env, "DiskTrack", "LeanAwareTrackingController")
         return cls(spec.dt, spec.action_scale, spec.action_mode, rotor_rate_scale(spec),
-                   torque_limits=None if spec.limits is None else spec.limits.torque, **kwargs)
+                   torque_limits=None if spec.limits is None else spec.limits.torque,
+                   observation_frame=spec["observation_frame"], **kwargs)
 
     def design(self, curvature: float, speed: float) -> SteadyTurnDesign:
         """The (cached) steady-turn design nearest to ``curvature``, ``speed``."""
@@ -285,6 +292,7 @@ class LeanAwareTrackingController:
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions in [-1, 1] for one observation (25,) or a batch (N, 25)."""
         obs, single, _ = predict_batch(observation, state, episode_start, 25, "DiskTrack-v0")
+        obs = in_world_frame(obs, self.layout, self.observation_frame)
         actions = np.clip(np.array([self.physical_action(o) for o in obs]) / self.action_scale,
                           -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), state
@@ -321,6 +329,8 @@ class LeanAwarePointToPointController:
     replan_until : float or None
         Plan again at every step while more than this many seconds are left (None: plan once,
         at the episode start, as section 4.6 does).
+    observation_frame : str
+        The env's ``observation_frame`` ("world" or "heading"; :meth:`for_env` reads it).
     **kwargs
         ``nominal_params``, ``weights``, ``model`` of the tracking controller.
     """
@@ -329,11 +339,13 @@ class LeanAwarePointToPointController:
                  t_f: float, action_mode: str = "torque", omega_scale: float = 400.0,
                  torque_limits=(20.0, 5.0, 5.0),
                  t_f_range: tuple[float, float] | None = None,
-                 replan_until: float | None = None, **kwargs) -> None:
+                 replan_until: float | None = None, observation_frame: str = "world",
+                 **kwargs) -> None:
         if replan_until is not None and not (math.isfinite(replan_until) and replan_until > 0):
             raise ValueError(f"replan_until must be None or a finite number of seconds > 0, "
                              f"got {replan_until!r}")
         self.replan_until = replan_until
+        self.observation_frame = checked_frame(observation_frame)
         self.tracker = LeanAwareTrackingController(dt, action_scale, action_mode, omega_scale,
                                                    torque_limits, **kwargs)
         self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)
@@ -351,12 +363,14 @@ class LeanAwarePointToPointController:
         return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
                    spec["final_acceleration"], spec["t_f"], spec["action_mode"],
                    spec["omega_scale"], None if limits is None else limits.torque,
-                   t_f_range=spec["t_f_range"], **kwargs)
+                   t_f_range=spec["t_f_range"], observation_frame=spec["observation_frame"],
+                   **kwargs)
 
     @one_blas_thread
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
-        obs, single, starts = point_to_point_batch(observation, state, episode_start)
+        obs, single, starts = point_to_point_batch(observation, state, episode_start,
+                                                   self.observation_frame)
         n = obs.shape[0]
         plans = np.zeros((n, 13)) if state is None else np.array(state, dtype=np.float64)
         a = self.tracker.nominal.params.a

@@ -18,7 +18,9 @@ from baselines._env_access import one_blas_thread, predict_batch
 from baselines.tracking import (
     TrackingGains,
     _simulate,
+    checked_frame,
     disk_task_spec,
+    in_world_frame,
     mode_action,
     rotor_rate_scale,
     thesis_initial_state,
@@ -102,7 +104,7 @@ def point_to_point_settings(env, who: str) -> dict:
     return {"dt": spec.dt, "action_scale": spec.action_scale, "action_mode": spec.action_mode,
             "omega_scale": rotor_rate_scale(spec), "limits": spec.limits,
             **{name: spec[name] for name in ("target", "final_velocity", "final_acceleration",
-                                             "t_f", "t_f_range")}}
+                                             "t_f", "t_f_range", "observation_frame")}}
 
 
 class Horizon:
@@ -127,15 +129,19 @@ class Horizon:
 
 #: the observation sizes of DiskPointToPoint: unguided, and with ``guide="gramian"``
 _SIZES = tuple(len(point_to_point_observation(1.0, 1.0, guided)) for guided in (False, True))
+#: the unguided observation's entries (the planar ones keep their scale 1 at any scales)
+_UNGUIDED = point_to_point_observation(1.0, 1.0)
 
 
-def point_to_point_batch(observation, state, episode_start):
-    """(observations (N, 20), single?, episode starts (N,)) of an SB3-style ``predict`` call;
-    every env starts when there is no recurrent ``state`` yet.  A guided env's observations
-    (32: ``guide="gramian"``) are taken too; the policies read their first 20 entries."""
+def point_to_point_batch(observation, state, episode_start, observation_frame: str = "world"):
+    """(observations (N, 20) in the ground frame, single?, episode starts (N,)) of an
+    SB3-style ``predict`` call on an env's observations in ``observation_frame``; every env
+    starts when there is no recurrent ``state`` yet.  A guided env's observations (32:
+    ``guide="gramian"``) are taken too; the policies read their first 20 entries."""
     obs, single, starts = predict_batch(observation, state, episode_start, _SIZES,
                                         "DiskPointToPoint-v0")
-    return obs[:, :_SIZES[0]], single, starts
+    obs = in_world_frame(obs[:, :_SIZES[0]], _UNGUIDED, observation_frame)
+    return obs, single, starts
 
 
 class PointToPointController:
@@ -149,6 +155,7 @@ class PointToPointController:
     observation's last entry (:class:`Horizon`).  Recurrent state per env: the controller's
     own contact-point estimate (2), its last velocity (2), the plan coefficients (12), in the
     ``u`` and ``torque`` modes its own u3 of (3.8), and the episode's t_f.
+    ``observation_frame`` is the env's ("world" or "heading"; :meth:`for_env` reads it).
     """
 
     def __init__(self, dt: float, action_scale, target, final_velocity, final_acceleration,
@@ -156,11 +163,13 @@ class PointToPointController:
                  nominal_params: DiskParams | None = None,
                  gains: TrackingGains | None = None, action_mode: str = "nu",
                  omega_scale: float = 400.0,
-                 t_f_range: tuple[float, float] | None = None) -> None:
+                 t_f_range: tuple[float, float] | None = None,
+                 observation_frame: str = "world") -> None:
         if action_mode not in ("nu", "u", "torque"):
             raise ValueError(f"PointToPointController supports 'nu', 'u', 'torque'; got "
                              f"{action_mode!r}")
         self.action_mode, self.omega_scale = action_mode, float(omega_scale)
+        self.observation_frame = checked_frame(observation_frame)
         self.dt, self.t_f = float(dt), float(t_f)
         self.horizon = Horizon(t_f, t_f_range)
         self.layout = point_to_point_observation(self.omega_scale, self.horizon.scale)
@@ -179,12 +188,14 @@ class PointToPointController:
         spec = point_to_point_settings(env, "PointToPointController")
         return cls(spec["dt"], spec["action_scale"], spec["target"], spec["final_velocity"],
                    spec["final_acceleration"], spec["t_f"], action_mode=spec["action_mode"],
-                   omega_scale=spec["omega_scale"], t_f_range=spec["t_f_range"], **kwargs)
+                   omega_scale=spec["omega_scale"], t_f_range=spec["t_f_range"],
+                   observation_frame=spec["observation_frame"], **kwargs)
 
     @one_blas_thread
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions for one observation (20,) or a batch (N, 20)."""
-        obs, single, starts = point_to_point_batch(observation, state, episode_start)
+        obs, single, starts = point_to_point_batch(observation, state, episode_start,
+                                                   self.observation_frame)
         n = obs.shape[0]
         st = np.zeros((n, 18)) if state is None else np.array(state, dtype=np.float64)
         a_c = self.nominal.params.a

@@ -28,7 +28,12 @@ from nonholo_envs.plants import DiskParams, DiskRodRotors, model_code, section_3
 from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.sim import disk_omega_max, rk4_substeps, substep_count
 from nonholo_envs.tasks.plan import polynomial_reference
-from nonholo_envs.tasks.spec import ObservationLayout, TaskSpec, track_observation
+from nonholo_envs.tasks.spec import (
+    OBSERVATION_FRAMES,
+    ObservationLayout,
+    TaskSpec,
+    track_observation,
+)
 
 
 @dataclass(frozen=True)
@@ -274,10 +279,11 @@ def observed_disk_state(o: np.ndarray, layout: ObservationLayout
 
 
 def set_disk_policy_settings(policy, dt: float, action_scale, action_mode: str,
-                             omega_scale: float) -> None:
+                             omega_scale: float, observation_frame: str = "world") -> None:
     """The settings every disk policy keeps (``dt``, ``action_scale``, ``action_mode``,
-    ``omega_scale`` and the DiskTrack observation ``layout`` at that scale); ValueError
-    unless ``action_mode`` is one of ``policy.modes``."""
+    ``omega_scale``, ``observation_frame`` and the DiskTrack observation ``layout`` at that
+    scale); ValueError unless ``action_mode`` is one of ``policy.modes`` and
+    ``observation_frame`` one of the env's."""
     if action_mode not in policy.modes:
         raise ValueError(f"{type(policy).__name__} supports action modes {policy.modes}, "
                          f"got {action_mode!r}")
@@ -285,7 +291,24 @@ def set_disk_policy_settings(policy, dt: float, action_scale, action_mode: str,
     policy.action_scale = np.asarray(action_scale, dtype=np.float64)
     policy.action_mode = action_mode
     policy.omega_scale = float(omega_scale)
+    policy.observation_frame = checked_frame(observation_frame)
     policy.layout = track_observation(policy.omega_scale)
+
+
+def checked_frame(observation_frame: str) -> str:
+    """``observation_frame`` if it is one of the disk envs'; ValueError naming them."""
+    if observation_frame not in OBSERVATION_FRAMES:
+        raise ValueError(f"unknown observation_frame {observation_frame!r}; allowed: "
+                         f"{', '.join(map(repr, OBSERVATION_FRAMES))}")
+    return observation_frame
+
+
+def in_world_frame(obs: np.ndarray, layout: ObservationLayout, observation_frame: str
+                   ) -> np.ndarray:
+    """Disk observations ``obs`` in the ground frame the controllers are written in: as
+    given, or rotated back (:meth:`~nonholo_envs.tasks.ObservationLayout.to_world`) from an
+    env made with ``observation_frame="heading"``."""
+    return layout.to_world(obs) if observation_frame == "heading" else obs
 
 
 def disk_task_spec(env, task: str, controller: str) -> TaskSpec:
@@ -335,14 +358,18 @@ class TrackingController:
         k1, k2, gamma; default (10, 24, (15, 75, 125)).
     model : str
         Model used by the controller's own (3.1) in ``torque`` mode.
+    observation_frame : str
+        The env's ``observation_frame`` ("world" or "heading"; :meth:`for_env` reads it).
     """
 
     modes = ("nu", "u", "torque")
 
     def __init__(self, dt: float, action_scale, action_mode: str = "nu",
                  omega_scale: float = 400.0, nominal_params: DiskParams | None = None,
-                 gains: TrackingGains | None = None, model: str = "exact") -> None:
-        set_disk_policy_settings(self, dt, action_scale, action_mode, omega_scale)
+                 gains: TrackingGains | None = None, model: str = "exact",
+                 observation_frame: str = "world") -> None:
+        set_disk_policy_settings(self, dt, action_scale, action_mode, omega_scale,
+                                 observation_frame)
         self.nominal = DiskRodRotors(nominal_params or DiskParams(), model=model)
         self.gains = gains or TrackingGains()
         self._g = self.gains.as_array()
@@ -353,12 +380,13 @@ class TrackingController:
         (through any wrappers) or an SB3 / Gymnasium vector env of them."""
         spec = disk_task_spec(env, "DiskTrack", "TrackingController")
         return cls(spec.dt, spec.action_scale, spec.action_mode, rotor_rate_scale(spec),
-                   **kwargs)
+                   observation_frame=spec["observation_frame"], **kwargs)
 
     @one_blas_thread
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions in [-1, 1] for one observation (25,) or a batch (N, 25)."""
         obs, single, _ = predict_batch(observation, state, episode_start, 25, "DiskTrack-v0")
+        obs = in_world_frame(obs, self.layout, self.observation_frame)
         n = obs.shape[0]
         starts = np.ones(n, bool) if episode_start is None and state is None else \
             np.asarray(episode_start if episode_start is not None else np.zeros(n), bool)

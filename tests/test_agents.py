@@ -120,6 +120,14 @@ def test_model_on_a_mismatched_env_or_mode_is_refused(ppo_run, tmp_path):
                 gym.make("nonholo/DiskTrack-v0", action_scale=(3.0, 15.0, 15.0)))
     with pytest.raises(ValueError, match=r"this env uses \(30.0, 50.0, 50.0\)"):
         load_policy(str(tmp_path / TRACK), gym.make("nonholo/DiskTrack-v0"))
+    with pytest.raises(ValueError, match="trained with observation_frame 'world'; this env "
+                                         "uses 'heading'"):
+        load_policy(str(ppo_run / TRACK),
+                    gym.make("nonholo/DiskTrack-v0", observation_frame="heading"))
+    record["env_kwargs"]["observation_frame"] = "heading"
+    (tmp_path / "run.json").write_text(json.dumps(record))
+    load_policy(str(tmp_path / TRACK), gym.make(
+        "nonholo/DiskTrack-v0", action_scale=(3.0, 15.0, 15.0), observation_frame="heading"))
     with pytest.raises(ValueError, match="no shipped agent 'nope'"):
         load_policy("zoo:nope", gym.make("nonholo/DiskTrack-v0"))
     with pytest.raises(ValueError, match="unknown policy"):

@@ -37,7 +37,10 @@ TERMINATIONS = {"fallen", "singular_lean", "singular_rolling", "integration_fail
 @pytest.mark.parametrize("env_id,mode,kwargs", [
     *((env_id, mode, {}) for env_id, mode in ENV_MODES),
     ("nonholo/DiskPointToPoint-v1", "torque", {"guide": "gramian"}),
-    ("nonholo/DiskPointToPoint-v1", "nu", {"guide": "gramian"})])
+    ("nonholo/DiskPointToPoint-v1", "nu", {"guide": "gramian"}),
+    ("nonholo/DiskTrack-v2", "nu", {"observation_frame": "heading"}),
+    ("nonholo/DiskPointToPoint-v1", "torque", {"guide": "gramian",
+                                               "observation_frame": "heading"})])
 def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id, mode, kwargs):
     env = gym.make(env_id, action_mode=mode, render_mode="rgb_array", **kwargs)
     with warnings.catch_warnings(record=True) as caught:
@@ -663,3 +666,55 @@ def test_crane_episode_stays_within_1e_4_of_dop853_under_random_actions(mode):
 
     ref = _zoh_reference(derivative, y0, np.array(acts) * base.action_scale, base.dt)
     assert _mixed(base._y, ref) <= 1e-4
+
+
+def _rotated(beta):
+    """A reference turning at 0.4 rad/s, rotated by ``beta`` (rows (4, 2) times R(beta)^T)."""
+    c, s = math.cos(beta), math.sin(beta)
+    rot = np.array([[c, -s], [s, c]])
+
+    def reference(t):
+        w, r = 0.4, 6.0
+        z = np.array([[math.cos(w * t), math.sin(w * t)]])
+        dz = np.array([[-math.sin(w * t), math.cos(w * t)]])
+        rows = np.concatenate([r * z, r * w * dz, -r * w * w * z, -r * w**3 * dz])
+        rows[0] -= [r, 0.0]
+        return rows @ rot.T
+    return reference
+
+
+def test_the_heading_frame_is_the_ground_frame_rotated_by_phi_and_invariant_to_turning_the_scene():
+    """observation_frame="heading": the planar entries are the ground frame's rotated by -phi
+    (ObservationLayout.to_world inverts it), and turning the whole scene (reference, start
+    heading and contact point) by an angle leaves them unchanged while the ground frame's
+    change.  Bad frames get a one-line error."""
+    world = gym.make("nonholo/DiskTrack-v2", action_mode="torque", reference=_rotated(0.0))
+    heading = gym.make("nonholo/DiskTrack-v2", action_mode="torque", reference=_rotated(0.0),
+                       observation_frame="heading")
+    assert heading.unwrapped.task_spec["observation_frame"] == "heading"
+    world.reset(seed=4)
+    y0 = world.unwrapped._y.copy()
+    beta = 1.1
+    turned_y0 = y0.copy()
+    turned_y0[1] += beta
+    c, s = math.cos(beta), math.sin(beta)
+    turned_y0[10:12] = [c * y0[10] - s * y0[11], s * y0[10] + c * y0[11]]
+    turned = gym.make("nonholo/DiskTrack-v2", action_mode="torque", reference=_rotated(beta),
+                      observation_frame="heading")
+    turned_world = gym.make("nonholo/DiskTrack-v2", action_mode="torque",
+                            reference=_rotated(beta))
+    ow, _ = world.reset(seed=4, options={"initial_state": y0})
+    oh, _ = heading.reset(seed=4, options={"initial_state": y0})
+    ot, _ = turned.reset(seed=4, options={"initial_state": turned_y0})
+    otw, _ = turned_world.reset(seed=4, options={"initial_state": turned_y0})
+    layout = heading.unwrapped.task_spec.observation
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        np.testing.assert_allclose(layout.to_world(oh), ow, atol=2e-5)
+        np.testing.assert_allclose(ot[13:], oh[13:], atol=2e-4)
+        assert np.abs(otw[13:] - ow[13:]).max() > 0.1  # the ground frame turns with the scene
+        a = rng.uniform(-1, 1, 3).astype(np.float32)
+        ow, oh, ot, otw = (env.step(a)[0] for env in (world, heading, turned, turned_world))
+    with pytest.raises(ValueError, match="unknown observation_frame 'body'; allowed: 'world', "
+                                         "'heading'"):
+        gym.make("nonholo/DiskPointToPoint-v1", observation_frame="body")

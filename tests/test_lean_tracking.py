@@ -307,3 +307,40 @@ def test_lean_replan_plans_again_until_its_last_seconds_and_arrives():
         LeanAwarePointToPointController.for_env(env, replan_until=0.0)
     with pytest.raises(ValueError, match="'lean-replan' is for the DiskPointToPoint task"):
         analytic_policy("lean-replan", gym.make("nonholo/DiskTrack-v1"))
+
+
+@pytest.mark.parametrize("env_id,cls_name,kwargs", [
+    ("nonholo/DiskTrack-v2", "LeanAwareTrackingController", {}),
+    ("nonholo/DiskTrack-v2", "TrackingController", {}),
+    ("nonholo/DiskPointToPoint-v1", "LeanAwarePointToPointController", {}),
+    ("nonholo/DiskPointToPoint-v1", "PointToPointController", {"guide": "gramian"})])
+def test_controllers_act_alike_on_either_observation_frame(env_id, cls_name, kwargs):
+    """A controller built for an env with observation_frame="heading" rotates the planar
+    entries back (for_env reads the frame from the task spec): its actions are the ground
+    frame's, up to the float32 rounding of the observation; built for the ground frame
+    and fed heading-frame observations, they differ."""
+    import baselines.lean_tracking as lean_module
+    import baselines.point_to_point as p2p_module
+    import baselines.tracking as tracking_module
+
+    cls = next(getattr(m, cls_name) for m in (lean_module, p2p_module, tracking_module)
+               if hasattr(m, cls_name))
+    world = gym.make(env_id, action_mode="torque", **kwargs)
+    heading = gym.make(env_id, action_mode="torque", observation_frame="heading", **kwargs)
+    on_world, on_heading = cls.for_env(world), cls.for_env(heading)
+    assert (on_world.observation_frame, on_heading.observation_frame) == ("world", "heading")
+    ow, _ = world.reset(seed=5)
+    oh, _ = heading.reset(seed=5)
+    sw = sh = sx = None
+    start = np.array([True])
+    worst = 0.0
+    for _ in range(25):
+        aw, sw = on_world.predict(ow, sw, start)
+        ah, sh = on_heading.predict(oh, sh, start)
+        ax, sx = on_world.predict(oh, sx, start)
+        worst = max(worst, float(np.abs(ax - aw).max()))
+        np.testing.assert_allclose(ah, aw, atol=1e-3)
+        start = np.array([False])
+        ow = world.step(aw)[0]
+        oh = heading.step(aw)[0]
+    assert worst > 1e-2

@@ -30,6 +30,10 @@ CASES = [
     ("nonholo/DiskPointToPoint-v1", {"action_mode": "nu", "t_f_range": (0.6, 1.2),
                                      "guide": "gramian", "max_tracking_error": 0.2,
                                      "randomize": {"a": 0.1}}),
+    ("nonholo/DiskTrack-v2", {"action_mode": "nu", "episode_seconds": 1.0,
+                              "observation_frame": "heading"}),
+    ("nonholo/DiskPointToPoint-v1", {"action_mode": "torque", "t_f_range": (0.6, 1.2),
+                                     "guide": "gramian", "observation_frame": "heading"}),
 ]
 
 

@@ -97,11 +97,14 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         action_scale: tuple[float, float, float] | None = None,
         episode_seconds: float = 20.0,
         torque_disturbance: tuple[float, float, float] | None = None,
+        observation_frame: str = "world",
         render_mode: str | None = None,
         **unknown,
     ) -> None:
         reject_unknown_kwargs(type(self), unknown)
         self.action_mode = check_choice("action_mode", action_mode, ACTION_MODES)
+        self.observation_frame = check_choice("observation_frame", observation_frame,
+                                              spec.OBSERVATION_FRAMES)
         self._mode = _MODE_CODE[action_mode]
         if params is not None and not isinstance(params, DiskParams):
             raise ValueError(f"params must be a DiskParams, got {type(params).__name__}")
@@ -275,7 +278,9 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         return TaskSpec(self.spec.id if self.spec else type(self).__name__, observation,
                         names[self.action_mode], self.action_mode, self.action_scale.copy(),
                         self.dt, self.limits, {"lean_limit": self.lean_limit,
-                                               "psi_min": self.psi_min, **parameters})
+                                               "psi_min": self.psi_min,
+                                               "observation_frame": self.observation_frame,
+                                               **parameters})
 
     # ------------------------------------------------------------------------------------
     def _draw(self, top, side) -> None:
@@ -349,7 +354,7 @@ class _Tracking:
             math.inf if self.max_tracking_error is None else self.max_tracking_error,
             upright, self.rotor_penalty is not None, w[0], w[1],
             float(rotor_torque[0]), float(rotor_torque[1]), self.tracking_scale,
-            *self.safety_bounds())
+            self.observation_frame == "heading", *self.safety_bounds())
 
     def _tracking_parameters(self) -> dict:
         """The settings as the task spec's parameters."""
@@ -457,8 +462,8 @@ class DiskTrackEnv(_Tracking, _DiskEnv):
     ``gym.make("nonholo/DiskTrack-v0", action_mode="nu", reference="circle", params=None,
     nominal_params=None, model="exact", nominal_model=None, limits=DiskLimits(), dt=0.02,
     lean_limit=pi/4, randomize=None, action_scale=None, episode_seconds=20.0,
-    torque_disturbance=None, lean_target="steady_turn", max_tracking_error=None,
-    rotor_penalty=None, tracking_scale=0.5, render_mode=None)``.
+    torque_disturbance=None, observation_frame="world", lean_target="steady_turn",
+    max_tracking_error=None, rotor_penalty=None, tracking_scale=0.5, render_mode=None)``.
 
     ``reference``: ``"circle"`` (3.12), ``"line"``, ``"figure8"``, ``"random"``,
     ``"random_turns"`` or ``"moderate_turns"`` (random smooth curves, a new one per reset
@@ -473,8 +478,17 @@ class DiskTrackEnv(_Tracking, _DiskEnv):
     torque on (psi1, alpha1, alpha2), drawn from ``np_random`` each step and held over it,
     added to the actuator torque (after the limits) to drive the plant; ``info["torque"]``
     stays the actuator's.
+    ``observation_frame``: ``"world"`` (default; the table above) or ``"heading"``: entries
+    13-24 (the planar vectors) rotated by -phi into the disk's heading frame
+    (:func:`~nonholo_envs.tasks.disk.to_heading_frame`; the other entries as above).  The
+    plant is the same under a rotation of the ground plane, so a policy that reads the
+    heading frame need not learn the rotation by phi that the ground frame asks of it:
+    plain PPO on DiskTrack-v2 tracks closer with it (the Benchmark page).  The analytic
+    controllers read either (:meth:`~nonholo_envs.tasks.ObservationLayout.to_world`).
 
     ## Version History
+    * ``observation_frame`` (December 25, 2026) is an option: no default changed, so no
+      version bump.
     * v2: ``reference="moderate_turns"``: v1's turning references with the main term's
       speed in 2-4 m/s (v1: 2-5) and its lateral acceleration at most 1.8 m/s^2 (v1: 2.2).
       v1 claimed ranges where ``lean`` tracks, but on 300 tuning seeds it tracked 92%: its
@@ -531,7 +545,8 @@ class DiskTrackEnv(_Tracking, _DiskEnv):
     def _observe(self, obs):
         disk_task.track_observe(self.plant.kernel_model, self._y, self._torque,
                                 self.plant.kernel_params, self._reference_now(),
-                                self._omega_scale, self._work, self._kin, obs)
+                                self._omega_scale, self.observation_frame == "heading",
+                                self._work, self._kin, obs)
 
     def _outcome(self, status, a, obs):
         reward, code, success = disk_task.track_outcome(
@@ -615,7 +630,12 @@ class DiskPointToPointEnv(_Tracking, _DiskEnv):
     horizon with ``t_f_range``).
     ``info["is_success"]`` at t_f: final position error < 0.2 m and velocity error < 0.3 m/s.
 
+    ``observation_frame="heading"`` rotates the planar entries (13-18, and 20-31 with the
+    guide) by -phi into the disk's heading frame, as in :class:`DiskTrackEnv`.
+
     ## Version History
+    * ``observation_frame`` (December 25, 2026) is an option: no default changed, so no
+      version bump.
     * ``guide`` (December 25, 2026) is an option: no default changed, so no version bump.
     * v1: a task distribution: P2 drawn in the square of half-side 4 m around (10, 10)
       (``target_range=4.0``, 8.5-19.8 m from P1) and the horizon t_f from U(8, 12) s
@@ -710,7 +730,7 @@ class DiskPointToPointEnv(_Tracking, _DiskEnv):
             self._mode == stepping.DISK_NU, self.psi_min, self.lean_limit, self._omega_scale,
             *map(float, self.final_velocity), *map(float, self.final_acceleration),
             self.t_f if self.t_f_range is None else self.t_f_range[1], self.dt,
-            *self.safety_bounds())
+            self.observation_frame == "heading", *self.safety_bounds())
 
     @property
     def task_spec(self) -> TaskSpec:

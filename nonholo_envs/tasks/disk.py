@@ -101,6 +101,7 @@ class TrackArgs(NamedTuple):
     rotor_torque1: float  # the rotor torque bounds the penalty divides by, N m
     rotor_torque2: float
     tracking_scale: float  # m, the length scale of r_track's sharp term
+    heading_frame: bool  # observation_frame="heading": the planar entries rotated by -phi
     cost_torque0: float  # SAFETY_FIELDS: the actuator and rotor-speed bounds, the cost's lean
     cost_torque1: float
     cost_torque2: float
@@ -122,6 +123,7 @@ class PointToPointArgs(NamedTuple):
     final_ay: float
     t_scale: float  # s: the observation's scale of t_f - t (t_f, or the top of t_f_range)
     dt: float  # s
+    heading_frame: bool  # as in TrackArgs
     cost_torque0: float  # SAFETY_FIELDS, as in TrackArgs
     cost_torque1: float
     cost_torque2: float
@@ -181,6 +183,20 @@ def physical_observation(y, omega_scale, obs):
 
 
 @njit(cache=True, inline="always")
+def to_heading_frame(y, obs, first, last):
+    """Rotate the planar vectors ``obs[i], obs[i + 1]`` for i in ``range(first, last, 2)`` by
+    -phi of state ``y``: into the disk's heading frame (``observation_frame="heading"``; the
+    plant is the same under a rotation of the ground plane, so a policy reading this frame
+    need not learn the rotation).  :meth:`~nonholo_envs.tasks.ObservationLayout.to_world`
+    rotates them back."""
+    s, c = math.sin(y[1]), math.cos(y[1])
+    for i in range(first, last, 2):
+        x, z = obs[i], obs[i + 1]
+        obs[i] = bounded(c * x + s * z)
+        obs[i + 1] = bounded(c * z - s * x)
+
+
+@njit(cache=True, inline="always")
 def termination(status, y, nu_mode, psi_min, lean_limit):
     """The termination code of a disk state after a step that ended with ``status``."""
     if status == SINGULAR_LAYER:
@@ -227,12 +243,15 @@ def steady_turn_target(model, p, ref, upright, cache):
 
 # -- DiskTrack-v0 ----------------------------------------------------------------------------
 @njit(cache=True)
-def track_observe(model, y, torque, p, ref, omega_scale, work, kin, obs):
+def track_observe(model, y, torque, p, ref, omega_scale, heading_frame, work, kin, obs):
     """DiskTrack's observation of state ``y`` against the reference ``ref`` (4, 2) =
-    (position, velocity, acceleration, jerk) at the state's time."""
+    (position, velocity, acceleration, jerk) at the state's time; its planar entries in the
+    heading frame if ``heading_frame`` (:func:`to_heading_frame`)."""
     contact_kinematics(model, y, torque, p, work, kin)
     physical_observation(y, omega_scale, obs)
     tracking_entries(kin, ref, obs, 13)
+    if heading_frame:
+        to_heading_frame(y, obs, 13, 25)
 
 
 @njit(cache=True, inline="always")
@@ -261,7 +280,8 @@ def track_outcome(model, y, torque, p, status, action, ref, task, lean_cache, wo
     :class:`TrackArgs`, or the plain tuple of their fields (what the single env passes:
     numba's dispatcher types a plain tuple in C, a NamedTuple in Python)."""
     task = TrackArgs(*task)
-    track_observe(model, y, torque, p, ref, task.omega_scale, work, kin, obs)
+    track_observe(model, y, torque, p, ref, task.omega_scale, task.heading_frame, work, kin,
+                  obs)
     code, err = tracking_termination(status, y, kin, ref, task)
     reward = track_reward(model, y, torque, p, action, ref, err, task, lean_cache, terms)
     return reward, code, code == NONE and err < 0.25
@@ -333,6 +353,8 @@ def p2p_observe(model, y, torque, p, t, t_f, target, task, work, kin, obs):
     obs[17] = bounded(task.final_ax - kin[2, 0])
     obs[18] = bounded(task.final_ay - kin[2, 1])
     obs[19] = bounded((t_f - t) / task.t_scale)
+    if task.heading_frame:
+        to_heading_frame(y, obs, 13, 19)
 
 
 @njit(cache=True)
@@ -403,6 +425,8 @@ def guided_p2p_observe(model, y, torque, p, t, t_f, target, plan, task, work, ki
     p2p_observe(model, y, torque, p, t, t_f, target, task, work, kin, obs)
     polynomial_reference(min(t, t_f), plan, ref)
     tracking_entries(kin, ref, obs, 20)
+    if PointToPointArgs(*task).heading_frame:
+        to_heading_frame(y, obs, 20, 32)
 
 
 @njit(cache=True)

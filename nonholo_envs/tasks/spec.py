@@ -15,6 +15,9 @@ import numpy as np
 
 #: every observation entry is clipped to [-OBS_BOUND, OBS_BOUND] (NaN -> 0)
 OBS_BOUND = 100.0
+#: the disk tasks' ``observation_frame`` choices: the ground frame, or the disk's heading
+#: frame (the planar vectors rotated by -phi)
+OBSERVATION_FRAMES = ("world", "heading")
 
 
 @dataclass(frozen=True)
@@ -42,10 +45,14 @@ class ObservationLayout:
 
     ``layout.index("psi1_dot")`` is the entry's index, ``layout.value(obs, "psi1_dot")`` its
     physical value (entry times scale) in one observation or a batch, ``layout.span(first,
-    last)`` the slice of consecutive entries from ``first`` to ``last``.
+    last)`` the slice of consecutive entries from ``first`` to ``last``.  ``planar`` holds the
+    first index of each pair of entries that is a vector in the ground plane (x, y): the disk
+    tasks rotate these into the heading frame with ``observation_frame="heading"``, and
+    :meth:`to_world` rotates them back.
     """
 
     entries: tuple[ObservationEntry, ...]
+    planar: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_where", {e.name: i for i, e in enumerate(self.entries)})
@@ -84,6 +91,18 @@ class ObservationLayout:
         """The physical values of the entries from ``first`` to ``last``."""
         span = self.span(first, last)
         return np.asarray(obs, dtype=np.float64)[..., span] * self.scales[span]
+
+    def to_world(self, obs) -> np.ndarray:
+        """A copy of disk observations (one, or a batch) made with
+        ``observation_frame="heading"``, with the :attr:`planar` vectors rotated back to the
+        ground frame by phi (from the ``sin(phi)``, ``cos(phi)`` entries)."""
+        out = np.array(obs, dtype=np.float64)
+        s, c = out[..., self.index("sin(phi)")], out[..., self.index("cos(phi)")]
+        for i in self.planar:
+            x, y = out[..., i].copy(), out[..., i + 1].copy()
+            out[..., i] = c * x - s * y
+            out[..., i + 1] = s * x + c * y
+        return out
 
     def table(self) -> str:
         """The entries as a Markdown table (index, name, unit, scale)."""
@@ -150,8 +169,10 @@ def disk_observation(omega_scale: float) -> ObservationLayout:
 
 def track_observation(omega_scale: float) -> ObservationLayout:
     """DiskTrack-v0's observation: the plant's state, then the errors of the contact point
-    against the reference and the reference's velocity, acceleration and jerk."""
-    return ObservationLayout((*disk_observation(omega_scale).entries, *_tracking_entries()))
+    against the reference and the reference's velocity, acceleration and jerk (the planar
+    vectors, entries 13-24)."""
+    return ObservationLayout((*disk_observation(omega_scale).entries, *_tracking_entries()),
+                             planar=tuple(range(13, 25, 2)))
 
 
 def _tracking_entries() -> tuple[ObservationEntry, ...]:
@@ -175,7 +196,8 @@ def point_to_point_observation(omega_scale: float, t_f: float,
         *disk_observation(omega_scale).entries, E("P2_x - x_c", "m"), E("P2_y - y_c", "m"),
         E("final v_x - v_c,x", "m/s"), E("final v_y - v_c,y", "m/s"),
         E("final a_x - a_c,x", "m/s^2"), E("final a_y - a_c,y", "m/s^2"),
-        E("t_f - t", "s", t_f), *(_tracking_entries() if guided else ())))
+        E("t_f - t", "s", t_f), *(_tracking_entries() if guided else ())),
+        planar=(13, 15, 17, *(range(20, 32, 2) if guided else ())))
 
 
 def crane_observation(x_f: float, gamma1: float, gamma2: float, v_scale,
