@@ -150,10 +150,26 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         self._t = 0.0
         self._torque = np.zeros(3)
         self._work, self._kin = disk_task.new_scratch()
-        self._terms = np.zeros(len(disk_task.TRACK_TERMS))
         self._fig = None
         self._trace: list[np.ndarray] = []
         self._needs_reset: str | None = NEVER_RESET
+
+    def _set_terms(self, names: tuple[str, ...], at_end: int = 0) -> None:
+        """The task's reward terms: ``names`` of its terms array (:data:`term_names`), the
+        last ``at_end`` of them in ``info`` at t_f only, ``penalty_rotor`` only if set."""
+        #: the names of the task's reward terms array (:mod:`nonholo_envs.tasks.disk`)
+        self.term_names = names
+        self._terms = np.zeros(len(names))
+        penalty = getattr(self, "rotor_penalty", None) is not None
+        self._info_terms = {final: [
+            (j, name) for j, name in enumerate(names[:len(names) - at_end * (not final)])
+            if name != "penalty_rotor" or penalty] for final in (False, True)}
+
+    def info_terms(self, final: bool) -> list[tuple[int, str]]:
+        """The ``info`` reward terms of a step (``final``: at the task's end) as (index in
+        the terms array, name): :attr:`term_names`, those of t_f only at the end, the rotor
+        penalty only if set."""
+        return self._info_terms[final]
 
     # ------------------------------------------------------------------------------------
     def physical_state(self) -> dict[str, Any]:
@@ -515,6 +531,7 @@ class DiskTrackEnv(_Tracking, _DiskEnv):
                  tracking_scale: float = 0.5, **kwargs) -> None:
         super().__init__(**kwargs)
         self._tracking_settings(max_tracking_error, rotor_penalty, tracking_scale)
+        self._set_terms(disk_task.TRACK_TERMS)
         make_reference(reference, np.random.default_rng(0))  # validate now
         self.reference_spec = reference
         self.reference = None
@@ -553,9 +570,8 @@ class DiskTrackEnv(_Tracking, _DiskEnv):
             self.plant.kernel_model, self._y, self._torque, self.plant.kernel_params, status, a,
             self._reference_now(), self._args, self._lean_cache, self._work, self._kin, obs,
             self._terms)
-        n = len(disk_task.TRACK_TERMS) - (self.rotor_penalty is None)
-        terms = dict(zip(disk_task.TRACK_TERMS[:n], self._terms[:n].tolist()))
-        return reward, code, success, terms
+        values = self._terms.tolist()
+        return reward, code, success, {name: values[j] for j, name in self.info_terms(False)}
 
     def _draw_top(self, ax):
         ts = np.linspace(0, max(self._t, 10.0), 200)
@@ -665,14 +681,10 @@ class DiskPointToPointEnv(_Tracking, _DiskEnv):
         kwargs.setdefault("episode_seconds", t_f)
         super().__init__(**kwargs)
         self._tracking_settings(max_tracking_error, rotor_penalty, tracking_scale)
-        names = disk_task.P2P_TERMS if guide is None else disk_task.GUIDED_P2P_TERMS
-        self._terms = np.zeros(len(names))
+        self._set_terms(disk_task.P2P_TERMS if guide is None else disk_task.GUIDED_P2P_TERMS,
+                        at_end=2)  # the final errors
         self._ref = np.empty((4, 2))  # the plan at the step's time (guide="gramian")
         self.plan = np.zeros((6, 2))  # the episode's Gramian plan (guide="gramian")
-        self._info_terms = {final: [  # (index in the terms array, name) of a step's info
-            (j, name) for j, name in enumerate(names[:len(names) - 2 * (not final)])
-            if name != "penalty_rotor" or self.rotor_penalty is not None]
-            for final in (False, True)}
         self.t_f = check_positive("t_f", t_f)
         self.episode_seconds = self.t_f
         vals = {}
@@ -770,12 +782,6 @@ class DiskPointToPointEnv(_Tracking, _DiskEnv):
                 self._work, self._kin, obs, self._terms)
         values = self._terms.tolist()
         return reward, code, success, {name: values[j] for j, name in self.info_terms(final)}
-
-    def info_terms(self, final: bool) -> list[tuple[int, str]]:
-        """The ``info`` reward terms of a step (``final``: at t_f) as (index in the terms
-        array, name): :data:`~nonholo_envs.tasks.disk.P2P_TERMS`, or with a guide
-        :data:`~nonholo_envs.tasks.disk.GUIDED_P2P_TERMS` (the rotor penalty only if set)."""
-        return self._info_terms[final]
 
     def _draw_top(self, ax):
         tr = np.array(self._trace)

@@ -389,7 +389,12 @@ class _DiskVectorEnv(_BatchedVectorEnv):
 
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
         super().__init__(num_envs, **kwargs)
-        self._disturbed = bool(np.any(self.envs[0].torque_disturbance > 0))
+        e0 = self.envs[0]
+        self._disturbed = bool(np.any(e0.torque_disturbance > 0))
+        self._n_terms = len(e0.term_names)
+        every = e0.info_terms(False)  # (index, name) of every step's info terms, then the end's
+        self._every_terms = (np.array([j for j, _ in every]), tuple(n for _, n in every))
+        self._end_terms = e0.info_terms(True)[len(every):]
 
     def _physics(self, active: np.ndarray, phys: np.ndarray):
         """One control interval of every active env; returns (status, substeps)."""
@@ -403,17 +408,24 @@ class _DiskVectorEnv(_BatchedVectorEnv):
         kernel = disk_step_lanes if lanes else _disk_step_batch
         return self._integrate(kernel, active, phys, dist, DISK_SUBSTEP)
 
-    def _outputs(self, n_terms: int):
+    def _outputs(self):
         """Arrays the task kernels fill: terms, reward, code, success."""
         n = self.num_envs
-        return (np.zeros((n, n_terms)), np.zeros(n), np.zeros(n, dtype=np.int64),
+        return (np.zeros((n, self._n_terms)), np.zeros(n), np.zeros(n, dtype=np.int64),
                 np.zeros(n, dtype=np.bool_))
 
-    def _result(self, active, nsub, reward, codes, truncated, terms, names, success):
+    def _result(self, active, nsub, reward, codes, truncated, terms, success, final=None):
+        """The step's result; ``info`` holds the single env's terms
+        (:meth:`~nonholo_envs.envs.disk._DiskEnv.info_terms`), those of the end where
+        ``final``."""
         info = self._step_info(active, nsub, codes, disk_task.TERMINATIONS)
-        for j, key in enumerate(names):
+        columns, names = self._every_terms
+        for j, key in zip(columns, names):
             info[key] = (terms[:, j].copy(), active.copy())
         info["is_success"] = (success, active.copy())
+        if final is not None and np.any(final):
+            for j, key in self._end_terms:
+                info[key] = (terms[:, j].copy(), final)
         return {"reward": reward, "terminated": codes != 0, "truncated": truncated,
                 "info": info}
 
@@ -466,14 +478,12 @@ class DiskTrackVectorEnv(_DiskVectorEnv):
             self._reference_batch, self._shared_reference = reference_batch(
                 [e.reference for e in self.envs])
         ref = np.ascontiguousarray(self._reference_batch(self._t), dtype=np.float64)
-        terms, reward, codes, success = self._outputs(len(disk_task.TRACK_TERMS))
+        terms, reward, codes, success = self._outputs()
         disk_task.track_outcome_batch(self._model, self._Y, self._torque, self._P, status, a,
                                       ref, self._task_args, self._lean_cache, active, self._obs,
                                       terms, reward, codes, success)
-        n_terms = len(disk_task.TRACK_TERMS) - (e0.rotor_penalty is None)
         truncated = (codes == 0) & (self._t >= e0.episode_seconds - 1e-9)
-        return self._result(active, nsub, reward, codes, truncated, terms,
-                            disk_task.TRACK_TERMS[:n_terms], success)
+        return self._result(active, nsub, reward, codes, truncated, terms, success)
 
 
 class DiskPointToPointVectorEnv(_DiskVectorEnv):
@@ -492,11 +502,6 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
         self._plan = np.zeros((self.num_envs, 6, 2))  # each env's plan (guide="gramian")
         self._lean_cache = np.full((self.num_envs, 3), np.nan)
         self._guide_args = e0.guide_args()
-        self._n_terms = len(disk_task.GUIDED_P2P_TERMS if self._guided
-                            else disk_task.P2P_TERMS)
-        every = e0.info_terms(False)  # (index, name) of every step's info terms, then t_f's
-        self._every_terms = (np.array([j for j, _ in every]), tuple(n for _, n in every))
-        self._end_terms = e0.info_terms(True)[len(every):]
 
     def _load(self, i: int) -> None:
         super()._load(i)
@@ -523,7 +528,7 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
 
     def _advance(self, active, a):
         status, nsub = self._physics(active, a * self.action_scale)
-        terms, reward, codes, success = self._outputs(self._n_terms)
+        terms, reward, codes, success = self._outputs()
         final = np.zeros(self.num_envs, dtype=np.bool_)
         if self._guided:
             disk_task.guided_p2p_outcome_batch(
@@ -536,13 +541,7 @@ class DiskPointToPointVectorEnv(_DiskVectorEnv):
                                         self._task_args, active, self._obs, terms, reward,
                                         codes, success, final)
         truncated = (codes == 0) & (self._t >= self._horizon - 1e-9)
-        columns, names = self._every_terms
-        out = self._result(active, nsub, reward, codes, truncated, terms[:, columns], names,
-                           success)
-        if np.any(final):
-            for j, key in self._end_terms:
-                out["info"][key] = (terms[:, j].copy(), final)
-        return out
+        return self._result(active, nsub, reward, codes, truncated, terms, success, final)
 
 
 class CraneTransportVectorEnv(_BatchedVectorEnv):
