@@ -155,7 +155,7 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         self._needs_reset: str | None = NEVER_RESET
 
     def _set_terms(self, names: tuple[str, ...], at_end: int = 0) -> None:
-        """The task's reward terms: ``names`` of its terms array (:data:`term_names`), the
+        """The task's reward terms: ``names`` of its terms array (:attr:`term_names`), the
         last ``at_end`` of them in ``info`` at t_f only, ``penalty_rotor`` only if set."""
         #: the names of the task's reward terms array (:mod:`nonholo_envs.tasks.disk`)
         self.term_names = names
