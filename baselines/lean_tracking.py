@@ -28,7 +28,6 @@ from scipy.linalg import expm, solve_discrete_are
 from baselines._env_access import one_blas_thread, predict_batch
 from baselines.point_to_point import Horizon, point_to_point_batch, point_to_point_settings
 from baselines.tracking import (
-    checked_frame,
     disk_task_spec,
     in_world_frame,
     observed_disk_state,
@@ -38,7 +37,7 @@ from baselines.tracking import (
 from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 from nonholo_envs.tasks.plan import gramian_plan, polynomial_reference
-from nonholo_envs.tasks.spec import point_to_point_observation
+from nonholo_envs.tasks.spec import check_observation_frame, point_to_point_observation
 
 _LEAK = 0.01  # 1/s, see design_steady_turn
 _N_Z = 9  # lean, lean rate, heading, turn rate, spin rate, 2 rotor rates, along, lateral
@@ -345,7 +344,7 @@ class LeanAwarePointToPointController:
             raise ValueError(f"replan_until must be None or a finite number of seconds > 0, "
                              f"got {replan_until!r}")
         self.replan_until = replan_until
-        self.observation_frame = checked_frame(observation_frame)
+        self.observation_frame = check_observation_frame(observation_frame)
         self.tracker = LeanAwareTrackingController(dt, action_scale, action_mode, omega_scale,
                                                    torque_limits, **kwargs)
         self.q2 = np.array([target, final_velocity, final_acceleration], dtype=np.float64)

@@ -18,7 +18,6 @@ from baselines._env_access import one_blas_thread, predict_batch
 from baselines.tracking import (
     TrackingGains,
     _simulate,
-    checked_frame,
     disk_task_spec,
     in_world_frame,
     mode_action,
@@ -29,7 +28,7 @@ from baselines.tracking import (
 from nonholo_envs import inverse_dynamics as layers
 from nonholo_envs.plants import DiskParams, DiskRodRotors
 from nonholo_envs.tasks.plan import contact_q, gramian_plan, polynomial_reference
-from nonholo_envs.tasks.spec import point_to_point_observation
+from nonholo_envs.tasks.spec import check_observation_frame, point_to_point_observation
 
 
 def nu_c(plan: np.ndarray, t: float) -> np.ndarray:
@@ -169,7 +168,7 @@ class PointToPointController:
             raise ValueError(f"PointToPointController supports 'nu', 'u', 'torque'; got "
                              f"{action_mode!r}")
         self.action_mode, self.omega_scale = action_mode, float(omega_scale)
-        self.observation_frame = checked_frame(observation_frame)
+        self.observation_frame = check_observation_frame(observation_frame)
         self.dt, self.t_f = float(dt), float(t_f)
         self.horizon = Horizon(t_f, t_f_range)
         self.layout = point_to_point_observation(self.omega_scale, self.horizon.scale)

@@ -29,9 +29,9 @@ from nonholo_envs.plants import _kernels as kernels
 from nonholo_envs.sim import disk_omega_max, rk4_substeps, substep_count
 from nonholo_envs.tasks.plan import polynomial_reference
 from nonholo_envs.tasks.spec import (
-    OBSERVATION_FRAMES,
     ObservationLayout,
     TaskSpec,
+    check_observation_frame,
     track_observation,
 )
 
@@ -291,16 +291,8 @@ def set_disk_policy_settings(policy, dt: float, action_scale, action_mode: str,
     policy.action_scale = np.asarray(action_scale, dtype=np.float64)
     policy.action_mode = action_mode
     policy.omega_scale = float(omega_scale)
-    policy.observation_frame = checked_frame(observation_frame)
+    policy.observation_frame = check_observation_frame(observation_frame)
     policy.layout = track_observation(policy.omega_scale)
-
-
-def checked_frame(observation_frame: str) -> str:
-    """``observation_frame`` if it is one of the disk envs'; ValueError naming them."""
-    if observation_frame not in OBSERVATION_FRAMES:
-        raise ValueError(f"unknown observation_frame {observation_frame!r}; allowed: "
-                         f"{', '.join(map(repr, OBSERVATION_FRAMES))}")
-    return observation_frame
 
 
 def in_world_frame(obs: np.ndarray, layout: ObservationLayout, observation_frame: str

@@ -103,8 +103,7 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
     ) -> None:
         reject_unknown_kwargs(type(self), unknown)
         self.action_mode = check_choice("action_mode", action_mode, ACTION_MODES)
-        self.observation_frame = check_choice("observation_frame", observation_frame,
-                                              spec.OBSERVATION_FRAMES)
+        self.observation_frame = spec.check_observation_frame(observation_frame)
         self._mode = _MODE_CODE[action_mode]
         if params is not None and not isinstance(params, DiskParams):
             raise ValueError(f"params must be a DiskParams, got {type(params).__name__}")
@@ -160,7 +159,7 @@ class _DiskEnv(FirstUseNotice, RenderedEnvMixin, gym.Env):
         #: the names of the task's reward terms array (:mod:`nonholo_envs.tasks.disk`)
         self.term_names = names
         self._terms = np.zeros(len(names))
-        penalty = getattr(self, "rotor_penalty", None) is not None
+        penalty = self.rotor_penalty is not None  # set by _Tracking._tracking_settings
         self._info_terms = {final: [
             (j, name) for j, name in enumerate(names[:len(names) - at_end * (not final)])
             if name != "penalty_rotor" or penalty] for final in (False, True)}

@@ -20,6 +20,15 @@ OBS_BOUND = 100.0
 OBSERVATION_FRAMES = ("world", "heading")
 
 
+def check_observation_frame(observation_frame: str) -> str:
+    """``observation_frame`` if it is one of :data:`OBSERVATION_FRAMES` (the envs' and the
+    controllers' check); ValueError naming them."""
+    if observation_frame not in OBSERVATION_FRAMES:
+        raise ValueError(f"unknown observation_frame {observation_frame!r}; allowed: "
+                         f"{', '.join(map(repr, OBSERVATION_FRAMES))}")
+    return observation_frame
+
+
 @dataclass(frozen=True)
 class ObservationEntry:
     """One entry of an observation: ``obs[i] = value / scale`` (clipped to the env's bound).
