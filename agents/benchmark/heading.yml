@@ -9,6 +9,12 @@
 # recipe is ppo.yml's DiskTrack-v2 entry unchanged.  Evaluated on held-out episodes
 # 7200-7249, a block no cell has been evaluated or tuned on, beside lean on the same episodes.
 # The task p2p_heading does the same for guided_best.yml's p2p_guided_sharp in nu mode.
+# Added after those cells (December 25, 2026), on the same held-out block and not tuned on it:
+# plain SAC on track_heading in torque mode at half the default spec's 500k steps (the ground
+# frame's 500k ran 24-31 min a seed beside another cell, over issue 18's 15 min), and the
+# task track_heading_rand: the tracking task with the disk radius drawn within +-12% each
+# episode (randomised.yml's range, Table 5.1 cases 5 and 6 inside it), plain PPO in torque
+# mode, evaluated on the nominal plant, cases 5 and 6 and `disturbed`.
 #   nonholo benchmark run agents/benchmark/heading.yml --out benchmarks/results/heading
 #   nonholo benchmark report benchmarks/results/heading
 seeds: [0, 1, 2, 3, 4]
@@ -60,12 +66,36 @@ tasks:
         scenario: table5.1-case5
       - name: disturbed
         scenario: disturbed
+  # randomised.yml's +-12% disk radius on the tracking task in the heading frame; every
+  # evaluation set without the randomisation (the plant of its scenario only)
+  - name: track_heading_rand
+    env: nonholo/DiskTrack-v2
+    env_kwargs: {observation_frame: heading, randomize: {a: 0.12}}
+    action_modes: [torque]
+    controllers: [lean]
+    evaluate:
+      - {name: moderate_turns, env_kwargs: {randomize: null}}
+      - {name: case5, env_kwargs: {randomize: null}, scenario: table5.1-case5}
+      - {name: case6, env_kwargs: {randomize: null}, scenario: table5.1-case6}
+      - {name: disturbed, env_kwargs: {randomize: null}, scenario: disturbed}
+      - {name: circle, env_kwargs: {randomize: null, reference: circle}}
+      - name: circle_case5
+        env_kwargs: {randomize: null, reference: circle}
+        scenario: table5.1-case5
+      - name: circle_case6
+        env_kwargs: {randomize: null, reference: circle}
+        scenario: table5.1-case6
 algorithms:
   - name: ppo                       # agents/hyperparams/ppo.yml's DiskTrack-v2 recipe
-    tasks: [track_heading]
-    timesteps: {track_heading: 12000000}
+    tasks: [track_heading, track_heading_rand]
+    timesteps: {track_heading: 12000000, track_heading_rand: 12000000}
     eval_freq: 500000
     checkpoint_freq: 500000
+  - name: sac                       # default.yml's SAC at half its steps, torque mode
+    tasks: [track_heading]
+    action_modes: [torque]
+    timesteps: {track_heading: 250000}
+    hyperparams: {n_envs: 16, train_freq: 1, gradient_steps: 2}
   - name: ppo                       # guided_best.yml's entry, evaluated by its best model
     tasks: [p2p_heading]
     timesteps: {p2p_heading: 12000000}
