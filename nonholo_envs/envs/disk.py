@@ -560,8 +560,7 @@ class DiskTrackEnv(_Tracking, _DiskEnv):
 
     def _observe(self, obs):
         disk_task.track_observe(self.plant.kernel_model, self._y, self._torque,
-                                self.plant.kernel_params, self._reference_now(),
-                                self._omega_scale, self.observation_frame == "heading",
+                                self.plant.kernel_params, self._reference_now(), self._args,
                                 self._work, self._kin, obs)
 
     def _outcome(self, status, a, obs):

@@ -243,14 +243,16 @@ def steady_turn_target(model, p, ref, upright, cache):
 
 # -- DiskTrack-v0 ----------------------------------------------------------------------------
 @njit(cache=True)
-def track_observe(model, y, torque, p, ref, omega_scale, heading_frame, work, kin, obs):
+def track_observe(model, y, torque, p, ref, task, work, kin, obs):
     """DiskTrack's observation of state ``y`` against the reference ``ref`` (4, 2) =
     (position, velocity, acceleration, jerk) at the state's time; its planar entries in the
-    heading frame if ``heading_frame`` (:func:`to_heading_frame`)."""
+    heading frame if ``task.heading_frame`` (:func:`to_heading_frame`; ``task``: as in
+    :func:`track_outcome`)."""
+    task = TrackArgs(*task)
     contact_kinematics(model, y, torque, p, work, kin)
-    physical_observation(y, omega_scale, obs)
+    physical_observation(y, task.omega_scale, obs)
     tracking_entries(kin, ref, obs, 13)
-    if heading_frame:
+    if task.heading_frame:
         to_heading_frame(y, obs, 13, 25)
 
 
@@ -280,8 +282,7 @@ def track_outcome(model, y, torque, p, status, action, ref, task, lean_cache, wo
     :class:`TrackArgs`, or the plain tuple of their fields (what the single env passes:
     numba's dispatcher types a plain tuple in C, a NamedTuple in Python)."""
     task = TrackArgs(*task)
-    track_observe(model, y, torque, p, ref, task.omega_scale, task.heading_frame, work, kin,
-                  obs)
+    track_observe(model, y, torque, p, ref, task, work, kin, obs)
     code, err = tracking_termination(status, y, kin, ref, task)
     reward = track_reward(model, y, torque, p, action, ref, err, task, lean_cache, terms)
     return reward, code, code == NONE and err < 0.25
